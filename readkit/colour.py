@@ -1,0 +1,171 @@
+"""Perceptual colour, in one scale everywhere.
+
+Input is always **linear RGB (sRGB primaries, D65) in [0,1]** as (..., 3) float arrays; HDR values
+above 1 are allowed, negative ones are clipped to 0 (colour-science would pass them silently).
+Every perceptual space is returned on a common **0–100 lightness scale**:
+
+- ``"cam16ucs"`` (default): CAM16-UCS J', a', b' (Li et al. 2017) via colour-science
+  ``XYZ_to_CAM16UCS`` with XYZ and XYZ_w both in the 0–100 reference scale, the D65 white,
+  L_A = 64 cd/m², Y_b = 20, average surround, illuminant discounted so that white is neutral
+  (a', b' ≈ 0; without discounting it lands at about (-1.9, -1.1)).
+- ``"oklab"``: Oklab (Ottosson 2020) ×100, so L in 0–100 like the others. Fast.
+- ``"cielab"``: CIE L*a*b* (D65), for comparison.
+
+ΔE in any of them is the Euclidean distance (a UCS distance; CIEDE2000 compresses large
+differences such as RED vs BLU, ANALYZERS.md).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from reference_shading.colour import linear_to_srgb, srgb_to_linear  # noqa: F401  (re-exported)
+
+SPACES = ("cam16ucs", "oklab", "cielab")
+SPACE_LABEL = {"cam16ucs": "CAM16-UCS", "oklab": "Oklab×100", "cielab": "CIELAB"}
+
+# sRGB (IEC 61966-2-1) linear RGB -> XYZ, D65, Y of white = 1.
+_M_RGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805],
+                          [0.2126, 0.7152, 0.0722],
+                          [0.0193, 0.1192, 0.9505]])
+_XYZ_W = _M_RGB_TO_XYZ.sum(axis=1)            # white of this matrix, so white maps exactly to neutral
+
+# Rec. 709 luminance weights: grayscale "value alone" view.
+LUMA = _M_RGB_TO_XYZ[1]
+
+
+def _matrix_rows(rgb: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """rgb (...,3) times m^T, written elementwise (BLAS is slower per pixel and not deterministic)."""
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    return np.stack([m[i, 0] * r + m[i, 1] * g + m[i, 2] * b for i in range(3)], axis=-1)
+
+
+def linear_rgb_to_xyz(rgb) -> np.ndarray:
+    """Linear sRGB (...,3) -> CIE XYZ with Y(white) = 1; negatives and NaN clipped to 0 first."""
+    rgb = np.clip(np.nan_to_num(np.asarray(rgb, dtype=np.float64), nan=0.0, posinf=1e6), 0.0, None)
+    return _matrix_rows(rgb, _M_RGB_TO_XYZ)
+
+
+def luminance(rgb) -> np.ndarray:
+    """Relative luminance Y in [0,1] of linear sRGB."""
+    return linear_rgb_to_xyz(rgb)[..., 1]
+
+
+def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
+    """Linear sRGB (...,3) -> (J, a, b) in `space`, lightness on a 0–100 scale (see module doc)."""
+    if space not in SPACES:
+        raise ValueError(f"colour space {space!r}: expected one of {', '.join(SPACES)}")
+    xyz = linear_rgb_to_xyz(rgb)
+    shape = xyz.shape
+    flat = xyz.reshape(-1, 3)
+    if flat.shape[0] == 0:
+        return np.zeros(shape)
+    import colour  # imported lazily: colour-science costs ~1 s to import
+
+    with np.errstate(all="ignore"):
+        if space == "cam16ucs":
+            out = colour.XYZ_to_CAM16UCS(
+                flat * 100.0, XYZ_w=_XYZ_W * 100.0, L_A=64.0, Y_b=20.0,
+                surround=colour.VIEWING_CONDITIONS_CAM16["Average"], discount_illuminant=True)
+        elif space == "oklab":
+            out = colour.XYZ_to_Oklab(flat) * 100.0
+        else:
+            out = colour.XYZ_to_Lab(flat, illuminant=_xy_of(_XYZ_W))
+    out = np.nan_to_num(np.asarray(out, dtype=np.float64), nan=0.0)   # black: J'=0, hue arbitrary
+    return out.reshape(shape)
+
+
+def _xy_of(xyz) -> np.ndarray:
+    return np.asarray(xyz[:2]) / np.sum(xyz)
+
+
+def delta_e(p, q) -> np.ndarray:
+    """Euclidean distance of two (...,3) perceptual colours (ΔE in the space they are in)."""
+    d = np.asarray(p, float) - np.asarray(q, float)
+    return np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + d[..., 2] ** 2)
+
+
+def chroma(jab) -> np.ndarray:
+    """Chroma sqrt(a² + b²)."""
+    jab = np.asarray(jab, float)
+    return np.hypot(jab[..., 1], jab[..., 2])
+
+
+def hue_angle(jab) -> np.ndarray:
+    """Hue angle in degrees [0, 360) from (a, b). Undefined (arbitrary) at zero chroma."""
+    jab = np.asarray(jab, float)
+    return np.degrees(np.arctan2(jab[..., 2], jab[..., 1])) % 360.0
+
+
+def circular_mean_hue(jab, weights=None, chroma_floor: float = 2.0):
+    """Chroma-weighted circular mean hue (degrees) and circular spread (degrees).
+
+    Pixels with chroma below `chroma_floor` are dropped (hue undefined near the achromatic axis).
+    Returns (mean, spread, n_used); mean and spread are NaN when no pixel is chromatic — the caller
+    reports that as "incomplete".
+    """
+    jab = np.asarray(jab, float).reshape(-1, 3)
+    c = chroma(jab)
+    w = c if weights is None else c * np.asarray(weights, float).reshape(-1)
+    keep = c >= chroma_floor
+    if not np.any(keep) or w[keep].sum() <= 0:
+        return float("nan"), float("nan"), 0
+    h = np.radians(hue_angle(jab[keep]))
+    wk = w[keep]
+    x = np.sum(wk * np.cos(h)) / wk.sum()
+    y = np.sum(wk * np.sin(h)) / wk.sum()
+    r = np.hypot(x, y)
+    mean = float(np.degrees(np.arctan2(y, x)) % 360.0)
+    spread = float(np.degrees(np.sqrt(max(-2.0 * np.log(max(r, 1e-12)), 0.0))))
+    return mean, spread, int(keep.sum())
+
+
+def hue_difference(h1, h2) -> np.ndarray:
+    """Signed smallest angle h1 - h2 in degrees, in (-180, 180]."""
+    d = (np.asarray(h1, float) - np.asarray(h2, float) + 180.0) % 360.0 - 180.0
+    return np.where(d == -180.0, 180.0, d)
+
+
+# Hue angles (CAM16-UCS, degrees) of the poles a style reads as warm and cool: the hue of a saturated
+# orange-red and of a saturated blue. "Warmth" of a hue = cos(h - warm pole) (ANALYZERS.md: RED warm,
+# BLU cool; shadows cool).
+def warmth(hue_deg, space: str = "cam16ucs") -> np.ndarray:
+    """+1 at the warm pole (orange-red), -1 at the cool pole (blue), by angular distance."""
+    warm = _pole_hue((1.0, 0.25, 0.0), space)
+    cool = _pole_hue((0.0, 0.2, 1.0), space)
+    h = np.radians(np.asarray(hue_deg, float))
+    # project on the warm-cool axis: the direction from the cool pole to the warm pole
+    axis = np.array([np.cos(np.radians(warm)) - np.cos(np.radians(cool)),
+                     np.sin(np.radians(warm)) - np.sin(np.radians(cool))])
+    axis /= np.hypot(*axis)
+    return np.cos(h) * axis[0] + np.sin(h) * axis[1]
+
+
+_POLES: dict = {}
+
+
+def _pole_hue(rgb, space):
+    key = (rgb, space)
+    if key not in _POLES:
+        _POLES[key] = float(hue_angle(to_perceptual(np.array(rgb), space)))
+    return _POLES[key]
+
+
+CVD_KINDS = ("protan", "deutan", "tritan")
+_MACHADO = {"protan": "Protanomaly", "deutan": "Deuteranomaly", "tritan": "Tritanomaly"}
+
+
+def simulate_cvd(rgb, kind: str, severity: float = 1.0) -> np.ndarray:
+    """Machado et al. 2009 colour-vision-deficiency simulation, applied in linear RGB, clipped to [0,1]."""
+    if kind not in _MACHADO:
+        raise ValueError(f"cvd kind {kind!r}: expected one of {', '.join(CVD_KINDS)}")
+    import colour
+
+    m = colour.matrix_cvd_Machado2009(_MACHADO[kind], float(severity))
+    rgb = np.clip(np.nan_to_num(np.asarray(rgb, float)), 0.0, None)
+    return np.clip(_matrix_rows(rgb, m), 0.0, 1.0)
+
+
+def grayscale(rgb) -> np.ndarray:
+    """Value alone: luminance replicated to three channels (linear)."""
+    y = luminance(rgb)
+    return np.stack([y, y, y], axis=-1)

@@ -1,0 +1,1 @@
+"""CPU reference shader: scene -> visibility (Embree) -> G-buffer -> shaded image with exact AOVs."""
