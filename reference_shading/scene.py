@@ -27,7 +27,8 @@ class Geometry:
 
     vertices (V,3) float64; faces (F,3) int; vertex_normals (V,3) (may contain zero-length rows for
     degenerate input; the shader falls back to the geometric normal); uv (V,2) or None;
-    face_part (F,) index into part_names; face_material (F,) index into Scene.materials.
+    face_part (F,) index into part_names; face_material (F,) index into material_names, which the
+    scene maps to Scene.materials (Scene.material_index, by name, else by index).
     """
 
     vertices: np.ndarray
@@ -37,6 +38,8 @@ class Geometry:
     face_part: np.ndarray
     part_names: list[str]
     face_material: np.ndarray
+    material_names: list[str] = field(default_factory=list)   # names of face_material indices
+    file_materials: dict = field(default_factory=dict)  # name -> {"albedo": (r,g,b) linear, "albedo_texture": array|None} from MTL/glTF
 
     @property
     def bounds(self) -> np.ndarray:
