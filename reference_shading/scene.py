@@ -27,8 +27,8 @@ class Geometry:
 
     vertices (V,3) float64; faces (F,3) int; vertex_normals (V,3) (may contain zero-length rows for
     degenerate input; the shader falls back to the geometric normal); uv (V,2) or None;
-    face_part (F,) index into part_names; face_material (F,) index into material_names, which the
-    scene maps to Scene.materials (Scene.material_index, by name, else by index).
+    face_part (F,) index into part_names; face_material (F,) index into material_names, and
+    Scene.materials[i] is the material of the faces with face_material == i (same order).
     """
 
     vertices: np.ndarray
