@@ -1,0 +1,59 @@
+"""Reading texture images safely: colour textures sRGB-decoded, data textures kept linear."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+# Decompression-bomb limit: refuse images above this many pixels (64 Mpx, e.g. 8192 x 8192).
+MAX_PIXELS = 64 * 1024 * 1024
+
+
+def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
+    """Image file -> float32 (H,W,C) in [0,1], C in {1,3,4}; colour=True sRGB-decodes RGB (not alpha).
+
+    Handles 8 and 16 bit, grey, grey+alpha, RGB, RGBA and palette PNGs. Raises ValueError
+    "<where>: <path>: <reason>" for missing, unreadable, truncated, empty or too-large images.
+    """
+    from PIL import Image
+
+    from .colour import srgb_to_linear
+
+    path = Path(path)
+    label = f"{where}: {path}" if where else str(path)
+    if not path.is_file():
+        raise ValueError(f"{label}: file not found")
+    Image.MAX_IMAGE_PIXELS = MAX_PIXELS
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+            if w * h > MAX_PIXELS:
+                raise ValueError(f"{label}: image is {w}x{h}, above the safety limit of {MAX_PIXELS} pixels")
+            im.load()
+            arr = _to_array(im)
+    except ValueError:
+        raise
+    except Exception as exc:  # PIL raises many types for garbage/truncated data (and DecompressionBombError)
+        raise ValueError(f"{label}: cannot read image ({type(exc).__name__}: {exc})") from None
+    if arr.size == 0 or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ValueError(f"{label}: image has zero size")
+    if colour:
+        n = 1 if arr.shape[2] in (1, 2) else 3
+        arr[..., :n] = srgb_to_linear(arr[..., :n])
+    return arr.astype(np.float32)
+
+
+def _to_array(im) -> np.ndarray:
+    """PIL image -> float (H,W,C) in [0,1], keeping alpha; palette expanded; 16-bit scaled by 65535."""
+    if im.mode == "P":
+        im = im.convert("RGBA" if "transparency" in im.info else "RGB")
+    if im.mode in ("I;16", "I;16B", "I;16L", "I"):
+        a = np.asarray(im, dtype=np.float64)
+        scale = 65535.0 if a.max(initial=0) > 255 or im.mode.startswith("I;16") else 255.0
+        return (a / scale)[..., None]
+    if im.mode not in ("L", "LA", "RGB", "RGBA"):
+        im = im.convert("RGBA")
+    a = np.asarray(im)
+    scale = 65535.0 if a.dtype == np.uint16 else 255.0
+    a = a.astype(np.float64) / scale
+    return a[..., None] if a.ndim == 2 else a
