@@ -1,0 +1,473 @@
+"""The roster file: which classes, which teams, which rig, views, sizes, thresholds and quality.
+
+A roster is the main thing a user writes (docs/roster_format.md has a full annotated example).
+`load_roster(path)` reads and validates it completely — unknown keys, wrong types, out-of-range
+values, missing meshes are ValueErrors of the one-line form
+
+    <file>: <dotted.key>: <what was expected, what was found>
+
+Materials, lights and the ambient cube use the same table readers as scene files
+(reference_shading.scene_io), so a material written for `readkit render` works in a roster.
+
+Layout (top level):
+
+    name, generate, views, silhouette_sizes, checks     scalars / lists
+    [quality]            height_px, spp, thumbnail_px, colour_space, threads
+    [thresholds.<id>]    good, poor   (and/or [thresholds.<id>.<metric>] good, poor)
+    [rig]                ambient = {...}; [[rig.lights]] ...
+    [roles]              default role -> part labels for every class
+    [materials.<name>]   shared material library (Material field names)
+    [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
+    [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
+                         thresholds, ambient
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from readkit.analyzers.base import Threshold
+from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
+from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
+                                        material_from_dict, parse_choice, parse_colour, parse_number,
+                                        read_toml)
+
+CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
+             "shadow_hue_shift", "rim_highlight")
+COLOUR_SPACES = ("cam16ucs", "oklab", "cielab")
+LABEL_SOURCES = ("auto", "node", "material", "sidecar")
+UP_AXES = ("+Y", "+Z")
+DEFAULT_VIEWS = ("front", "three_quarter", "side", "back")
+DEFAULT_SILHOUETTE_SIZES = (256, 64, 32)
+DEFAULT_ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"],
+                 "weapon": ["weapon"], "head": ["head"]}
+GENERATOR_PREFIX = "readkit.examples."
+
+_TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
+             "roles", "materials", "teams", "classes"}
+_QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
+_RIG_KEYS = {"lights", "ambient"}
+_TEAM_KEYS = {"colour", "materials"}
+_CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
+               "thresholds", "ambient"}
+_CLASS_TEAM_KEYS = {"parts"}
+
+
+@dataclass(frozen=True)
+class Quality:
+    """Quality settings: analysis render height (px), samples per pixel, thumbnail height (px),
+    perceptual colour space for every analyzer, render threads (0 = all cores)."""
+
+    height_px: int = 256
+    spp: int = 4
+    thumbnail_px: int = 48
+    colour_space: str = "cam16ucs"
+    threads: int = 0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class Team:
+    """A team: its nominal colour (linear RGB, and the "#RRGGBB" written, if any) and its resolved
+    material library (roster [materials] with the team's overrides applied), name -> Material."""
+
+    name: str
+    colour: tuple[float, float, float] | None
+    colour_hex: str | None
+    materials: dict[str, Material]
+
+
+@dataclass
+class Rig:
+    """The light rig shared by every class: lights (key first) and one ambient cube."""
+
+    lights: list[Light]
+    ambient: AmbientCube
+
+
+@dataclass
+class ClassSpec:
+    """One class: its mesh (absolute path), where part labels come from, role -> labels, part ->
+    material name (with per-team overrides), threshold overrides, and an optional ambient override."""
+
+    name: str
+    mesh: Path
+    mesh_ref: str = ""              # the mesh path as written in the roster (relative to it)
+    labels: str = "auto"
+    sidecar: Path | None = None
+    up: str = "+Y"
+    scale: float = 1.0
+    default_material: str | None = None
+    roles: dict[str, list[str]] = field(default_factory=dict)
+    parts: dict[str, str] = field(default_factory=dict)
+    team_parts: dict[str, dict[str, str]] = field(default_factory=dict)
+    thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
+    ambient: AmbientCube | None = None
+
+    def parts_for(self, team: str) -> dict[str, str]:
+        """part label -> material name for `team` (class parts, then the team's overrides)."""
+        return {**self.parts, **self.team_parts.get(team, {})}
+
+
+@dataclass
+class Roster:
+    name: str
+    path: Path
+    teams: dict[str, Team]
+    classes: dict[str, ClassSpec]
+    rig: Rig
+    views: list[str] = field(default_factory=lambda: list(DEFAULT_VIEWS))
+    silhouette_sizes: list[int] = field(default_factory=lambda: list(DEFAULT_SILHOUETTE_SIZES))
+    thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
+    quality: Quality = field(default_factory=Quality)
+    checks: list[str] = field(default_factory=lambda: list(CHECK_IDS))
+    generate: str | None = None
+    _geometry: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def team_names(self) -> list[str]:
+        return list(self.teams)
+
+    @property
+    def class_names(self) -> list[str]:
+        return list(self.classes)
+
+    def _class(self, class_name: str) -> ClassSpec:
+        if class_name not in self.classes:
+            raise ValueError(f"{self.path}: classes.{class_name}: no such class "
+                             f"(classes: {', '.join(self.classes)})")
+        return self.classes[class_name]
+
+    def part_roles(self, class_name: str) -> dict[str, list[str]]:
+        """role -> part labels counted as that role (feet, legs, waist, chest, weapon, head ...)."""
+        return {k: list(v) for k, v in self._class(class_name).roles.items()}
+
+    def thresholds_for(self, class_name: str | None, check_id: str,
+                       defaults: dict[str, Threshold] | None = None) -> dict[str, Threshold]:
+        """The thresholds of one check for one class: analyzer defaults, then the roster's
+        [thresholds.<id>], then the class's [classes.<c>.thresholds.<id>].
+
+        Top-level good/poor of [thresholds.<id>] are stored under the key <id>; when the analyzer's
+        defaults have exactly one threshold under another key, they override that one.
+        """
+        out = dict(defaults or {})
+        layers = [self.thresholds.get(check_id, {})]
+        if class_name is not None:
+            layers.append(self._class(class_name).thresholds.get(check_id, {}))
+        for layer in layers:
+            for key, thr in layer.items():
+                if key == check_id and check_id not in out and len(out) == 1:
+                    key = next(iter(out))
+                out[key] = thr
+        return out
+
+    def geometry(self, class_name: str):
+        """The class's Geometry, loaded once and cached on the roster (do not modify it)."""
+        spec = self._class(class_name)
+        if class_name not in self._geometry:
+            from reference_shading.meshio import load_geometry
+
+            where = f"{self.path}: classes.{class_name}.mesh"
+            try:
+                geom = load_geometry(spec.mesh, labels=spec.labels, sidecar=spec.sidecar, up=spec.up,
+                                     scale=spec.scale)
+            except ValueError as exc:
+                raise ValueError(f"{where}: {exc}") from None
+            self._geometry[class_name] = geom
+        return self._geometry[class_name]
+
+    def materials_for(self, class_name: str, team: str):
+        """(Geometry copy with face_material set per part, Scene.materials) for class × team."""
+        from reference_shading.scene_io import assign_materials
+
+        spec = self._class(class_name)
+        if team not in self.teams:
+            raise ValueError(f"{self.path}: teams.{team}: no such team (teams: {', '.join(self.teams)})")
+        geom = self.geometry(class_name)
+        geom = dataclasses.replace(geom, face_material=geom.face_material.copy(),
+                                   material_names=list(geom.material_names))
+        where = f"{self.path}: classes.{class_name}"
+        materials = assign_materials(geom, self.teams[team].materials, spec.default_material,
+                                     spec.parts_for(team), where)
+        return geom, materials
+
+    def scene(self, class_name: str, team: str, view: str = "front", height_px: int | None = None,
+              spp: int | None = None) -> Scene:
+        """The Scene for one class, team and view: orthographic orbit camera around the mesh bounds,
+        the roster's rig (or the class's ambient override), materials per part for the team."""
+        from reference_shading.camera import orbit_camera
+
+        if view not in VIEW_YAW:
+            raise ValueError(f"{self.path}: views: unknown view {view!r} (known: {', '.join(VIEW_YAW)})")
+        geom, materials = self.materials_for(class_name, team)
+        spec = self.classes[class_name]
+        camera = orbit_camera(geom.bounds, view=view, projection="orthographic",
+                              height_px=int(height_px or self.quality.height_px),
+                              spp=int(spp or self.quality.spp))
+        ambient = spec.ambient if spec.ambient is not None else self.rig.ambient
+        return Scene(geometry=geom, materials=materials, lights=list(self.rig.lights), ambient=ambient,
+                     camera=camera, name=f"{self.name}/{class_name}/{team}/{view}")
+
+    def settings(self) -> dict:
+        """JSON-able settings for reports: quality, views, sizes, checks."""
+        return {**self.quality.to_dict(), "views": list(self.views),
+                "silhouette_sizes": list(self.silhouette_sizes), "checks": list(self.checks)}
+
+
+# ----------------------------------------------------------------------------------------- loading
+
+def load_roster(path) -> Roster:
+    """Read and validate a roster TOML file (see the module docstring and docs/roster_format.md).
+
+    Meshes are resolved relative to the roster file; when one is missing and the roster names a
+    `generate` module (only under readkit.examples.), its build_roster_meshes(dir) is called first.
+    """
+    path = Path(path)
+    doc = read_toml(path)
+    f = str(path)
+    base = path.parent
+    unknown = sorted(set(doc) - _TOP_KEYS)
+    if unknown:
+        raise ValueError(f"{f}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
+
+    name = _string(doc.get("name", path.parent.name or path.stem), f"{f}: name")
+    generate = doc.get("generate")
+    if generate is not None:
+        generate = _string(generate, f"{f}: generate")
+        if not generate.startswith(GENERATOR_PREFIX) or generate == GENERATOR_PREFIX:
+            raise ValueError(f"{f}: generate: expected a module under {GENERATOR_PREFIX}, found {generate!r}")
+
+    views = _string_list(doc.get("views", list(DEFAULT_VIEWS)), f"{f}: views", nonempty=True)
+    for i, v in enumerate(views):
+        parse_choice(v, f"{f}: views[{i}]", tuple(VIEW_YAW))
+    _unique(views, f"{f}: views")
+
+    sizes_doc = doc.get("silhouette_sizes", list(DEFAULT_SILHOUETTE_SIZES))
+    if not isinstance(sizes_doc, list) or not sizes_doc:
+        raise ValueError(f"{f}: silhouette_sizes: expected a non-empty list of integers, found {sizes_doc!r}")
+    sizes = [parse_number(s, f"{f}: silhouette_sizes[{i}]", 2, 4096, integer=True) for i, s in enumerate(sizes_doc)]
+    _unique(sizes, f"{f}: silhouette_sizes")
+
+    checks = _string_list(doc.get("checks", list(CHECK_IDS)), f"{f}: checks", nonempty=True)
+    for i, c in enumerate(checks):
+        parse_choice(c, f"{f}: checks[{i}]", CHECK_IDS)
+    _unique(checks, f"{f}: checks")
+
+    quality = _quality(doc.get("quality", {}), f"{f}: quality")
+    thresholds = _thresholds(doc.get("thresholds", {}), f"{f}: thresholds")
+    rig = _rig(doc.get("rig", {}), f"{f}: rig")
+    default_roles = _roles(doc.get("roles", DEFAULT_ROLES), f"{f}: roles")
+
+    library_doc = _table(doc.get("materials", {}), f"{f}: materials")
+    for mname, mdoc in library_doc.items():
+        material_from_dict(_table(mdoc, f"{f}: materials.{mname}"), f"{f}: materials.{mname}", base, mname)
+    teams = _teams(doc.get("teams"), library_doc, f, base)
+
+    classes_doc = doc.get("classes")
+    if classes_doc is None:
+        raise ValueError(f"{f}: classes: missing; expected at least one [classes.<name>] table")
+    classes_doc = _table(classes_doc, f"{f}: classes")
+    if not classes_doc:
+        raise ValueError(f"{f}: classes: expected at least one [classes.<name>] table, found none")
+    classes = {cname: _class_spec(cname, cdoc, f, base, teams, default_roles)
+               for cname, cdoc in classes_doc.items()}
+
+    _ensure_meshes(classes, generate, f)
+    return Roster(name=name, path=path, teams=teams, classes=classes, rig=rig, views=views,
+                  silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
+                  generate=generate)
+
+
+def _quality(d, where) -> Quality:
+    check_keys(d, _QUALITY_KEYS, where)
+    height = parse_number(d.get("height_px", 256), f"{where}.height_px", 2, 8192, integer=True)
+    spp = parse_number(d.get("spp", 4), f"{where}.spp", 1, 1024, integer=True)
+    thumb = parse_number(d.get("thumbnail_px", 48), f"{where}.thumbnail_px", 2, 8192, integer=True)
+    space = parse_choice(d.get("colour_space", "cam16ucs"), f"{where}.colour_space", COLOUR_SPACES)
+    threads = parse_number(d.get("threads", 0), f"{where}.threads", 0, 1024, integer=True)
+    return Quality(height_px=height, spp=spp, thumbnail_px=thumb, colour_space=space, threads=threads)
+
+
+def _threshold(d, where) -> Threshold:
+    check_keys(d, {"good", "poor"}, where)
+    for key in ("good", "poor"):
+        if key not in d:
+            raise ValueError(f"{where}.{key}: missing; expected a number (a threshold needs good and poor)")
+    good = parse_number(d["good"], f"{where}.good")
+    poor = parse_number(d["poor"], f"{where}.poor")
+    if good == poor:
+        raise ValueError(f"{where}: expected good != poor, found good = poor = {good}")
+    return Threshold(good, poor)
+
+
+def _thresholds(d, where) -> dict[str, dict[str, Threshold]]:
+    """[thresholds.<id>] good/poor (stored under <id>) and/or [thresholds.<id>.<metric>] good/poor."""
+    d = _table(d, where)
+    out: dict[str, dict[str, Threshold]] = {}
+    for check_id, t in d.items():
+        at = f"{where}.{check_id}"
+        if check_id not in CHECK_IDS:
+            raise ValueError(f"{at}: unknown check id (expected one of {', '.join(CHECK_IDS)})")
+        t = _table(t, at)
+        entry: dict[str, Threshold] = {}
+        flat = {k: v for k, v in t.items() if not isinstance(v, dict)}
+        if flat:
+            entry[check_id] = _threshold(flat, at)
+        for metric, sub in t.items():
+            if isinstance(sub, dict):
+                entry[metric] = _threshold(sub, f"{at}.{metric}")
+        if not entry:
+            raise ValueError(f"{at}: expected good and poor numbers, found an empty table")
+        out[check_id] = entry
+    return out
+
+
+def _rig(d, where) -> Rig:
+    check_keys(d, _RIG_KEYS, where)
+    lights_doc = d.get("lights", [])
+    if not isinstance(lights_doc, list) or not all(isinstance(x, dict) for x in lights_doc):
+        raise ValueError(f"{where}.lights: expected [[rig.lights]] tables, found {type(lights_doc).__name__}")
+    lights = [light_from_dict(t, f"{where}.lights[{i}]") for i, t in enumerate(lights_doc)]
+    ambient = ambient_from_dict(d.get("ambient", {}), f"{where}.ambient")
+    return Rig(lights=lights, ambient=ambient)
+
+
+def _roles(d, where) -> dict[str, list[str]]:
+    d = _table(d, where)
+    return {role: _string_list(labels, f"{where}.{role}", nonempty=True) for role, labels in d.items()}
+
+
+def _teams(d, library_doc: dict, f: str, base: Path) -> dict[str, Team]:
+    if d is None:
+        raise ValueError(f"{f}: teams: missing; expected [teams.<name>] tables (e.g. red and blu)")
+    d = _table(d, f"{f}: teams")
+    if not d:
+        raise ValueError(f"{f}: teams: expected at least one [teams.<name>] table, found none")
+    teams = {}
+    for tname, tdoc in d.items():
+        at = f"{f}: teams.{tname}"
+        check_keys(tdoc, _TEAM_KEYS, at)
+        colour_hex = tdoc.get("colour") if isinstance(tdoc.get("colour"), str) else None
+        colour = parse_colour(tdoc["colour"], f"{at}.colour") if "colour" in tdoc else None
+        overrides = _table(tdoc.get("materials", {}), f"{at}.materials")
+        materials = {}
+        for mname in list(library_doc) + [m for m in overrides if m not in library_doc]:
+            merged = dict(library_doc.get(mname, {}))
+            where = f"{f}: materials.{mname}"
+            if mname in overrides:
+                merged.update(_table(overrides[mname], f"{at}.materials.{mname}"))
+                where = f"{at}.materials.{mname}"
+            materials[mname] = material_from_dict(merged, where, base, mname)
+        teams[tname] = Team(name=tname, colour=colour, colour_hex=colour_hex, materials=materials)
+    return teams
+
+
+def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], default_roles) -> ClassSpec:
+    at = f"{f}: classes.{cname}"
+    check_keys(d, _CLASS_KEYS, at)
+    if "mesh" not in d:
+        raise ValueError(f"{at}.mesh: missing; expected a mesh file path (OBJ, GLB, glTF, PLY)")
+    mesh = base / _string(d["mesh"], f"{at}.mesh")
+    labels = parse_choice(d.get("labels", "auto"), f"{at}.labels", LABEL_SOURCES)
+    sidecar = None
+    if "sidecar" in d:
+        sidecar = base / _string(d["sidecar"], f"{at}.sidecar")
+        if not sidecar.is_file():
+            raise ValueError(f"{at}.sidecar: file not found: {sidecar}")
+    if labels == "sidecar" and sidecar is None:
+        raise ValueError(f"{at}.sidecar: missing; labels = \"sidecar\" needs a sidecar file path")
+    up = parse_choice(d.get("up", "+Y"), f"{at}.up", UP_AXES)
+    scale = parse_number(d.get("scale", 1.0), f"{at}.scale", 0.0, lo_open=True)
+    roles = _roles(d["roles"], f"{at}.roles") if "roles" in d else {k: list(v) for k, v in default_roles.items()}
+
+    all_materials = set().union(*(t.materials for t in teams.values()))
+    default_material = None
+    if "material" in d:
+        default_material = _string(d["material"], f"{at}.material")
+        _known_material(default_material, teams, f"{at}.material")
+
+    def part_map(table, where):
+        table = _table(table, where)
+        out = {}
+        for part, mat in table.items():
+            out[part] = _string(mat, f"{where}.{part}")
+            _known_material(out[part], teams, f"{where}.{part}")
+        return out
+
+    parts = part_map(d.get("parts", {}), f"{at}.parts")
+    if not parts and default_material is None and not all_materials:
+        raise ValueError(f"{at}.parts: expected part = material entries (or a class material), "
+                         f"and the roster has no [materials]")
+    team_parts = {}
+    for tname, tdoc in _table(d.get("teams", {}), f"{at}.teams").items():
+        if tname not in teams:
+            raise ValueError(f"{at}.teams.{tname}: no such team (teams: {', '.join(teams)})")
+        check_keys(tdoc, _CLASS_TEAM_KEYS, f"{at}.teams.{tname}")
+        team_parts[tname] = part_map(tdoc.get("parts", {}), f"{at}.teams.{tname}.parts")
+    thresholds = _thresholds(d.get("thresholds", {}), f"{at}.thresholds")
+    ambient = ambient_from_dict(d["ambient"], f"{at}.ambient") if "ambient" in d else None
+    return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
+                     default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
+                     thresholds=thresholds, ambient=ambient)
+
+
+def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
+    for t in teams.values():
+        if name not in t.materials:
+            raise ValueError(f"{where}: no material {name!r} for team {t.name} "
+                             f"(materials: {', '.join(t.materials) or 'none'})")
+
+
+def _ensure_meshes(classes: dict[str, ClassSpec], generate: str | None, f: str) -> None:
+    """Run the roster's generator when a mesh is missing, then require every mesh to exist."""
+    missing = [c for c in classes.values() if not c.mesh.is_file()]
+    if missing and generate:
+        try:
+            module = importlib.import_module(generate)
+        except ImportError as exc:
+            raise ValueError(f"{f}: generate: cannot import {generate!r} ({exc})") from None
+        builder = getattr(module, "build_roster_meshes", None)
+        if not callable(builder):
+            raise ValueError(f"{f}: generate: module {generate!r} has no build_roster_meshes(dir)")
+        for out_dir in sorted({c.mesh.parent for c in missing}):
+            builder(out_dir)
+        missing = [c for c in classes.values() if not c.mesh.is_file()]
+    if missing:
+        c = missing[0]
+        hint = f" (after running generate = {generate!r})" if generate else ""
+        raise ValueError(f"{f}: classes.{c.name}.mesh: file not found: {c.mesh}{hint}")
+
+
+def _table(value, where) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: expected a table, found {type(value).__name__} {value!r}")
+    return value
+
+
+def _string(value, where) -> str:
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{where}: expected a non-empty string, found {value!r}")
+    return value
+
+
+def _string_list(value, where, nonempty=False) -> list[str]:
+    if not isinstance(value, list) or not all(isinstance(x, str) and x for x in value):
+        raise ValueError(f"{where}: expected a list of strings, found {value!r}")
+    if nonempty and not value:
+        raise ValueError(f"{where}: expected a non-empty list of strings, found []")
+    return list(value)
+
+
+def _unique(items, where) -> None:
+    seen = set()
+    for x in items:
+        if x in seen:
+            raise ValueError(f"{where}: expected distinct entries, found {x!r} twice")
+        seen.add(x)
+
+
+__all__ = ["CHECK_IDS", "COLOUR_SPACES", "ClassSpec", "Quality", "Rig", "Roster", "Team", "load_roster"]
