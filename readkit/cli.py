@@ -1,0 +1,62 @@
+"""`readkit` command line: one module per subcommand under readkit/commands (add_arguments, run).
+
+Exit codes (ARCHITECTURE.md): 0 nothing failed, 1 a check failed, 2 bad input or usage.
+Bad input prints one line naming the file and key; tracebacks only with --debug.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMANDS = {
+    "render": "readkit.commands.render",
+    "audit": "readkit.commands.audit",
+    "bench": "readkit.commands.bench",
+}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    modules = {}
+    for name, module_name in COMMANDS.items():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise
+            continue
+        modules[name] = module
+        p = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks on errors")
+        module.add_arguments(p)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:          # argparse exits 2 on usage errors, 0 on --help
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(modules[args.command].run(args) or 0)
+    except KeyboardInterrupt:
+        print("readkit: interrupted; nothing was overwritten", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"readkit: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename:
+        text = f"{exc.filename}: {exc.strerror or text}"
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

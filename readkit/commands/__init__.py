@@ -1,0 +1,1 @@
+"""Subcommands of the readkit CLI; each module has HELP, add_arguments(parser) and run(args) -> exit code."""
