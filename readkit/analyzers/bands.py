@@ -1,0 +1,158 @@
+"""Body regions of one figure, and the small frame helpers the value / chest / hue / rim analyzers share.
+
+Regions (ANALYZERS.md §3-4): feet, legs, waist, chest, head. From the part labels when the frame has
+them (``Frame.roles`` maps a role to label names; a role absent from ``roles`` means the label of that
+name), otherwise from height fractions of the mask's bounding box, measured from its bottom row (the
+feet; row 0 of the image is the top):
+
+    feet 0-12 %, legs 12-45 %, waist 45-55 %, chest 55-80 %, head 80-100 %
+
+A pixel row r of a box spanning rows top..bottom has height fraction f = (bottom + 0.5 - r) / (bottom -
+top + 1) (its centre); it belongs to the band with lo <= f < hi (the head also takes f = 1).
+Every function here returns which method was used so a finding can say so.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from readkit.analyzers.base import Frame
+from readkit.colour import to_perceptual
+
+BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
+HEIGHT_FRACTIONS = {"feet": (0.0, 0.12), "legs": (0.12, 0.45), "waist": (0.45, 0.55),
+                    "chest": (0.55, 0.80), "head": (0.80, 1.0)}
+
+
+@dataclass
+class Bands:
+    """Boolean (H,W) masks per band, all inside the figure mask.
+
+    method: "labels" (from part labels via Frame.roles) or "height" (height fractions of the mask).
+    note: why height bands were used although labels exist ("" otherwise).
+    weapon: the weapon role's mask (labels only), else None. chest includes it when asked.
+    """
+
+    masks: dict[str, np.ndarray]
+    method: str
+    note: str = ""
+    weapon: np.ndarray | None = None
+    counts: dict[str, int] = field(default_factory=dict)
+
+
+def figure_mask(frame: Frame) -> np.ndarray:
+    """Covered pixels (alpha >= 0.5) whose colour is finite (NaN/inf pixels are dropped)."""
+    rgb = np.asarray(frame.rgb, float)
+    alpha = np.nan_to_num(np.asarray(frame.alpha, float), nan=0.0)
+    if rgb.ndim != 3 or rgb.shape[-1] != 3 or rgb.shape[:2] != alpha.shape:
+        raise ValueError(f"frame rgb {rgb.shape} / alpha {alpha.shape}: expected (H,W,3) and (H,W)")
+    return (alpha >= 0.5) & np.all(np.isfinite(rgb), axis=-1)
+
+
+def height_fraction_rows(mask: np.ndarray) -> np.ndarray | None:
+    """(H,) height fraction of each row's centre from the bottom of the mask's bounding box (0 feet,
+    1 top of the head); rows outside the box get values outside [0,1]. None for an empty mask."""
+    rows = np.flatnonzero(np.any(mask, axis=1))
+    if rows.size == 0:
+        return None
+    top, bottom = rows[0], rows[-1]
+    r = np.arange(mask.shape[0], dtype=float)
+    return (bottom + 0.5 - r) / float(bottom - top + 1)
+
+
+def height_bands(mask: np.ndarray) -> dict[str, np.ndarray]:
+    """Band masks from height fractions (HEIGHT_FRACTIONS) of the mask's bounding box."""
+    f = height_fraction_rows(mask)
+    out = {}
+    for name in BAND_ORDER:
+        lo, hi = HEIGHT_FRACTIONS[name]
+        if f is None:
+            out[name] = np.zeros_like(mask, dtype=bool)
+            continue
+        rows = (f >= lo) & ((f < hi) | ((name == "head") & (f <= hi)))
+        out[name] = mask & rows[:, None]
+    return out
+
+
+def body_bands(frame: Frame, chest_includes_weapon: bool = False) -> Bands:
+    """Band masks of the figure, from labels when they give at least feet and chest pixels, else heights."""
+    mask = figure_mask(frame)
+    note = ""
+    if frame.labels is not None:
+        labels = np.asarray(frame.labels)
+        if labels.shape != mask.shape:
+            raise ValueError(f"frame labels {labels.shape}: expected the image shape {mask.shape}")
+        masks = {name: frame.role_mask(name) & mask for name in BAND_ORDER}
+        weapon = frame.role_mask("weapon") & mask
+        if masks["feet"].any() and masks["chest"].any():
+            if chest_includes_weapon:
+                masks["chest"] = masks["chest"] | weapon
+            return Bands(masks, "labels", "", weapon if weapon.any() else None, _counts(masks))
+        note = "labels present but no feet and chest labels; used height bands"
+    masks = height_bands(mask)
+    return Bands(masks, "height", note, None, _counts(masks))
+
+
+def _counts(masks):
+    return {k: int(v.sum()) for k, v in masks.items()}
+
+
+def perceptual_on_mask(rgb: np.ndarray, mask: np.ndarray, space: str) -> np.ndarray:
+    """(H,W,3) perceptual colour (readkit.colour.to_perceptual) on mask pixels only, 0 elsewhere.
+
+    Converting only the pixels read keeps the cost to the figure (ANALYZERS.md: ~1 µs/pixel)."""
+    out = np.zeros(mask.shape + (3,))
+    if mask.any():
+        out[mask] = to_perceptual(np.asarray(rgb, float)[mask], space)
+    return out
+
+
+def half_resolution(frame: Frame) -> Frame | None:
+    """The frame at half resolution (2x2 box mean of colour, alpha and float AOVs; nearest for labels).
+
+    Used for the cheap accuracy estimate "change at half resolution" (issue 6 refines it).
+    None when the frame is smaller than 2x2."""
+    h, w = np.asarray(frame.alpha).shape
+    if h < 2 or w < 2:
+        return None
+    h2, w2 = h // 2 * 2, w // 2 * 2
+
+    def box(a):
+        a = np.asarray(a)[:h2, :w2]
+        if a.dtype.kind in "iub":
+            return a[::2, ::2]
+        a = np.nan_to_num(a.astype(float), nan=0.0)
+        return 0.25 * (a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2])
+
+    return Frame(rgb=box(frame.rgb), alpha=box(frame.alpha),
+                 labels=None if frame.labels is None else box(frame.labels),
+                 label_names=list(frame.label_names), roles=dict(frame.roles),
+                 aovs={k: box(v) for k, v in frame.aovs.items()}, source=frame.source,
+                 key_light=frame.key_light)
+
+
+def clean(obj):
+    """A JSON-able copy of `obj`: numpy scalars/arrays to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return clean(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
+def finite_or_none(x) -> float | None:
+    """float(x) when finite, else None."""
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return None
+    return x if np.isfinite(x) else None

@@ -1,0 +1,125 @@
+"""value_gradient: dark feet to light chest (ANALYZERS.md §3; the TF2 paper's read hierarchy).
+
+Lightness J' (Inputs.colour_space, default CAM16-UCS, 0-100) of the figure per region feet → legs →
+waist → chest (→ head, reported only): mean and spread (standard deviation). Regions from part labels
+when present, height bands of the mask otherwise (readkit.analyzers.bands; the finding says which).
+
+- Main value: chest minus feet mean lightness, ΔJ' (positive = the chest is lighter).
+- Rank correlation: Spearman's ρ (scipy.stats.spearmanr) between height and lightness, computed on
+  **pixel-row means** of the feet..chest pixels (one point per image row: its height fraction and the
+  mean J' of its feet/legs/waist/chest pixels). Row means weigh every height equally, whatever the
+  figure's width there; ρ = +1 means lightness rises monotonically from feet to chest.
+- Accuracy: standard error of the difference of the two band means, sqrt(s_c²/n_c + s_f²/n_f), treating
+  pixels as independent samples (a lower bound: neighbouring pixels are correlated).
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from reference_shading.plan import Needs
+from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
+                                     height_fraction_rows, perceptual_on_mask)
+from readkit.colour import SPACE_LABEL
+
+ID = "value_gradient"
+TORSO_BANDS = ("feet", "legs", "waist", "chest")
+MIN_BAND_PIXELS = 2
+
+
+def band_lightness(J: np.ndarray, masks: dict[str, np.ndarray]) -> dict[str, dict]:
+    """Per band: pixel count n, mean and standard deviation of J' (None when the band is empty)."""
+    out = {}
+    for name in BAND_ORDER:
+        v = J[masks[name]]
+        out[name] = {"n": int(v.size),
+                     "mean": float(v.mean()) if v.size else None,
+                     "std": float(v.std()) if v.size else None}
+    return out
+
+
+def row_profile(J: np.ndarray, mask: np.ndarray, frac: np.ndarray) -> tuple[list, list]:
+    """Row-binned mean J' over `mask`, ordered from the lowest row (feet) up: (height fractions, means)."""
+    counts = mask.sum(axis=1)
+    rows = np.flatnonzero(counts)[::-1]
+    sums = np.where(mask, J, 0.0).sum(axis=1)
+    return [float(frac[r]) for r in rows], [float(sums[r] / counts[r]) for r in rows]
+
+
+def rank_correlation(heights, values) -> float | None:
+    """Spearman's ρ of values against heights; None for fewer than 3 points or constant input."""
+    h, v = np.asarray(heights, float), np.asarray(values, float)
+    if h.size < 3 or np.ptp(h) == 0 or np.ptp(v) < 1e-9:
+        return None
+    from scipy.stats import spearmanr
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rho = spearmanr(h, v).statistic
+    return finite_or_none(rho)
+
+
+def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
+    cls, team, view = key
+    unit = f"ΔJ' {SPACE_LABEL[space]}"
+    mask = figure_mask(frame)
+    if mask.sum() < 2 * MIN_BAND_PIXELS:
+        return incomplete(ID, cls, team, view, unit, f"only {int(mask.sum())} covered pixels: no figure to "
+                          "measure a value gradient on", threshold)
+    bands = body_bands(frame)
+    J = perceptual_on_mask(frame.rgb, mask, space)[..., 0]
+    stats = band_lightness(J, bands.masks)
+    frac = height_fraction_rows(mask)
+    hx, hy = row_profile(J, mask, frac)
+    torso = np.zeros_like(mask)
+    for name in TORSO_BANDS:
+        torso |= bands.masks[name]
+    tx, ty = row_profile(J, torso, frac) if torso.any() else ([], [])
+    rho = rank_correlation(tx, ty)
+    details = {"method": bands.method, "bands": stats, "spearman_rho": rho,
+               "spearman_on": "pixel-row means, feet to chest", "colour_space": space}
+    if bands.note:
+        details["note"] = bands.note
+    evidence = {"plot": {"x": hx, "y": hy, "xlabel": "height fraction (0 feet, 1 head)",
+                         "ylabel": f"mean J' {SPACE_LABEL[space]}"}}
+    where = "part labels" if bands.method == "labels" else "height bands of the mask"
+    feet, chest = stats["feet"], stats["chest"]
+    if feet["n"] < MIN_BAND_PIXELS or chest["n"] < MIN_BAND_PIXELS:
+        return incomplete(ID, cls, team, view, unit, f"feet ({feet['n']} px) or chest ({chest['n']} px) "
+                          f"region too small ({where})", threshold, details=clean(details), evidence=evidence)
+    value = chest["mean"] - feet["mean"]
+    acc = float(np.sqrt(chest["std"] ** 2 / chest["n"] + feet["std"] ** 2 / feet["n"]))
+    rho_s = "undefined" if rho is None else f"{rho:+.2f}"
+    reason = (f"chest minus feet lightness {value:+.1f} J' ({where}; rank correlation with height {rho_s}); "
+              f"expected the chest at least {threshold.good:g} J' lighter than the feet — look at the "
+              "lightness-by-height plot for where the value drops")
+    m = measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
+                accuracy=acc, accuracy_method="standard error of band means (pixels as independent samples)",
+                details=clean(details), evidence=evidence)
+    return m
+
+
+def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
+    th = thresholds.get("chest_minus_feet", THRESHOLDS["chest_minus_feet"])
+    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+
+
+THRESHOLDS = {"chest_minus_feet": Threshold(good=8.0, poor=0.0)}
+
+ANALYZER = Analyzer(
+    id=ID,
+    title="Value rises from dark feet to a light chest",
+    failure_title="The value gradient does not lead the eye to the chest",
+    explanation=("TF2 characters are darker toward the feet and lighter toward the chest, so the eye settles "
+                 "where the weapon is held. This check measures perceptual lightness (J') per body region "
+                 "(feet, legs, waist, chest — from part labels, or height bands of the silhouette when there "
+                 "are none), the chest-minus-feet difference and the rank correlation of lightness with "
+                 "height. A negative or small difference means the feet draw as much attention as the chest."),
+    needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
+    thresholds=THRESHOLDS,
+    run=run,
+    works_on_images=True,
+    needs_silhouettes=False,
+)

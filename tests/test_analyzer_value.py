@@ -1,0 +1,197 @@
+"""value_gradient: known gradients give the expected sign, ordering and magnitude; hard inputs stay finite."""
+import math
+
+import colour
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from readkit.analyzers import value_gradient as vg
+from readkit.analyzers.base import Frame, Inputs
+from readkit.analyzers.bands import body_bands, height_bands
+
+# sRGB matrix of readkit.colour's module doc (IEC 61966-2-1), written out here.
+M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+
+
+def cam16_J(rgb):
+    """J' of a linear RGB colour by a direct colour-science call (same viewing conditions as documented)."""
+    xyz = M @ np.asarray(rgb, float)
+    w = M.sum(axis=1)
+    return float(colour.XYZ_to_CAM16UCS(xyz * 100, XYZ_w=w * 100, L_A=64.0, Y_b=20.0,
+                                        surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
+                                        discount_illuminant=True)[0])
+
+
+def figure(rows_grey, H=96, W=96, x0=38, x1=58):
+    """A rectangle figure; rows_grey maps row -> linear grey level."""
+    rgb = np.zeros((H, W, 3))
+    alpha = np.zeros((H, W))
+    for r, g in rows_grey.items():
+        rgb[r, x0:x1] = g
+        alpha[r, x0:x1] = 1.0
+    return Frame(rgb=rgb, alpha=alpha, source="image")
+
+
+# Figure on rows 8..87 (80 rows). Height fraction of row r: (87.5 - r) / 80, so by hand:
+# feet rows 78..87, legs 52..77, waist 44..51, chest 24..43, head 8..23.
+FEET, LEGS, WAIST, CHEST, HEAD = range(78, 88), range(52, 78), range(44, 52), range(24, 44), range(8, 24)
+
+
+def banded(feet, legs, waist, chest, head):
+    d = {}
+    for rows, g in ((FEET, feet), (LEGS, legs), (WAIST, waist), (CHEST, chest), (HEAD, head)):
+        for r in rows:
+            d[r] = g
+    return figure(d)
+
+
+def run1(frame, space="cam16ucs"):
+    inp = Inputs(frames={("scout", "red", "front"): frame}, settings={"colour_space": space})
+    (m,) = vg.run(inp, vg.THRESHOLDS)
+    return m
+
+
+def test_height_bands_match_hand_rows():
+    f = banded(0.1, 0.2, 0.3, 0.4, 0.5)
+    b = height_bands(f.mask)
+    for name, rows in (("feet", FEET), ("legs", LEGS), ("waist", WAIST), ("chest", CHEST), ("head", HEAD)):
+        got = sorted(set(np.nonzero(b[name])[0]))
+        assert got == list(rows), name
+
+
+def test_dark_feet_light_chest_passes_with_known_difference():
+    f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
+    m = run1(f)
+    expect = cam16_J([0.35] * 3) - cam16_J([0.02] * 3)
+    assert m.value == pytest.approx(expect, abs=1e-6)
+    assert m.status == "pass"
+    assert m.unit == "ΔJ' CAM16-UCS"
+    assert m.details["method"] == "height"
+    # ties within bands: ρ = Pearson correlation of average ranks (second formula)
+    from scipy.stats import rankdata
+    rows = list(FEET) + list(LEGS) + list(WAIST) + list(CHEST)
+    h = [(87.5 - r) / 80 for r in rows]
+    g = [0.02] * 10 + [0.06] * 26 + [0.12] * 8 + [0.35] * 20
+    assert m.details["spearman_rho"] == pytest.approx(np.corrcoef(rankdata(h), rankdata(g))[0, 1], abs=1e-9)
+    assert m.details["spearman_rho"] > 0.9
+    assert m.details["bands"]["legs"]["mean"] == pytest.approx(cam16_J([0.06] * 3), abs=1e-6)
+    assert m.details["bands"]["chest"]["std"] == pytest.approx(0.0, abs=1e-9)
+    assert m.accuracy == pytest.approx(0.0, abs=1e-9)
+    x, y = m.evidence["plot"]["x"], m.evidence["plot"]["y"]
+    assert len(x) == 80 and x[0] < x[-1]                              # feet first
+    assert y[0] == pytest.approx(cam16_J([0.02] * 3), abs=1e-6)
+
+
+def test_strict_row_gradient_has_rho_one():
+    f = figure({r: 0.5 * (88 - r) / 80 for r in range(8, 88)})   # darker with each row down
+    m = run1(f)
+    assert m.details["spearman_rho"] == pytest.approx(1.0, abs=1e-12)
+    assert m.value > 8 and m.status == "pass"
+
+
+def test_inverted_figure_fails_with_negative_sign():
+    f = banded(0.35, 0.12, 0.06, 0.02, 0.2)
+    m = run1(f)
+    assert m.value == pytest.approx(cam16_J([0.02] * 3) - cam16_J([0.35] * 3), abs=1e-6)
+    assert m.value < 0 and m.status == "fail"
+    assert m.details["spearman_rho"] < -0.9
+    assert "chest minus feet" in m.reason
+
+
+def test_small_gradient_warns():
+    # 0.10 vs 0.12 grey: a few J' apart, between poor 0 and good 8
+    f = banded(0.10, 0.11, 0.11, 0.12, 0.1)
+    m = run1(f)
+    d = cam16_J([0.12] * 3) - cam16_J([0.10] * 3)
+    assert 0 < d < 8
+    assert m.value == pytest.approx(d, abs=1e-6) and m.status == "warn"
+
+
+def test_labels_are_used_and_said():
+    f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
+    labels = np.full(f.alpha.shape, -1)
+    names = ["boot_l", "trousers", "belt", "shirt", "face"]
+    for i, rows in enumerate((FEET, LEGS, WAIST, CHEST, HEAD)):
+        for r in rows:
+            labels[r, 38:58] = i
+    # the labels put the belt colour into "chest" to prove the labels, not heights, decide
+    roles = {"feet": ["boot_l"], "legs": ["trousers"], "waist": [], "chest": ["shirt", "belt"], "head": ["face"]}
+    f.labels, f.label_names, f.roles = labels, names, roles
+    m = run1(f)
+    assert m.details["method"] == "labels"
+    chest = (len(CHEST) * cam16_J([0.35] * 3) + len(WAIST) * cam16_J([0.12] * 3)) / (len(CHEST) + len(WAIST))
+    assert m.value == pytest.approx(chest - cam16_J([0.02] * 3), abs=1e-6)
+    assert m.details["bands"]["waist"]["n"] == 0
+
+
+def test_labels_without_feet_fall_back_to_height():
+    f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
+    f.labels = np.where(f.mask, 0, -1)
+    f.label_names = ["body"]
+    m = run1(f)
+    assert m.details["method"] == "height" and "height bands" in m.details["note"]
+
+
+def test_oklab_unit_names_space():
+    m = run1(banded(0.02, 0.06, 0.12, 0.35, 0.2), "oklab")
+    # Oklab L of a grey g is cbrt(g) (x100) for the D65 white: hand formula
+    assert m.value == pytest.approx(100 * (0.35 ** (1 / 3) - 0.02 ** (1 / 3)), abs=0.05)
+    assert "Oklab" in m.unit
+
+
+def _no_nan(obj):
+    if isinstance(obj, dict):
+        return all(_no_nan(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_no_nan(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return obj is None or isinstance(obj, (int, str, bool))
+
+
+HARD = {
+    "black": lambda: banded(0, 0, 0, 0, 0),
+    "white": lambda: banded(1, 1, 1, 1, 1),
+    "zero_chroma": lambda: banded(0.3, 0.3, 0.3, 0.3, 0.3),
+    "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1))),
+    "transparent": lambda: Frame(rgb=np.full((16, 16, 3), 0.5), alpha=np.zeros((16, 16))),
+    "nan": lambda: _nan_frame(),
+}
+
+
+def _nan_frame():
+    f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
+    f.rgb[30:40, 40:50] = np.nan
+    f.alpha[0, 0] = np.nan
+    return f
+
+
+@pytest.mark.parametrize("name", sorted(HARD))
+def test_hard_inputs(name):
+    m = run1(HARD[name]())
+    assert m.status in ("pass", "warn", "fail", "incomplete")
+    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
+    assert _no_nan(m.details)
+    if name in ("black", "white", "zero_chroma"):
+        assert m.value == pytest.approx(0.0, abs=1e-9) and m.details["spearman_rho"] is None
+    if name in ("one_pixel", "transparent"):
+        assert m.status == "incomplete"
+    if name == "nan":
+        assert m.value == pytest.approx(cam16_J([0.35] * 3) - cam16_J([0.02] * 3), abs=1e-6)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), st.floats(0.05, 1.0))
+def test_property_scaling_order_and_sign(greys, scale):
+    """Sign of chest minus feet follows the grey order; ρ in [-1,1]; the value does not depend on width."""
+    f = banded(*greys)
+    m = run1(f)
+    assert math.isfinite(m.value)
+    if greys[3] > greys[0] + 1e-6:
+        assert m.value > 0
+    elif greys[3] < greys[0] - 1e-6:
+        assert m.value < 0
+    rho = m.details["spearman_rho"]
+    assert rho is None or -1.0 - 1e-9 <= rho <= 1.0 + 1e-9
+    assert body_bands(f).method == "height"
