@@ -1,0 +1,416 @@
+"""Silhouette distinctiveness across classes: "run or attack?" read from the outline alone.
+
+ANALYZERS.md §2. The distance between two coverage masks is an IoU distance after cropping to the
+bounding box, normalising to a common height, aligning the centroids, and taking the better of the
+two mirror images. It is cheap (precompute the normalised masks once: a pair then costs a few
+bit-count operations), stable down to 16–32 px, and deliberately not rotation-invariant (characters
+stand upright). Hu moments and Fourier descriptors were rejected: they drop thin detached parts
+such as weapons (ANALYZERS.md "what works").
+
+The public, stable function is :func:`silhouette_distance`; other tools call it.
+
+Identification protocol (documented in every roster finding):
+
+- ``same_view`` (the graded one): a query (class, view, size s) is matched against the gallery of
+  every class's mask in the *same view* at the *largest* size; it is identified when its own class
+  is strictly the nearest (a tie with another class counts as a confusion). This asks "does the
+  class stay recognisable as it shrinks to gameplay size?". At the largest size it is trivially
+  exact for distinct masks and only catches identical or tied ones.
+- ``other_views`` (reported, not graded; needs ≥ 2 views): leave one view out — the gallery is every
+  class's masks in all *other* views at the largest size. This asks whether the class's shape is
+  recognisable independently of the view, which is harder and can fail for sound rosters (a front
+  and a side view differ by design).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from reference_shading.plan import Needs
+from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+
+CHECK = "silhouette_distinctiveness"
+UNIT_DISTANCE = "1 − IoU (aligned, mirror-min)"
+UNIT_ACCURACY = "fraction identified"
+
+NORMALISED_HEIGHT = 64     # px: common height of the normalised masks
+MAX_ASPECT = 4.0           # a very wide mask is fitted in NORMALISED_HEIGHT x MAX_ASPECT*NORMALISED_HEIGHT
+
+
+# --------------------------------------------------------------------------------------------------
+# The distance
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class NormalisedSilhouette:
+    """A mask cropped to its bounding box and resized to a common height, with what the distance needs.
+
+    mask / flipped: bool (h, w), the normalised mask and its horizontal mirror image.
+    area: number of True pixels. cy, cx / cx_flipped: centroid (row, column) in pixels.
+    """
+
+    mask: np.ndarray
+    flipped: np.ndarray
+    area: int
+    cy: float
+    cx: float
+    cx_flipped: float
+
+
+def _as_bool_mask(mask) -> np.ndarray:
+    m = np.asarray(mask)
+    if m.ndim != 2:
+        raise ValueError(f"silhouette_distance: mask must be 2-D (H, W), got shape {m.shape}")
+    if m.dtype != bool:
+        m = np.nan_to_num(m.astype(np.float64), nan=0.0) >= 0.5
+    return m
+
+
+def normalise_silhouette(mask, height: int = NORMALISED_HEIGHT) -> NormalisedSilhouette:
+    """Crop `mask` to its bounding box and resize it to `height` px tall, keeping the aspect ratio.
+
+    mask: 2-D bool (or 0/1 numeric, True where >= 0.5) of any size. Resizing uses cv2.INTER_AREA on
+    the float mask, then the threshold 0.5 (or half the maximum coverage when a thin shape would
+    vanish entirely). A mask wider than MAX_ASPECT × its height is fitted to that width instead, so
+    the result is still scale-invariant. Raises ValueError("silhouette_distance: empty mask").
+    """
+    import cv2
+
+    m = _as_bool_mask(mask)
+    rows = np.flatnonzero(m.any(axis=1))
+    if rows.size == 0:
+        raise ValueError("silhouette_distance: empty mask")
+    cols = np.flatnonzero(m.any(axis=0))
+    crop = m[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    h, w = crop.shape
+    scale = height / h
+    if w * scale > MAX_ASPECT * height:
+        scale = MAX_ASPECT * height / w
+    out_h, out_w = max(1, int(round(h * scale))), max(1, int(round(w * scale)))
+    cover = cv2.resize(crop.astype(np.float32), (out_w, out_h), interpolation=cv2.INTER_AREA)
+    cover = np.asarray(cover, dtype=np.float32).reshape(out_h, out_w)
+    norm = cover >= 0.5
+    if not norm.any():                      # a thin diagonal line: keep its best-covered pixels
+        norm = cover >= 0.5 * float(cover.max())
+    ys, xs = np.nonzero(norm)
+    cx = float(xs.mean())
+    return NormalisedSilhouette(mask=norm, flipped=np.ascontiguousarray(norm[:, ::-1]), area=int(ys.size),
+                                cy=float(ys.mean()), cx=cx, cx_flipped=float(out_w - 1) - cx)
+
+
+def _overlap(a: np.ndarray, b: np.ndarray, dy: int, dx: int) -> int:
+    """Number of pixels where a[y + dy, x + dx] and b[y, x] are both True."""
+    ha, wa = a.shape
+    hb, wb = b.shape
+    y0, y1 = max(0, dy), min(ha, hb + dy)
+    x0, x1 = max(0, dx), min(wa, wb + dx)
+    if y1 <= y0 or x1 <= x0:
+        return 0
+    return int(np.count_nonzero(a[y0:y1, x0:x1] & b[y0 - dy:y1 - dy, x0 - dx:x1 - dx]))
+
+
+def _iou_distance(a, cya, cxa, area_a, b, cyb, cxb, area_b) -> float:
+    # np.rint rounds half to even, so rint(-x) == -rint(x): swapping a and b gives the same pixel pairs.
+    dy, dx = int(np.rint(cya - cyb)), int(np.rint(cxa - cxb))
+    inter = _overlap(a, b, dy, dx)
+    return 1.0 - inter / float(area_a + area_b - inter)
+
+
+def normalised_distance(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> float:
+    """1 − IoU of two normalised masks with centroids aligned, minimised over mirroring either one.
+
+    In [0, 1]; exactly symmetric (the three arrangements a|b, mirror(a)|b, a|mirror(b) form a set that
+    swapping a and b maps onto itself).
+    """
+    d0 = _iou_distance(na.mask, na.cy, na.cx, na.area, nb.mask, nb.cy, nb.cx, nb.area)
+    d1 = _iou_distance(na.flipped, na.cy, na.cx_flipped, na.area, nb.mask, nb.cy, nb.cx, nb.area)
+    d2 = _iou_distance(na.mask, na.cy, na.cx, na.area, nb.flipped, nb.cy, nb.cx_flipped, nb.area)
+    return float(min(d0, d1, d2))
+
+
+def silhouette_distance(a, b) -> float:
+    """Distance in [0, 1] between two silhouettes (0 = same shape, 1 = nothing in common).
+
+    a, b: 2-D boolean masks of any sizes (numeric masks count as True where >= 0.5). Each is
+    cropped to its bounding box and resized to NORMALISED_HEIGHT px tall keeping its aspect ratio;
+    the two are overlaid with their centroids aligned (to the nearest pixel) and the distance is
+    1 − |A∩B| / |A∪B|, minimised over a horizontal mirror flip. Invariant to translation and scale
+    (up to resampling), mirror-tolerant, not rotation-invariant; d(a, b) == d(b, a) exactly.
+    Raises ValueError("silhouette_distance: empty mask") when either mask has no True pixel.
+    Reference: ANALYZERS.md §2 ("what works"). This signature is a stable public API.
+    """
+    return normalised_distance(normalise_silhouette(a), normalise_silhouette(b))
+
+
+# --------------------------------------------------------------------------------------------------
+# The analyzer
+# --------------------------------------------------------------------------------------------------
+
+THRESHOLDS = {
+    "margin": Threshold(good=0.15, poor=0.06),          # distance to the nearest other class
+    "identification": Threshold(good=1.0, poor=0.8),    # same-view accuracy at the smallest size
+}
+
+
+def _collect(inputs: Inputs):
+    """(class, view, size) -> mask, and where the masks came from."""
+    if inputs.silhouettes:
+        return dict(inputs.silhouettes), "silhouettes"
+    # image-only audits: fall back to the alpha of the first team's frames, one size (frame height)
+    out = {}
+    teams = list(inputs.teams) or [None]
+    for (cls, team, view), fr in inputs.frames.items():
+        if team != teams[0] and (cls, teams[0], view) in inputs.frames:
+            continue
+        m = np.asarray(fr.alpha)
+        if m.ndim == 2:
+            out.setdefault((cls, view, int(m.shape[0])), fr.mask)
+    return out, "frames alpha (no silhouettes given)"
+
+
+def _ordered(values):
+    seen = []
+    for v in values:
+        if v not in seen:
+            seen.append(v)
+    return seen
+
+
+def _pair_image(a: np.ndarray, b: np.ndarray, gap: int = 4) -> np.ndarray:
+    """Two masks side by side, bottom-aligned, as an (H, W) uint8 image (255 = covered)."""
+    a = np.asarray(a, bool)
+    b = np.asarray(b, bool)
+    h = max(a.shape[0], b.shape[0])
+    out = np.zeros((h, a.shape[1] + gap + b.shape[1]), np.uint8)
+    out[h - a.shape[0]:, :a.shape[1]] = a * 255
+    out[h - b.shape[0]:, a.shape[1] + gap:] = b * 255
+    return out
+
+
+def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
+    """Aligned normalised masks as an RGB uint8 image: a in red, b in blue, both = magenta."""
+    ha, wa = na.mask.shape
+    hb, wb = nb.mask.shape
+    dy, dx = int(np.rint(na.cy - nb.cy)), int(np.rint(na.cx - nb.cx))
+    y0, x0 = min(0, dy), min(0, dx)
+    H, W = max(ha, hb + dy) - y0, max(wa, wb + dx) - x0
+    img = np.zeros((H, W, 3), np.uint8)
+    img[-y0:-y0 + ha, -x0:-x0 + wa, 0] = na.mask * 255
+    img[dy - y0:dy - y0 + hb, dx - x0:dx - x0 + wb, 2] = nb.mask * 255
+    return img
+
+
+def estimate_accuracy(mask_a, mask_b, value: float) -> float:
+    """Change of the distance when the masks are normalised at half height (32 instead of 64 px)."""
+    half = NORMALISED_HEIGHT // 2
+    try:
+        d = normalised_distance(normalise_silhouette(mask_a, half), normalise_silhouette(mask_b, half))
+    except ValueError:
+        return float("nan")
+    return float(abs(d - value))
+
+
+def _identify(norm, classes, views, sizes, query_size, protocol):
+    """Nearest-neighbour identification; returns (n_correct, n_queries, confusion counts)."""
+    big = sizes[-1]
+    idx = {c: i for i, c in enumerate(classes)}
+    conf = np.zeros((len(classes), len(classes)), dtype=int)
+    correct = total = 0
+    for c in classes:
+        for v in views:
+            q = norm.get((c, v, query_size))
+            if q is None:
+                continue
+            if protocol == "same_view":
+                gallery = [(c2, norm[(c2, v, big)]) for c2 in classes if (c2, v, big) in norm]
+            else:
+                gallery = [(c2, norm[(c2, v2, big)]) for c2 in classes for v2 in views
+                           if v2 != v and (c2, v2, big) in norm]
+            best = {}
+            for c2, g in gallery:
+                d = normalised_distance(q, g)
+                best[c2] = min(best.get(c2, 2.0), d)
+            if c not in best or len(best) < 2:
+                continue
+            own = best[c]
+            others = [(d, idx[c2], c2) for c2, d in best.items() if c2 != c]
+            d_other, _, c_other = min(others)
+            predicted = c if own < d_other else c_other
+            correct += predicted == c
+            total += 1
+            conf[idx[c], idx[predicted]] += 1
+    return correct, total, conf
+
+
+def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
+    """Per class: distance to the nearest other class (margin); for the roster: identification accuracy.
+
+    Per class (subject = class, view None): value = min over views of the margin at the smallest
+    size, where margin(class, view, size) = min over other classes of silhouette_distance in that
+    view and size. Roster (subject "roster"): value = same-view identification accuracy at the
+    smallest size (module docstring), with the most confusable pair, the confusion matrix and the
+    distance matrix in details.
+    """
+    th_m = thresholds.get("margin", THRESHOLDS["margin"])
+    th_id = thresholds.get("identification", THRESHOLDS["identification"])
+    masks, source = _collect(inputs)
+    if not masks:
+        return [incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
+                           "no silhouettes and no frames were given, so no class outline could be compared",
+                           threshold=th_id)]
+    norm: dict = {}
+    unusable: dict = {}
+    for key, m in masks.items():
+        try:
+            norm[key] = normalise_silhouette(m)
+        except ValueError as exc:
+            unusable[key] = str(exc)
+    classes = _ordered(k[0] for k in masks)
+    views = _ordered(k[1] for k in masks)
+    sizes = sorted({int(k[2]) for k in norm}) if norm else []
+    out: list[Measurement] = []
+    skipped = [f"{c}/{v}/{s}px: {r}" for (c, v, s), r in unusable.items()]
+
+    if len([c for c in classes if any(k[0] == c for k in norm)]) < 2 or not sizes:
+        for c in classes:
+            out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
+                                  "needs the non-empty silhouettes of at least two classes to compare outlines",
+                                  threshold=th_m, details={"skipped": skipped}))
+        out.append(incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
+                              "needs the non-empty silhouettes of at least two classes to compare outlines",
+                              threshold=th_id, details={"skipped": skipped}))
+        return out
+
+    small = sizes[0]
+    pair_cache: dict = {}
+
+    def dist(k1, k2):
+        key = (k1, k2) if (k1, k2) <= (k2, k1) else (k2, k1)
+        if key not in pair_cache:
+            pair_cache[key] = normalised_distance(norm[k1], norm[k2])
+        return pair_cache[key]
+
+    # pair distances at the smallest size: min over the views both classes have
+    n = len(classes)
+    dmat = np.full((n, n), np.nan)
+    dview: dict = {}
+    for i, a in enumerate(classes):
+        for j, b in enumerate(classes):
+            ds = [(dist((a, v, small), (b, v, small)), v) for v in views
+                  if (a, v, small) in norm and (b, v, small) in norm]
+            if ds:
+                d, v = min(ds)
+                dmat[i, j] = d
+                dview[(a, b)] = v
+
+    # per-class margins
+    for i, c in enumerate(classes):
+        per_view: dict = {}
+        best = None                                     # (margin, view, nearest) at the smallest size
+        for v in views:
+            for s in sizes:
+                if (c, v, s) not in norm:
+                    continue
+                cand = [(dist((c, v, s), (c2, v, s)), c2) for c2 in classes
+                        if c2 != c and (c2, v, s) in norm]
+                if not cand:
+                    continue
+                d, c2 = min(cand)
+                per_view.setdefault(v, {})[str(s)] = {"margin": round(float(d), 6), "nearest": c2}
+                if s == small and (best is None or d < best[0]):
+                    best = (d, v, c2)
+        if best is None:
+            out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
+                                  f"no usable {small} px silhouette of {c} shares a view with another class",
+                                  threshold=th_m, details={"per_view": per_view, "skipped": skipped}))
+            continue
+        d, v, c2 = best
+        acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
+        details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
+                   "normalised_height_px": NORMALISED_HEIGHT, "source": source}
+        evidence = {"pair": _pair_image(masks[(c, v, small)], masks[(c2, v, small)]),
+                    "overlay": _overlay(norm[(c, v, small)], norm[(c2, v, small)]),
+                    "caption": f"{c} (left) vs its nearest class {c2} (right), {v} view, {small} px"}
+        reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
+                  f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
+        out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
+                           accuracy=acc if np.isfinite(acc) else None,
+                           accuracy_method="change of the distance at half normalisation height (32 px)",
+                           details=details, evidence=evidence))
+
+    # roster: identification accuracy per size, confusion, most confusable pair
+    acc_same, acc_other, conf_small = {}, {}, None
+    for s in sizes:
+        k, t, conf = _identify(norm, classes, views, sizes, s, "same_view")
+        acc_same[str(s)] = round(k / t, 6) if t else None
+        if s == small:
+            conf_small, n_small, k_small = conf, t, k
+        if len(views) >= 2:
+            k2, t2, _ = _identify(norm, classes, views, sizes, s, "other_views")
+            acc_other[str(s)] = round(k2 / t2, 6) if t2 else None
+    off = [(dmat[i, j], i, j) for i in range(n) for j in range(i + 1, n) if np.isfinite(dmat[i, j])]
+    pair = None
+    evidence: dict = {}
+    if off:
+        d_pair, i, j = min(off)
+        a, b = classes[i], classes[j]
+        v = dview[(a, b)]
+        pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
+        evidence["pair"] = _pair_image(masks[(a, v, small)], masks[(b, v, small)])
+        evidence["overlay"] = _overlay(norm[(a, v, small)], norm[(b, v, small)])
+        evidence["caption"] = f"most confusable pair: {a} (left) vs {b} (right), {v} view, {small} px"
+    xs = [s for s in sizes if acc_same[str(s)] is not None]
+    evidence["plot"] = {"x": xs, "y": [acc_same[str(s)] for s in xs], "xlabel": "silhouette height (px)",
+                        "ylabel": "same-view identification accuracy"}
+    details = {
+        "classes": classes, "views": views, "sizes_px": sizes, "source": source,
+        "protocol": ("same_view: query (class, view, size) vs every class's same view at the largest size; "
+                     "identified when its own class is strictly nearest. other_views: leave one view out, "
+                     "gallery = all classes' other views at the largest size (not graded)."),
+        "accuracy_same_view": acc_same, "accuracy_other_views": acc_other,
+        "confusion_matrix": {"size_px": small, "protocol": "same_view", "rows": "true class",
+                             "cols": "predicted class", "classes": classes,
+                             "counts": conf_small.tolist() if conf_small is not None else []},
+        "distance_matrix": {"size_px": small, "classes": classes, "aggregate": "min over views",
+                            "values": [[None if not np.isfinite(x) else round(float(x), 6) for x in row]
+                                       for row in dmat]},
+        "most_confusable_pair": pair, "skipped": skipped,
+    }
+    if not n_small:
+        out.append(incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
+                              "no class could be queried against a gallery of two or more classes",
+                              threshold=th_id, details=details, evidence=evidence))
+        return out
+    value = k_small / n_small
+    se = float(np.sqrt(value * (1.0 - value) / n_small))
+    confused = [f"{classes[i]}→{classes[j]}" for i in range(n) for j in range(n)
+                if i != j and conf_small[i, j] > 0]
+    reason = (f"{k_small} of {n_small} silhouettes at {small} px were identified by their nearest class "
+              f"(expected all); confused: {', '.join(confused) or 'none'}"
+              + (f"; most confusable pair {pair['classes'][0]}|{pair['classes'][1]} at {pair['distance']:.3f}"
+                 if pair else ""))
+    out.append(measure(CHECK, "roster", None, None, value, UNIT_ACCURACY, th_id, reason_if_bad=reason,
+                       accuracy=se, accuracy_method=f"binomial standard error over {n_small} queries",
+                       details=details, evidence=evidence))
+    return out
+
+
+ANALYZER = Analyzer(
+    id=CHECK,
+    title="Each class is recognisable from its silhouette",
+    failure_title="Two classes have confusable silhouettes",
+    explanation=(
+        "Players tell classes apart by outline before anything else: body proportions, hats, weapons. "
+        "This check compares the filled coverage masks of every class in every view and at every size "
+        "down to gameplay size. Two outlines are compared after cropping, scaling to the same height "
+        "and aligning their centres (a mirrored pose counts as the same); the distance is the share of "
+        "the combined shape they do not have in common (0 = identical, 1 = nothing in common). Each "
+        "class must stay far enough from its nearest neighbour, and every silhouette must still be "
+        "picked out as its own class at the smallest size. The most confusable pair is shown side by side."),
+    needs=Needs(shading=False, aovs=frozenset({"coverage"})),
+    thresholds=THRESHOLDS,
+    run=run,
+    works_on_images=True,
+    needs_silhouettes=True,
+)
