@@ -1,0 +1,23 @@
+"""The shading models: one module each, registered by name (SHADING.md; contract in shading/common.py).
+
+Each model module has NAME, TERMS, terms_needed(material, lights), shade(surface, lights, ambient,
+up, material, terms) and validate_material(material).
+"""
+from __future__ import annotations
+
+from . import gooch
+from . import half_lambert
+from . import lake
+from . import lambert
+from . import tf2
+from . import xtoon
+
+MODELS = {m.NAME: m for m in (lambert, half_lambert, gooch, lake, xtoon, tf2)}
+
+
+def get_model(name: str):
+    """The model module registered as `name`; ValueError naming it and the valid names otherwise."""
+    try:
+        return MODELS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"shading model {name!r}: expected one of {sorted(MODELS)}") from None

@@ -1,0 +1,69 @@
+"""Gooch et al. 1998 cool-to-warm shading (SHADING.md section 4).
+
+    t = w_0 (1 + n.l_0) / 2,   w_0 = sat(Y(c_0))   (key light = the first light given)
+    k_cool = (0, 0, b) + alpha k_d,   k_warm = (y, y, 0) + beta k_d
+    I = t k_warm + (1 - t) k_cool     (warm faces the light)
+
+Only the key light steers the tone; its colour enters as the luminance weight w_0 in [0,1]
+(Rec. 709 Y of c_0, which already holds intensity, attenuation and shadow visibility), so a point in
+the key light's shadow, or a scene with no light, is fully cool (t = 0). Params (material.params):
+b = 0.4, y = 0.4, alpha = 0.2, beta = 0.6. No ambient term: the cool colour is the shadow.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import dot
+from .lambert import prepare
+from .terms import light_luminance_weight
+
+NAME = "gooch"
+TERMS = ("diffuse",)
+DEFAULTS = {"b": 0.4, "y": 0.4, "alpha": 0.2, "beta": 0.6}
+
+
+def params(material) -> dict:
+    """The Gooch constants from material.params, defaults filled; ValueError for non-numbers."""
+    out = dict(DEFAULTS)
+    for key in DEFAULTS:
+        if key in material.params:
+            try:
+                out[key] = float(material.params[key])
+            except (TypeError, ValueError):
+                raise ValueError(f"material {material.name!r} params.{key}: expected a number, "
+                                 f"got {material.params[key]!r}") from None
+    return out
+
+
+def validate_material(m) -> None:
+    params(m)
+
+
+def terms_needed(material, lights) -> frozenset:
+    """Always the one term (with no light the result is the cool colour, not black)."""
+    return frozenset({"diffuse"})
+
+
+def gooch_tone(n, lights) -> np.ndarray:
+    """t = sat(Y(c_0)) (1 + n.l_0) / 2 in [0,1] for the first light; 0 with no light. (N,)"""
+    if not lights:
+        return np.zeros(len(n), dtype=n.dtype)
+    l, c = lights[0]
+    return light_luminance_weight(c) * np.clip(0.5 * (1.0 + dot(n, l)), 0.0, 1.0)
+
+
+def diffuse_gooch(n, lights, k_d, b=0.4, y=0.4, alpha=0.2, beta=0.6) -> np.ndarray:
+    """I = t k_warm + (1 - t) k_cool, (N,3)."""
+    t = gooch_tone(n, lights)[:, None]
+    cool = alpha * k_d + np.asarray((0.0, 0.0, b), dtype=k_d.dtype)
+    warm = beta * k_d + np.asarray((y, y, 0.0), dtype=k_d.dtype)
+    return t * warm + (1.0 - t) * cool
+
+
+def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
+    """(N,3) linear RGB; only the terms in `terms`."""
+    terms, dtype, n, amb, ls, k_d = prepare(surface, lights, ambient, terms, TERMS, NAME)
+    if "diffuse" not in terms:
+        return np.zeros(n.shape, dtype=dtype)
+    p = params(material)
+    return diffuse_gooch(n, ls, k_d, p["b"], p["y"], p["alpha"], p["beta"])

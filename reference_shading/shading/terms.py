@@ -1,0 +1,119 @@
+"""Shared per-sample building blocks of the shading models (SHADING.md sections 1, 2, 4, 5).
+
+Each is a small pure function over flat (N,) or (N,3) arrays. The models compose them; the
+model modules keep their own module-level term functions (so a test can monkeypatch one).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import dot, normalize, sat
+
+# Rec. 709 / sRGB-primaries luminance weights for linear RGB.
+LUMA = (0.2126, 0.7152, 0.0722)
+
+
+def float_dtype(*arrays) -> np.dtype:
+    """float32 when every array is float32, else float64: models return the precision they were given."""
+    if arrays and all(np.asarray(a).dtype == np.float32 for a in arrays):
+        return np.dtype(np.float32)
+    return np.dtype(np.float64)
+
+
+def as_rgb(value, dtype, name: str) -> np.ndarray:
+    """A (3,) colour (or (N,3) array) as `dtype`; ValueError naming `name` otherwise."""
+    arr = np.asarray(value, dtype=dtype)
+    if arr.shape[-1:] != (3,):
+        raise ValueError(f"material {name}: expected an (r,g,b) colour, got {value!r}")
+    return arr
+
+
+def shading_normal(n, ng=None, v=None) -> np.ndarray:
+    """Unit shading normal; zero-length rows fall back to the geometric normal, then to v, then 0.
+
+    SHADING.md section 5 (zero-length normals from degenerate or collapsed geometry): never NaN.
+    """
+    fallback = None
+    if v is not None:
+        fallback = normalize(v)
+    if ng is not None:
+        fallback = normalize(ng, fallback=fallback)
+    return normalize(n, fallback=fallback)
+
+
+def reflect(x, n) -> np.ndarray:
+    """r = 2 (n.x) n - x, the reflection of x about n (rows of (N,3))."""
+    return 2.0 * dot(n, x)[:, None] * n - x
+
+
+def luminance(rgb) -> np.ndarray:
+    """Y of linear RGB (Rec. 709 weights): 0.2126 R + 0.7152 G + 0.0722 B."""
+    return LUMA[0] * rgb[..., 0] + LUMA[1] * rgb[..., 1] + LUMA[2] * rgb[..., 2]
+
+
+def half_lambert(ndotl, alpha: float = 0.5, beta: float = 0.5) -> np.ndarray:
+    """h = sat(alpha (n.l) + beta): n.l = -1, 0, 1 -> 0, 0.5, 1 with the default 0.5, 0.5."""
+    return sat(alpha * ndotl + beta)
+
+
+def view_fresnel(ndotv) -> np.ndarray:
+    """f = sat(1 - n.v) in [0,1], also for back-facing shading normals (n.v < 0 gives 1)."""
+    return sat(1.0 - ndotv)
+
+
+def rim_fresnel(ndotv) -> np.ndarray:
+    """f_r = sat(1 - n.v)^4 (SHADING.md sections 1 and 2)."""
+    f = view_fresnel(ndotv)
+    f2 = f * f
+    return f2 * f2
+
+
+def fresnel_ranges(ndotv, ranges=(0.0, 0.5, 1.0)) -> np.ndarray:
+    """Source "fresnel ranges" f_s (SHADING.md section 2).
+
+    g = f^2 with f = sat(1 - n.v); f_s = lerp(min, mid, 2g) for g < 0.5, lerp(mid, max, 2g - 1)
+    otherwise. The default (0, 0.5, 1) gives f_s = (1 - n.v)^2. Values in [min(ranges), max(ranges)].
+    """
+    lo, mid, hi = (float(x) for x in ranges)
+    f = view_fresnel(ndotv)
+    g = f * f
+    low = lo + (mid - lo) * (2.0 * g)
+    high = mid + (hi - mid) * (2.0 * g - 1.0)
+    return np.where(g < 0.5, low, high)
+
+
+def lobe(base, exponent) -> np.ndarray:
+    """sat(base)^exponent: the base is clamped to [0,1] first, so a negative base under a fractional
+    exponent gives 0, never NaN (SHADING.md section 5). exponent > 0 (scalar or (N,)); large exponents
+    underflow to 0 quietly."""
+    with np.errstate(under="ignore"):
+        return np.power(sat(base), exponent)
+
+
+def light_luminance_weight(c) -> np.ndarray:
+    """sat(Y(c)): how strongly a light sample reaches this point, as a [0,1] weight (Gooch, Lake)."""
+    return sat(luminance(c))
+
+
+def active_lights(lights) -> list:
+    """The lights that can add anything: colour x intensity not all zero.
+
+    Accepts scene `Light`s (colour, intensity) or `LightSample`s (c).
+    """
+    out = []
+    for light in lights or []:
+        if hasattr(light, "c"):
+            c = np.asarray(light.c)
+        else:
+            c = np.asarray(getattr(light, "colour", (1.0, 1.0, 1.0)), float) * float(getattr(light, "intensity", 1.0))
+        if np.any(c != 0):
+            out.append(light)
+    return out
+
+
+def check_exponent(value, what: str) -> None:
+    """ValueError unless every exponent is finite and > 0 (SHADING.md section 5)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.size and not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+        bad = arr[~(np.isfinite(arr) & (arr > 0))].ravel()[0]
+        raise ValueError(f"{what}: exponent must be finite and > 0, got {bad!r}")

@@ -1,0 +1,263 @@
+"""TF2 character lighting (Mitchell, Francke, Eng, NPAR 2007), in two variants (SHADING.md sections 1-2).
+
+variant "engine" (default): the Source SDK 2013 skin pixel shader.
+    h_i = sat(0.5 n.l_i + 0.5);  w_i = 2 ramp(h_i) with a warp ramp, else h_i^2
+    diffuse = k_d [a(n) + sum_i c_i w_i]
+    spec_i = c_i sat(n.l_i) sat(l_i.r_v)^k_spec;   rim_i = c_i sat(n.l_i) sat(l_i.r_v)^k_rim
+    f = sat(1 - n.v);  f_r = f^4;  f_s = fresnel ranges (min, mid, max) of g = f^2
+    S = (sum_i spec_i) k_s f_s phong_boost;  R = (sum_i rim_i) k_r f_r;  S' = max(S, R) (after the sums)
+    S' += a(v) rim_boost sat(f_r k_r (n.u));   I = S' phong_tint + diffuse
+
+variant "paper": the equation as printed.
+    I = k_d [a(n) + sum_i c_i w((alpha n.l_i + beta)^gamma)]
+      + sum_i c_i max(f_s k_s (v.r_i)^k_spec, f_r k_r (v.r_i)^k_rim)
+      + sat(n.u) f_r k_r a(v)
+    with (alpha, beta, gamma) = material.half_lambert; the half-Lambert value is clamped to [0,1]
+    before the power (no NaN), gamma is applied before the warp as in the paper's eq. 1 (the two
+    orders agree for gamma = 1, the TF2 setting, and with no ramp, where w(x) = x);
+    f_s = sat(1 - n.v)^2 (the paper's Fresnel, clamped; fresnel_ranges are engine-only);
+    f_r = sat(1 - n.v)^4; the spec/rim bases v.r_i are clamped to [0,1]; the dedicated rim's n.u is
+    clamped to >= 0 (sat), so light from the ambient cube never subtracts below the horizon.
+    Paper and engine share the material's scalars: phong_boost multiplies the spec part and
+    phong_tint the view-dependent and dedicated-rim parts, rim_boost the dedicated rim; at their
+    defaults (1, white, 1) this is exactly the printed equation.
+
+Both: k_rim = max(rim_exponent, 1); k_spec > 0 (ValueError otherwise); every light given is used
+(no 4-light cap). Each term is a module-level pure function; `shade` calls only those in `terms`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene import TF2_VARIANTS
+from .ambient import ambient_cube
+from .common import dot, normalize, sat
+from .ramps import ramp_lookup
+from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
+                    lobe, reflect, rim_fresnel, shading_normal, view_fresnel)
+
+NAME = "tf2"
+TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
+
+
+# ---------------------------------------------------------------- validation and the plan's view
+
+def validate_material(m) -> None:
+    """ValueError naming the material and field for anything the model cannot shade."""
+    if m.variant not in TF2_VARIANTS:
+        raise ValueError(f"material {m.name!r} variant {m.variant!r}: expected one of {TF2_VARIANTS}")
+    check_exponent(m.exponent, f"material {m.name!r} exponent")
+    if not np.isfinite(float(m.rim_exponent)):
+        raise ValueError(f"material {m.name!r} rim_exponent: expected a finite number, got {m.rim_exponent!r}")
+    if len(tuple(m.fresnel_ranges)) != 3:
+        raise ValueError(f"material {m.name!r} fresnel_ranges: expected (min, mid, max), got {m.fresnel_ranges!r}")
+    hl = tuple(m.half_lambert)
+    if len(hl) != 3:
+        raise ValueError(f"material {m.name!r} half_lambert: expected (alpha, beta, gamma), got {m.half_lambert!r}")
+    check_exponent(hl[2], f"material {m.name!r} half_lambert gamma")
+    if m.warp is not None:
+        w = np.asarray(m.warp)
+        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 1:
+            raise ValueError(f"material {m.name!r} warp: expected an (M,3) ramp, got shape {w.shape}")
+
+
+def _nonzero_mask(constant, texture) -> bool:
+    if texture is not None:
+        return float(constant) != 0.0 and bool(np.any(np.asarray(texture) != 0))
+    return float(constant) != 0.0
+
+
+def terms_needed(material, lights) -> frozenset:
+    """The terms this material can make non-zero under these lights (scene Lights or LightSamples).
+
+    ambient is always listed (the renderer drops it when the scene's cube is black); diffuse, specular
+    and rim need a light with non-zero colour; specular needs phong on, phong_boost != 0 and a
+    non-zero specular mask (constant x texture); rim needs rim on and rim_mask != 0; dedicated_rim
+    needs rim on, rim_mask != 0 and rim_boost != 0. A black phong_tint removes all three.
+    """
+    terms = {"ambient"}
+    lit = bool(active_lights(lights))
+    if lit:
+        terms.add("diffuse")
+    tint_on = bool(np.any(np.asarray(material.phong_tint, float) != 0))
+    spec_on = (material.phong and float(material.phong_boost) != 0.0
+               and _nonzero_mask(material.specular_mask, material.specular_mask_texture))
+    rim_on = material.rim and float(material.rim_mask) != 0.0
+    if tint_on and lit and spec_on:
+        terms.add("specular")
+    if tint_on and lit and rim_on:
+        terms.add("rim")
+    if tint_on and rim_on and float(material.rim_boost) != 0.0:
+        terms.add("dedicated_rim")
+    return frozenset(terms)
+
+
+# ---------------------------------------------------------------- terms shared by both variants
+
+def ambient_term(n, ambient) -> np.ndarray:
+    """a(n): the ambient cube in the normal direction (N,3); times k_d by the caller."""
+    return ambient_cube(n, ambient)
+
+
+def rim_exponent(material) -> float:
+    """k_rim = max(rim_exponent, 1) (Source clamps it)."""
+    return max(float(material.rim_exponent), 1.0)
+
+
+# ---------------------------------------------------------------- engine terms
+
+def diffuse_engine(n, lights, warp=None) -> np.ndarray:
+    """sum_i c_i w_i, w_i = 2 ramp(h_i) with a warp ramp (ramp value 0.5 -> x1), else h_i^2;
+    h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d."""
+    total = np.zeros(n.shape, dtype=n.dtype)
+    for l, c in lights:
+        h = half_lambert(dot(n, l))
+        if warp is not None:
+            w = 2.0 * ramp_lookup(warp, h, "linear")
+        else:
+            w = (h * h)[:, None]
+        total = total + c * w
+    return total
+
+
+def specular_engine(n, v, lights, k_s, k_spec, ranges=(0.0, 0.5, 1.0), phong_boost=1.0) -> np.ndarray:
+    """S = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_spec) k_s f_s phong_boost, f_s = fresnel_ranges(n.v). (N,3)"""
+    r_v = reflect(v, n)
+    total = np.zeros(n.shape, dtype=n.dtype)
+    for l, c in lights:
+        total = total + c * (sat(dot(n, l)) * lobe(dot(l, r_v), k_spec))[:, None]
+    return total * (k_s * fresnel_ranges(dot(n, v), ranges) * phong_boost)[:, None]
+
+
+def rim_engine(n, v, lights, k_r, k_rim) -> np.ndarray:
+    """R = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_rim) k_r f_r, f_r = sat(1 - n.v)^4. (N,3)"""
+    r_v = reflect(v, n)
+    total = np.zeros(n.shape, dtype=n.dtype)
+    for l, c in lights:
+        total = total + c * (sat(dot(n, l)) * lobe(dot(l, r_v), k_rim))[:, None]
+    return total * (k_r * rim_fresnel(dot(n, v)))[:, None]
+
+
+def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
+    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3)"""
+    weight = rim_boost * sat(rim_fresnel(dot(n, v)) * k_r * dot(n, up[None, :]))
+    return ambient_cube(v, ambient) * weight[:, None]
+
+
+# ---------------------------------------------------------------- paper terms
+
+def diffuse_paper(n, lights, warp=None, alpha=0.5, beta=0.5, gamma=1.0) -> np.ndarray:
+    """sum_i c_i w(sat(alpha n.l_i + beta)^gamma); w = warp ramp lookup, identity without one. (N,3)"""
+    total = np.zeros(n.shape, dtype=n.dtype)
+    for l, c in lights:
+        h = half_lambert(dot(n, l), alpha, beta) ** gamma
+        w = ramp_lookup(warp, h, "linear") if warp is not None else h[:, None]
+        total = total + c * w
+    return total
+
+
+def fresnel_paper(ndotv) -> np.ndarray:
+    """Paper f_s = sat(1 - n.v)^2."""
+    f = view_fresnel(ndotv)
+    return f * f
+
+
+def specular_paper(vdotr, f_s, k_s, k_spec, phong_boost=1.0) -> np.ndarray:
+    """One light's spec part: f_s k_s phong_boost sat(v.r_i)^k_spec. (N,)"""
+    return f_s * k_s * phong_boost * lobe(vdotr, k_spec)
+
+
+def rim_paper(vdotr, f_r, k_r, k_rim) -> np.ndarray:
+    """One light's rim part: f_r k_r sat(v.r_i)^k_rim. (N,)"""
+    return f_r * k_r * lobe(vdotr, k_rim)
+
+
+def dedicated_rim_paper(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
+    """Paper dedicated rim: sat(n.u) f_r k_r a(v) (times rim_boost, 1 in the paper). (N,3)"""
+    weight = rim_boost * sat(dot(n, up[None, :])) * rim_fresnel(dot(n, v)) * k_r
+    return ambient_cube(v, ambient) * weight[:, None]
+
+
+# ---------------------------------------------------------------- composition
+
+def _prepare(surface, lights, ambient, up, material, terms):
+    terms = frozenset(terms)
+    unknown = terms - set(TERMS)
+    if unknown:
+        raise ValueError(f"tf2 terms {sorted(unknown)}: expected a subset of {TERMS}")
+    validate_material(material)
+    dtype = float_dtype(surface.n)
+    n = shading_normal(np.asarray(surface.n, dtype), np.asarray(surface.ng, dtype), np.asarray(surface.v, dtype))
+    v = np.asarray(surface.v, dtype)
+    amb = np.asarray(getattr(ambient, "colours", ambient), dtype)
+    u = normalize(np.asarray(up, dtype)[None, :])[0]
+    ls = [(np.asarray(s.l, dtype), np.asarray(s.c, dtype)) for s in lights]
+    warp = None if material.warp is None else np.asarray(material.warp, dtype)
+    return terms, dtype, n, v, amb, u, ls, warp
+
+
+def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
+    """(N,3) linear RGB for the covered samples; evaluates only the terms in `terms`."""
+    terms, dtype, n, v, amb, u, ls, warp = _prepare(surface, lights, ambient, up, material, terms)
+    if len(n) == 0:
+        return np.zeros((0, 3), dtype=dtype)
+    k_d = np.asarray(surface.k_d, dtype)
+    k_s = np.asarray(surface.k_s, dtype)
+    k_spec = np.asarray(surface.k_spec, dtype)
+    k_r = np.asarray(surface.k_r, dtype)
+    tint = as_rgb(material.phong_tint, dtype, f"{material.name!r} phong_tint")
+    if "specular" in terms:
+        check_exponent(k_spec, f"material {material.name!r} surface k_spec")
+    k_rim = rim_exponent(material)
+    paper = material.variant == "paper"
+
+    acc = ambient_term(n, amb) if "ambient" in terms else None
+    if "diffuse" in terms:
+        if paper:
+            alpha, beta, gamma = (float(x) for x in material.half_lambert)
+            d = diffuse_paper(n, ls, warp, alpha, beta, gamma)
+        else:
+            d = diffuse_engine(n, ls, warp)
+        acc = d if acc is None else acc + d
+    diffuse = k_d * acc if acc is not None else np.zeros(n.shape, dtype=dtype)
+
+    if paper:
+        view = _view_paper(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms)
+    else:
+        view = _view_engine(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms)
+    if view is None:
+        return diffuse
+    return view * tint + diffuse
+
+
+def _view_engine(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms):
+    s = r = None
+    if "specular" in terms:
+        s = specular_engine(n, v, ls, k_s, k_spec, tuple(material.fresnel_ranges), float(material.phong_boost))
+    if "rim" in terms:
+        r = rim_engine(n, v, ls, k_r, k_rim)
+    view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
+    if "dedicated_rim" in terms:
+        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost))
+        view = dr if view is None else view + dr
+    return view
+
+
+def _view_paper(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms):
+    view = None
+    want_s, want_r = "specular" in terms, "rim" in terms
+    if want_s or want_r:
+        ndotv = dot(n, v)
+        f_s = fresnel_paper(ndotv) if want_s else None
+        f_r = rim_fresnel(ndotv) if want_r else None
+        view = np.zeros(n.shape, dtype=n.dtype)
+        for l, c in ls:
+            vdotr = dot(v, reflect(l, n))
+            s = specular_paper(vdotr, f_s, k_s, k_spec, float(material.phong_boost)) if want_s else None
+            r = rim_paper(vdotr, f_r, k_r, k_rim) if want_r else None
+            m = np.maximum(s, r) if (want_s and want_r) else (s if want_s else r)
+            view = view + c * m[:, None]
+    if "dedicated_rim" in terms:
+        dr = dedicated_rim_paper(n, v, u, amb, k_r, float(material.rim_boost))
+        view = dr if view is None else view + dr
+    return view

@@ -1,0 +1,142 @@
+"""X-Toon (Barla, Thollot, Markosian, NPAR 2006): a 2D toon texture T(x, D) (SHADING.md section 4).
+
+    x_i = 0.5 (n.l_i) + 0.5          (n.l mapped from [-1,1] to [0,1])
+    I = sum_i c_i T(x_i, D_i)
+
+Detail D in [0,1], chosen by params["detail"]:
+- "depth" (default): D = 1 - log(z/z_min) / log(z_max/z_min), z_max = r z_min, clamped to [0,1];
+  z = surface.depth; params "z_min" (default: the smallest positive depth among the samples
+  shaded together) and "r" (> 1, default 4); z <= z_min gives D = 1.
+- "orientation": D = |n.v|^r, params "r" (> 0, default 1): D falls to 0 at the silhouette.
+- "highlight": D = |v.r_l|^s, r_l = 2 (n.l) n - l, params "s" (> 0, default 8).
+
+The texture: params["texture"] an (H,W,3) linear-RGB array, columns along x, rows along D (row 0 is
+D = 0), read with `texture2d_lookup` and used as the colour itself (k_d not applied). Without one,
+the default texture is built from k_d:
+    base(x) = k_d * lerp(shadow, 1, x),            shadow = params["shadow"], default (0.2, 0.25, 0.45)
+    T(x, D) = D base(x) + (1 - D) bg(x)
+where bg(x) = params["background"] (an (r,g,b) colour) if given, else Y(base(x)) (1,1,1), the grey of
+equal Rec. 709 luminance: from dark cool to lit along x, desaturated toward the background at low D.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .common import dot
+from .lambert import prepare
+from .ramps import texture2d_lookup
+from .terms import active_lights, as_rgb, check_exponent, lobe, luminance, reflect
+
+NAME = "xtoon"
+TERMS = ("diffuse",)
+DETAILS = ("depth", "orientation", "highlight")
+DEFAULT_SHADOW = (0.2, 0.25, 0.45)
+
+
+def params(material) -> dict:
+    """X-Toon params with defaults filled and checked; ValueError naming the material and key."""
+    p = material.params
+    name = material.name
+    detail = p.get("detail", "depth")
+    if detail not in DETAILS:
+        raise ValueError(f"material {name!r} params.detail {detail!r}: expected one of {DETAILS}")
+    try:
+        r = float(p.get("r", 4.0 if detail == "depth" else 1.0))
+        s = float(p.get("s", 8.0))
+        z_min = None if p.get("z_min") is None else float(p["z_min"])
+    except (TypeError, ValueError):
+        raise ValueError(f"material {name!r} params: xtoon r, s, z_min must be numbers") from None
+    if detail == "depth" and not (np.isfinite(r) and r > 1.0):
+        raise ValueError(f"material {name!r} params.r: depth detail needs z_max/z_min = r > 1, got {r}")
+    if detail == "orientation":
+        check_exponent(r, f"material {name!r} params.r")
+    if detail == "highlight":
+        check_exponent(s, f"material {name!r} params.s")
+    if z_min is not None and not (np.isfinite(z_min) and z_min > 0):
+        raise ValueError(f"material {name!r} params.z_min: expected a number > 0, got {z_min}")
+    texture = p.get("texture")
+    if texture is not None:
+        texture = np.asarray(texture)
+        if texture.ndim != 3 or texture.shape[2] != 3 or texture.shape[0] < 1 or texture.shape[1] < 1:
+            raise ValueError(f"material {name!r} params.texture: expected an (H,W,3) array, got shape {texture.shape}")
+    shadow = as_rgb(p.get("shadow", DEFAULT_SHADOW), np.float64, f"{name!r} params.shadow")
+    background = p.get("background")
+    if background is not None:
+        background = as_rgb(background, np.float64, f"{name!r} params.background")
+    return {"detail": detail, "r": r, "s": s, "z_min": z_min, "texture": texture,
+            "shadow": shadow, "background": background}
+
+
+def validate_material(m) -> None:
+    params(m)
+
+
+def terms_needed(material, lights) -> frozenset:
+    """diffuse when a light has colour (X-Toon has no ambient: unlit is black)."""
+    return frozenset({"diffuse"}) if active_lights(lights) else frozenset()
+
+
+def detail_depth(z, z_min, r) -> np.ndarray:
+    """D = 1 - log(z/z_min)/log(r), clamped to [0,1]; z <= z_min (or non-finite) -> 1."""
+    z = np.nan_to_num(np.asarray(z), nan=z_min, posinf=z_min * r, neginf=z_min)
+    ratio = np.maximum(z / z_min, 1.0)
+    return np.clip(1.0 - np.log(ratio) / np.log(r), 0.0, 1.0)
+
+
+def detail_orientation(ndotv, r) -> np.ndarray:
+    """D = |n.v|^r in [0,1]."""
+    return lobe(np.abs(ndotv), r)
+
+
+def detail_highlight(vdotr, s) -> np.ndarray:
+    """D = |v.r_l|^s in [0,1]."""
+    return lobe(np.abs(vdotr), s)
+
+
+def default_toon(x, d, k_d, shadow=DEFAULT_SHADOW, background=None) -> np.ndarray:
+    """The default T(x, D) built from k_d (see the module docstring), (N,3)."""
+    x = x[:, None]
+    d = d[:, None]
+    sh = np.asarray(shadow, dtype=k_d.dtype)
+    base = k_d * (sh + (1.0 - sh) * x)
+    if background is None:
+        bg = luminance(base)[:, None]
+    else:
+        bg = np.asarray(background, dtype=k_d.dtype)
+    return d * base + (1.0 - d) * bg
+
+
+def diffuse_xtoon(n, v, depth, lights, k_d, p) -> np.ndarray:
+    """sum_i c_i T(x_i, D_i), (N,3)."""
+    total = np.zeros(n.shape, dtype=n.dtype)
+    if not lights:
+        return total
+    if p["detail"] == "depth":
+        z = np.asarray(depth, dtype=n.dtype)
+        z_min = p["z_min"]
+        if z_min is None:
+            pos = z[np.isfinite(z) & (z > 0)]
+            z_min = float(pos.min()) if pos.size else 1.0
+        d_shared = detail_depth(z, z_min, p["r"]).astype(n.dtype)
+    elif p["detail"] == "orientation":
+        d_shared = detail_orientation(dot(n, v), p["r"])
+    else:
+        d_shared = None
+    for l, c in lights:
+        x = 0.5 * dot(n, l) + 0.5
+        d = d_shared if d_shared is not None else detail_highlight(dot(v, reflect(l, n)), p["s"])
+        if p["texture"] is not None:
+            t = texture2d_lookup(p["texture"].astype(n.dtype), x, d)
+        else:
+            t = default_toon(x, d, k_d, p["shadow"], p["background"])
+        total = total + c * t
+    return total
+
+
+def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
+    """(N,3) linear RGB; only the terms in `terms`."""
+    terms, dtype, n, amb, ls, k_d = prepare(surface, lights, ambient, terms, TERMS, NAME)
+    if "diffuse" not in terms or len(n) == 0:
+        return np.zeros(n.shape, dtype=dtype)
+    p = params(material)
+    return diffuse_xtoon(n, np.asarray(surface.v, dtype), surface.depth, ls, k_d, p)
