@@ -1,0 +1,188 @@
+"""Visibility: hits, G-buffer attributes, threading, shadow rays and degenerate input.
+
+Expected values come from geometry worked out by hand (a single triangle, an analytic sphere).
+"""
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from reference_shading.camera import orbit_camera, primary_rays
+from reference_shading.meshio import geometry_from_trimesh
+from reference_shading.scene import Geometry
+from reference_shading.visibility import GBUFFER_KEYS, Visibility
+
+
+def triangle_geometry(z=0.0):
+    V = np.array([[0, 0, z], [1, 0, z], [0, 1, z]], float)
+    N = np.array([[0, 0, 1], [1, 0, 1], [0, 1, 1]], float)        # deliberately not unit
+    uv = np.array([[0, 0], [1, 0], [0, 1]], float)
+    return Geometry(V, np.array([[0, 1, 2]]), N, uv, np.array([0]), ["chest"], np.array([0]), ["red"])
+
+
+def test_single_triangle_known_answer():
+    vis = Visibility(triangle_geometry(), threads=1)
+    o = np.array([[0.25, 0.5, 1.0], [0.25, 0.5, -2.0], [2.0, 2.0, 1.0]], np.float32)
+    d = np.array([[0, 0, -1], [0, 0, 1], [0, 0, -1]], np.float32)
+    gb = vis.gbuffer(o, d)
+    assert set(gb) == set(GBUFFER_KEYS)
+    np.testing.assert_array_equal(gb["hit"], [True, True, False])
+    np.testing.assert_allclose(gb["t"][:2], [1.0, 2.0], rtol=1e-6)
+    assert gb["t"][2] == np.inf
+    np.testing.assert_array_equal(gb["face_id"], [0, 0, -1])
+    np.testing.assert_allclose(gb["position"][:2], [[0.25, 0.5, 0], [0.25, 0.5, 0]], atol=1e-7)
+    np.testing.assert_array_equal(gb["position"][2], [0, 0, 0])
+    # geometric normal faces the ray: +Z seen from above, -Z seen from below
+    np.testing.assert_allclose(gb["geometric_normal"], [[0, 0, 1], [0, 0, -1], [0, 0, 0]], atol=1e-7)
+    # interpolated: 0.25 * n0 + 0.25 * n1 + 0.5 * n2 = (0.25, 0.5, 1), normalized; not flipped
+    n = np.array([0.25, 0.5, 1.0]) / math.sqrt(0.25 ** 2 + 0.5 ** 2 + 1)
+    np.testing.assert_allclose(gb["normal"][:2], [n, n], atol=1e-6)
+    np.testing.assert_allclose(gb["uv"], [[0.25, 0.5], [0.25, 0.5], [0, 0]], atol=1e-6)
+    np.testing.assert_array_equal(gb["part"], [0, 0, -1])
+    np.testing.assert_array_equal(gb["material"], [0, 0, -1])
+    hits = vis.intersect(o, d)
+    np.testing.assert_allclose(hits.u[:2], [0.25, 0.25], atol=1e-6)
+    np.testing.assert_allclose(hits.v[:2], [0.5, 0.5], atol=1e-6)
+    np.testing.assert_array_equal(hits.face, [0, 0, -1])
+
+
+def test_gbuffer_computes_only_what_is_wanted():
+    vis = Visibility(triangle_geometry(), threads=1)
+    o = np.array([[0.25, 0.5, 1.0]], np.float32)
+    d = np.array([[0, 0, -1]], np.float32)
+    assert set(vis.gbuffer(o, d, want={"hit", "normal"})) == {"hit", "normal"}
+    with pytest.raises(ValueError, match="unknown gbuffer keys"):
+        vis.gbuffer(o, d, want={"albedo"})
+
+
+def test_uv_absent_gives_zeros():
+    g = triangle_geometry()
+    g.uv = None
+    gb = Visibility(g, threads=1).gbuffer(np.array([[0.25, 0.5, 1.0]]), np.array([[0, 0, -1.0]]), want={"uv"})
+    np.testing.assert_array_equal(gb["uv"], [[0, 0]])
+
+
+def sphere_geometry(subdiv=5, radius=1.0, centre=(0.0, 0.0, 0.0)):
+    m = trimesh.creation.icosphere(subdivisions=subdiv, radius=radius)
+    m.apply_translation(centre)
+    return geometry_from_trimesh(m, part="ball", material="paint")
+
+
+def test_sphere_hits_match_the_analytic_sphere():
+    vis = Visibility(sphere_geometry(5))
+    xs, ys = np.meshgrid(np.linspace(-0.9, 0.9, 13), np.linspace(-0.9, 0.9, 13))
+    keep = xs ** 2 + ys ** 2 < 0.85
+    x, y = xs[keep], ys[keep]
+    o = np.stack([x, y, np.full_like(x, 5.0)], axis=1)
+    d = np.tile([0.0, 0.0, -1.0], (len(x), 1))
+    gb = vis.gbuffer(o, d)
+    assert gb["hit"].all()
+    z = np.sqrt(1 - x ** 2 - y ** 2)
+    np.testing.assert_allclose(gb["t"], 5.0 - z, atol=1e-3)
+    p = gb["position"]
+    analytic = p / np.linalg.norm(p, axis=1, keepdims=True)          # (p - c) / r
+    assert np.abs(gb["normal"] - analytic).max() < 1e-3
+    np.testing.assert_allclose(np.linalg.norm(gb["normal"], axis=1), 1.0, atol=1e-6)
+    assert np.all(np.sum(gb["geometric_normal"] * d, axis=1) < 0)
+    assert set(np.unique(gb["part"])) == {0}
+
+
+def test_threads_give_bit_identical_results():
+    g = sphere_geometry(4)
+    cam = orbit_camera(g.bounds, "three_quarter", pitch=15, height_px=96, spp=16)   # 147k rays > 2 chunks
+    o, d = primary_rays(cam)
+    ref = Visibility(g, threads=1).gbuffer(o, d)
+    for threads in (2, 3):
+        out = Visibility(g, threads=threads).gbuffer(o, d)
+        for k in GBUFFER_KEYS:
+            assert np.array_equal(ref[k], out[k]), k
+    v1, v2 = Visibility(g, threads=1), Visibility(g, threads=2)
+    h1, h2 = v1.intersect(o, d), v2.intersect(o, d)
+    for k in ("hit", "t", "face", "u", "v"):
+        assert np.array_equal(getattr(h1, k), getattr(h2, k)), k
+    l = np.tile([0.3, 0.8, 0.5], (int(ref["hit"].sum()), 1))
+    so = v1.shadow_origins(ref["position"][ref["hit"]], ref["geometric_normal"][ref["hit"]])
+    assert np.array_equal(v1.occluded(so, l, np.inf), v2.occluded(so, l, np.inf))
+
+
+def test_occluded_respects_tmax():
+    vis = Visibility(sphere_geometry(3), threads=1)
+    o = np.array([[0, 0, 5.0]] * 3)
+    d = np.array([[0, 0, -1.0]] * 3)
+    # the sphere's near surface is at distance 4 from z = 5
+    np.testing.assert_array_equal(vis.occluded(o, d, np.array([3.5, 4.5, np.inf])), [False, True, True])
+    np.testing.assert_array_equal(vis.occluded(o, -d, np.inf), [False] * 3)
+    ro = np.broadcast_to(np.array([0, 0, 5.0], np.float32), (3, 3))           # read-only input is fine
+    np.testing.assert_array_equal(vis.occluded(ro, d, 4.5), [True] * 3)
+
+
+def test_shadow_eps_formula():
+    vis = Visibility(sphere_geometry(2))                 # vertices reach |coordinate| = 1 exactly
+    diag = float(np.linalg.norm(vis.geometry.bounds[1] - vis.geometry.bounds[0]))
+    assert vis.shadow_eps == pytest.approx(1e-4 * diag + 8 * 2.0 ** -23, rel=1e-12)
+    np.testing.assert_array_equal(vis.offset, [0, 0, 0])
+
+
+LIGHTS = [(0, 0, 1), (1, 1, 1), (-1, 0.2, 0.3), (0, -1, 0), (0.3, 0.1, -1), (0.9, -0.4, 0.2)]
+
+
+@pytest.mark.parametrize("scale,distance", [(1.0, 0.0), (1e-3, 0.0), (1e5, 0.0), (1.0, 1e5), (1e-3, 1e5)])
+def test_no_shadow_acne_on_a_lit_convex_sphere(scale, distance):
+    centre = np.array([distance, 0.5 * distance, -distance])
+    g = sphere_geometry(4, radius=scale, centre=centre)
+    vis = Visibility(g)
+    if distance:
+        np.testing.assert_allclose(vis.offset, centre, rtol=1e-12)
+    cam = orbit_camera(g.bounds, "three_quarter", pitch=20, height_px=64)
+    o, d = primary_rays(cam, dtype=np.float64)
+    gb = vis.gbuffer(o, d)
+    h = gb["hit"]
+    assert h.sum() > 1000
+    # hit positions lie on the (faceted) sphere, even 1e5 units out: float64 barycentric positions
+    r = np.linalg.norm(gb["position"][h] - centre, axis=1) / scale
+    assert np.all((r > 0.998) & (r < 1.0 + 1e-9))
+    so = vis.shadow_origins(gb["position"][h], gb["geometric_normal"][h])
+    for light in LIGHTS:
+        l = np.asarray(light, float) / np.linalg.norm(light)
+        occ = vis.occluded(so, np.tile(l, (len(so), 1)), np.inf)
+        ndl = gb["normal"][h] @ l
+        assert not np.any(occ & (ndl > 0.05)), f"acne for light {light}"
+        assert np.all(occ[ndl < -0.05]), f"light leaks through the sphere for light {light}"
+
+
+def test_degenerate_triangles_do_not_crash():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 0], [2, 2, 0], [3, 3, 0], [5, 5, 0]], float)
+    F = np.array([[0, 1, 2], [3, 4, 5], [3, 3, 3], [0, 3, 6]])     # good, collapsed, point, collinear
+    N = np.zeros_like(V)                                              # zero-length normals everywhere
+    N[1] = np.nan
+    g = Geometry(V, F, N, None, np.zeros(4, int), ["p"], np.zeros(4, int), ["m"])
+    vis = Visibility(g, threads=1)
+    o = np.array([[0.2, 0.2, 1], [2, 2, 1], [2.5, 2.5, 1], [4, 4, 1]], float)
+    d = np.tile([0, 0, -1.0], (4, 1))
+    gb = vis.gbuffer(o, d)
+    assert gb["hit"][0] and gb["face_id"][0] == 0
+    for k in ("t", "position", "geometric_normal", "normal", "uv"):
+        assert np.all(np.isfinite(gb[k][gb["hit"]])), k
+    # zero/NaN vertex normals fall back to the geometric normal facing the ray
+    np.testing.assert_allclose(gb["normal"][0], [0, 0, 1], atol=1e-7)
+    np.testing.assert_allclose(np.linalg.norm(gb["normal"][gb["hit"]], axis=1), 1.0, atol=1e-6)
+
+
+def test_bad_meshes_raise():
+    g = triangle_geometry()
+    g.vertices = g.vertices.copy()
+    g.vertices[1, 2] = np.nan
+    with pytest.raises(ValueError, match="vertices"):
+        Visibility(g)
+    g.vertices[1, 2] = np.inf
+    with pytest.raises(ValueError, match="vertices"):
+        Visibility(g)
+    empty = Geometry(np.zeros((3, 3)), np.zeros((0, 3), int), np.zeros((3, 3)), None,
+                     np.zeros(0, int), [], np.zeros(0, int), [])
+    with pytest.raises(ValueError, match="mesh has no faces"):
+        Visibility(empty)
+    bad = triangle_geometry()
+    bad.faces = np.array([[0, 1, 3]])
+    with pytest.raises(ValueError, match="out of range"):
+        Visibility(bad)
