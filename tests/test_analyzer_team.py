@@ -1,0 +1,274 @@
+"""team_separation (ANALYZERS.md §1): expected colours computed here with colour-science directly."""
+from __future__ import annotations
+
+import json
+
+import colour
+import numpy as np
+import pytest
+
+from readkit.analyzers.base import Frame, Inputs
+from readkit.analyzers.team import ANALYZER, downsample_frame
+
+# sRGB (IEC 61966-2-1) linear RGB -> XYZ, the 4-decimal matrix; white = its row sums.
+M = np.array([[0.4124, 0.3576, 0.1805],
+              [0.2126, 0.7152, 0.0722],
+              [0.0193, 0.1192, 0.9505]])
+TF2_RED, TF2_BLU = "#B8383B", "#5885A2"
+DEUTAN_RED, DEUTAN_GREEN = "#D0442C", "#5C9018"     # found by search: ΔE ≈ 89 normally, ≈ 0.1 for deutans
+
+
+def lin(hex_colour: str) -> np.ndarray:
+    c = np.array([int(hex_colour[i:i + 2], 16) / 255.0 for i in (1, 3, 5)])
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def cam16ucs(rgb_lin) -> np.ndarray:
+    """The settings of readkit.colour's docstring, called directly on colour-science."""
+    xyz = M @ np.asarray(rgb_lin, float)
+    return colour.XYZ_to_CAM16UCS(xyz * 100.0, XYZ_w=M.sum(axis=1) * 100.0, L_A=64.0, Y_b=20.0,
+                                  surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
+                                  discount_illuminant=True)
+
+
+def de_cam16(a_lin, b_lin) -> float:
+    return float(np.linalg.norm(cam16ucs(a_lin) - cam16ucs(b_lin)))
+
+
+def machado(rgb_lin, name, severity):
+    return np.clip(colour.matrix_cvd_Machado2009(name, severity) @ np.asarray(rgb_lin, float), 0.0, 1.0)
+
+
+def flat(rgb_lin, n=12, alpha=None) -> Frame:
+    rgb = np.broadcast_to(np.asarray(rgb_lin, float), (n, n, 3)).copy()
+    return Frame(rgb=rgb, alpha=np.ones((n, n)) if alpha is None else alpha)
+
+
+def run(frames, **kw):
+    res = ANALYZER.run(Inputs(frames=frames, **kw), ANALYZER.thresholds)
+    return {(m.subject, m.team, m.view): m for m in res}
+
+
+def pair(a_hex, b_hex, cls="scout", view="front"):
+    return {(cls, "red", view): flat(lin(a_hex)), (cls, "blu", view): flat(lin(b_hex))}
+
+
+def test_known_delta_e_of_two_flat_frames():
+    a, b = "#C86432", "#3C6EA0"
+    expected = de_cam16(lin(a), lin(b))
+    by = run(pair(a, b))
+    m = by[("scout", "red|blu", "front")]
+    assert m.check == "team_separation"
+    assert m.value == pytest.approx(expected, rel=1e-6)
+    assert m.details["per_pixel"]["mean"] == pytest.approx(expected, rel=1e-6)
+    assert m.unit == "ΔE CAM16-UCS"
+    assert m.status == "pass"
+    # grayscale: J' of the luminance-only colours, Y = second row of M
+    ja = cam16ucs(M[1] @ lin(a) * np.ones(3))[0]
+    jb = cam16ucs(M[1] @ lin(b) * np.ones(3))[0]
+    assert m.details["grayscale_delta_j"] == pytest.approx(abs(ja - jb), abs=1e-5)
+    # flat frames: half resolution changes nothing
+    assert m.accuracy == pytest.approx(0.0, abs=1e-6)
+
+
+def test_identical_teams_fail():
+    by = run(pair(TF2_RED, TF2_RED))
+    m = by[("scout", "red|blu", "front")]
+    assert m.value == 0.0 and m.status == "fail"
+    assert "whole character" in m.details["region"]
+    assert m.reason
+    assert by[("scout", "red|blu:cvd", "front")].status == "fail"
+    assert by[("scout", "red|blu:warm_cool", "front")].status != "pass"
+
+
+def test_red_green_pair_passes_normally_and_fails_for_deuteranopes():
+    r, g = lin(DEUTAN_RED), lin(DEUTAN_GREEN)
+    normal = de_cam16(r, g)
+    deutan = de_cam16(machado(r, "Deuteranomaly", 1.0), machado(g, "Deuteranomaly", 1.0))
+    assert normal > 25 and deutan < 6                       # the pair is what the test claims
+    by = run(pair(DEUTAN_RED, DEUTAN_GREEN))
+    main = by[("scout", "red|blu", "front")]
+    cvd = by[("scout", "red|blu:cvd", "front")]
+    assert main.status == "pass" and main.value == pytest.approx(normal, rel=1e-6)
+    assert main.details["cvd_delta_e"]["deutan_1.0"] == pytest.approx(deutan, abs=1e-5)
+    assert cvd.status == "fail"
+    assert cvd.value == pytest.approx(deutan, abs=1e-6)
+    assert cvd.details["cvd_worst"] == "deutan_1.0"
+    assert "deutan" in cvd.reason
+    partial = de_cam16(machado(r, "Deuteranomaly", 0.6), machado(g, "Deuteranomaly", 0.6))
+    assert main.details["cvd_delta_e"]["deutan_0.6"] == pytest.approx(partial, abs=1e-5)
+
+
+def test_tf2_red_and_blu_pass_with_red_warm():
+    by = run(pair(TF2_RED, TF2_BLU))
+    main = by[("scout", "red|blu", "front")]
+    wc = by[("scout", "red|blu:warm_cool", "front")]
+    assert main.status == "pass"
+    assert main.value == pytest.approx(de_cam16(lin(TF2_RED), lin(TF2_BLU)), rel=1e-6)
+    assert by[("scout", "red|blu:cvd", "front")].status == "pass"
+    assert wc.status == "pass" and wc.value > 0.5
+    assert main.details["warm_reads_warm"] is True and main.details["cool_reads_cool"] is True
+    # hue angles from the direct conversion
+    for team, hx in (("red", TF2_RED), ("blu", TF2_BLU)):
+        jab = cam16ucs(lin(hx))
+        h = np.degrees(np.arctan2(jab[2], jab[1])) % 360
+        assert main.details["hue_deg"][team] == pytest.approx(h, abs=1e-4)
+    assert main.details["hue_deg"]["red"] < 60 and 180 < main.details["hue_deg"]["blu"] < 270
+    gap = abs((main.details["hue_deg"]["red"] - main.details["hue_deg"]["blu"] + 180) % 360 - 180)
+    assert main.details["hue_gap_deg"] == pytest.approx(gap, abs=1e-4)
+    assert main.details["mean_colour_srgb"] == {"red": TF2_RED, "blu": TF2_BLU}
+
+
+def test_swapped_teams_fail_warm_cool():
+    by = run(pair(TF2_BLU, TF2_RED))
+    wc = by[("scout", "red|blu:warm_cool", "front")]
+    assert wc.status == "fail" and wc.value < 0
+    assert "warmer" in wc.reason
+    assert by[("scout", "red|blu", "front")].status == "pass"       # still far apart
+
+
+def _half_skin(team_hex, skin_hex="#E0B090", n=16):
+    rgb = np.zeros((n, n, 3))
+    rgb[:, : n // 2] = lin(skin_hex)
+    rgb[:, n // 2:] = lin(team_hex)
+    labels = np.zeros((n, n), int)
+    labels[:, n // 2:] = 1
+    return Frame(rgb=rgb, alpha=np.ones((n, n)), labels=labels, label_names=["skin", "shirt"])
+
+
+def test_team_region_excludes_shared_colours():
+    expected = de_cam16(lin(TF2_RED), lin(TF2_BLU))
+    frames = {("heavy", "red", "side"): _half_skin(TF2_RED), ("heavy", "blu", "side"): _half_skin(TF2_BLU)}
+    m = run(frames)[("heavy", "red|blu", "side")]
+    assert m.value == pytest.approx(expected, rel=1e-6)
+    assert m.details["region_fraction"] == pytest.approx(0.5)
+    assert m.details["per_pixel"]["mean"] == pytest.approx(expected / 2, rel=1e-6)
+    assert m.details["per_pixel"]["median"] == pytest.approx(expected / 2, rel=1e-6)
+    # with the role "team" on the skin label only, the region is the skin: ΔE 0
+    for key in frames:
+        frames[key].roles = {"team": ["skin"]}
+    m = run(frames)[("heavy", "red|blu", "side")]
+    assert m.details["region"] == "labels with role 'team'"
+    assert m.value == pytest.approx(0.0, abs=1e-9) and m.status == "fail"
+
+
+def test_thumbnails_are_used_when_given():
+    frames = pair(TF2_RED, TF2_BLU)
+    thumbs = {("scout", "red", "front"): flat(lin("#806060"), n=4), ("scout", "blu", "front"): flat(lin("#606080"), n=4)}
+    m = run(frames, thumbnails=thumbs)[("scout", "red|blu", "front")]
+    assert m.details["thumbnail"]["source"] == "Inputs.thumbnails"
+    assert m.details["thumbnail"]["delta_e"] == pytest.approx(de_cam16(lin("#806060"), lin("#606080")), abs=1e-5)
+    m = run(frames)[("scout", "red|blu", "front")]
+    assert "downsample" in m.details["thumbnail"]["source"]
+    assert m.details["thumbnail"]["size_px"] == [3, 3]
+
+
+def test_downsample_frame_is_alpha_weighted():
+    rgb = np.zeros((2, 2, 3))
+    rgb[0, 0] = (1.0, 0.0, 0.0)
+    rgb[0, 1] = (0.0, 1.0, 0.0)
+    rgb[1, 0] = (0.0, 0.0, 1.0)
+    rgb[1, 1] = np.nan
+    alpha = np.array([[1.0, 0.5], [0.0, 1.0]])
+    out = downsample_frame(Frame(rgb=rgb, alpha=alpha), 2)
+    assert out.alpha.shape == (1, 1) and out.alpha[0, 0] == pytest.approx(1.5 / 4)
+    assert np.allclose(out.rgb[0, 0], [1 / 1.5, 0.5 / 1.5, 0.0])
+
+
+def test_roster_closest_cross_class_pair():
+    frames = {}
+    frames.update(pair(TF2_RED, TF2_BLU, cls="scout"))
+    frames.update(pair("#C04020", "#3050C0", cls="heavy"))
+    frames.update(pair("#A04060", "#B03C44", cls="spy"))     # spy's BLU is close to scout's RED
+    by = run(frames)
+    m = by[("roster", "red|blu", None)]
+    cands = {}
+    reds = {"scout": TF2_RED, "heavy": "#C04020", "spy": "#A04060"}
+    blus = {"scout": TF2_BLU, "heavy": "#3050C0", "spy": "#B03C44"}
+    for cr, hr in reds.items():
+        for cb, hb in blus.items():
+            if cr != cb:
+                cands[(cr, cb)] = de_cam16(lin(hr), lin(hb))
+    (cr, cb), d = min(cands.items(), key=lambda kv: kv[1])
+    assert m.value == pytest.approx(d, rel=1e-6)
+    assert m.details["closest_pair"]["red"] == cr and m.details["closest_pair"]["blu"] == cb
+    assert m.status == "fail" and cr in m.reason and cb in m.reason
+    # the spy's own pair is close too: between poor (12) and good (25) -> warn
+    spy = by[("spy", "red|blu", "front")]
+    assert spy.value == pytest.approx(de_cam16(lin("#A04060"), lin("#B03C44")), rel=1e-6)
+    assert 12 < spy.value < 25 and spy.status == "warn"
+
+
+def test_other_colour_space_is_named():
+    res = ANALYZER.run(Inputs(frames=pair(TF2_RED, TF2_BLU), settings={"colour_space": "oklab"}),
+                       ANALYZER.thresholds)
+    main = [m for m in res if m.team == "red|blu" and m.subject == "scout"][0]
+    assert main.unit == "ΔE Oklab×100"
+    ok = colour.XYZ_to_Oklab(M @ lin(TF2_RED)) * 100 - colour.XYZ_to_Oklab(M @ lin(TF2_BLU)) * 100
+    assert main.value == pytest.approx(float(np.linalg.norm(ok)), rel=1e-6)
+
+
+def _assert_clean(res):
+    for m in res:
+        json.dumps(m.details, allow_nan=False)
+        assert m.status in ("pass", "warn", "fail", "incomplete")
+        if m.status == "incomplete":
+            assert m.value is None and m.reason
+        else:
+            assert np.isfinite(m.value)
+        if m.accuracy is not None:
+            assert np.isfinite(m.accuracy)
+
+
+@pytest.mark.parametrize("case", ["black", "white", "gray", "one_pixel", "transparent", "nan", "missing_team",
+                                  "shape_mismatch"])
+def test_hard_inputs(case):
+    n = 8
+    if case == "black":
+        a, b = flat(np.zeros(3)), flat(np.zeros(3))
+    elif case == "white":
+        a, b = flat(np.ones(3)), flat(np.ones(3))
+    elif case == "gray":
+        a, b = flat(np.full(3, 0.2)), flat(np.full(3, 0.6))
+    elif case == "one_pixel":
+        a, b = flat(lin(TF2_RED), n=1), flat(lin(TF2_BLU), n=1)
+    elif case == "transparent":
+        a, b = flat(lin(TF2_RED), alpha=np.zeros((12, 12))), flat(lin(TF2_BLU), alpha=np.zeros((12, 12)))
+    elif case == "nan":
+        a, b = flat(lin(TF2_RED)), flat(lin(TF2_BLU))
+        a.rgb[:3, :, 1] = np.nan
+        b.alpha[5, 5] = np.nan
+    elif case == "missing_team":
+        a, b = flat(lin(TF2_RED)), None
+    else:
+        a, b = flat(lin(TF2_RED), n=12), flat(lin(TF2_BLU), n=n)
+    frames = {("scout", "red", "front"): a}
+    if b is not None:
+        frames[("scout", "blu", "front")] = b
+    res = ANALYZER.run(Inputs(frames=frames), ANALYZER.thresholds)
+    _assert_clean(res)
+    by = {(m.subject, m.team, m.view): m for m in res}
+    main = by[("scout", "red|blu", "front")]
+    if case in ("black", "white"):
+        assert main.value == pytest.approx(0.0, abs=1e-9) and main.status == "fail"
+        assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
+    elif case == "gray":
+        expected = de_cam16(np.full(3, 0.2), np.full(3, 0.6))
+        assert main.value == pytest.approx(expected, rel=1e-6)
+        assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
+    elif case in ("one_pixel", "nan", "shape_mismatch"):
+        assert main.value == pytest.approx(de_cam16(lin(TF2_RED), lin(TF2_BLU)), rel=1e-6)
+        if case == "nan":
+            assert main.details["aligned_px"] == 144 - 36 - 1
+        if case == "shape_mismatch":
+            assert main.details["per_pixel"] is None and "not aligned" in main.details["region"]
+    else:
+        assert main.status == "incomplete" and main.reason
+    assert by[("roster", "red|blu", None)].status == "incomplete"    # one class: no cross-class pair
+
+
+def test_no_frames_and_one_team():
+    res = ANALYZER.run(Inputs(), ANALYZER.thresholds)
+    assert len(res) == 1 and res[0].status == "incomplete" and res[0].subject == "roster"
+    res = ANALYZER.run(Inputs(frames=pair(TF2_RED, TF2_BLU), teams=["red"]), ANALYZER.thresholds)
+    assert len(res) == 1 and res[0].status == "incomplete" and "two teams" in res[0].reason
