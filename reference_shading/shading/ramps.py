@@ -56,7 +56,7 @@ def ramp_lookup(ramp, t, filter: str = "linear") -> np.ndarray:
         i = np.minimum(np.floor(idx + 0.5).astype(np.intp), m - 1)
         return ramp[i]
     i0 = np.minimum(np.floor(idx).astype(np.intp), m - 2)
-    frac = idx - i0
+    frac = idx - i0.astype(dtype)
     if ramp.ndim == 2:
         frac = frac[..., None]
     return ramp[i0] * (1.0 - frac) + ramp[i0 + 1] * frac
@@ -111,7 +111,7 @@ def texture2d_lookup(tex, x, y) -> np.ndarray:
         c = np.clip(np.nan_to_num(np.asarray(coord, dtype=dtype), nan=0.0), 0.0, 1.0) * max(size - 1, 0)
         i0 = np.minimum(np.floor(c).astype(np.intp), max(size - 2, 0))
         i1 = np.minimum(i0 + 1, size - 1)
-        return i0, i1, c - i0
+        return i0, i1, c - i0.astype(dtype)
 
     c0, c1, fx = axis(x, w)
     r0, r1, fy = axis(y, h)

@@ -1,0 +1,169 @@
+"""Per-term functions of the shading models against hand-computed values (SHADING.md sections 1-5)."""
+import math
+
+import numpy as np
+import pytest
+
+from reference_shading.shading import get_model, MODELS
+from reference_shading.shading.ambient import ambient_cube
+from reference_shading.shading.ramps import ramp_from_stops, ramp_lookup, sample_texture, texture2d_lookup
+from reference_shading.shading import terms as T
+
+# Six distinct faces, order +X, -X, +Y, -Y, +Z, -Z.
+CUBE = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
+                 [1.0, 1.0, 0.0], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0]])
+
+
+# ---------------------------------------------------------------- ambient cube (section 3)
+
+@pytest.mark.parametrize("axis_dir, face", [((1, 0, 0), 0), ((-1, 0, 0), 1), ((0, 1, 0), 2),
+                                             ((0, -1, 0), 3), ((0, 0, 1), 4), ((0, 0, -1), 5)])
+def test_ambient_cube_axis_normals_return_their_face_exactly(axis_dir, face):
+    out = ambient_cube(np.array([axis_dir], float), CUBE)
+    assert np.array_equal(out[0], CUBE[face])
+
+
+def test_ambient_cube_diagonal_is_mean_of_three_faces():
+    x = np.array([[1.0, 1.0, 1.0]]) / math.sqrt(3.0)
+    # +X (1,0,0), +Y (0,0,1), +Z (0,1,1) each weighted 1/3 -> (1/3, 1/3, 2/3)
+    np.testing.assert_allclose(ambient_cube(x, CUBE)[0], [1 / 3, 1 / 3, 2 / 3], atol=1e-12)
+    x = np.array([[-1.0, -1.0, -1.0]]) / math.sqrt(3.0)
+    # -X (0,1,0), -Y (1,1,0), -Z (1,0,1) -> (2/3, 2/3, 1/3)
+    np.testing.assert_allclose(ambient_cube(x, CUBE)[0], [2 / 3, 2 / 3, 1 / 3], atol=1e-12)
+
+
+def test_ambient_cube_keeps_float32_and_rejects_bad_shapes():
+    out = ambient_cube(np.array([[0, 0, 1]], np.float32), CUBE)
+    assert out.dtype == np.float32
+    with pytest.raises(ValueError, match="ambient cube colours"):
+        ambient_cube(np.array([[0, 0, 1.0]]), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="ambient_cube x"):
+        ambient_cube(np.zeros((3,)), CUBE)
+
+
+# ---------------------------------------------------------------- half-Lambert, warp (sections 1-2)
+
+def test_half_lambert_at_minus_one_zero_one():
+    np.testing.assert_allclose(T.half_lambert(np.array([-1.0, 0.0, 1.0])), [0.0, 0.5, 1.0])
+    # squared (engine without a ramp, classic Valve half Lambert): 0, 0.25, 1
+    h = T.half_lambert(np.array([-1.0, 0.0, 1.0]))
+    np.testing.assert_allclose(h * h, [0.0, 0.25, 1.0])
+
+
+def test_warp_lookup_at_zero_half_one_and_engine_doubling():
+    ramp = np.array([[0.0, 0.0, 0.0], [0.25, 0.5, 0.75], [1.0, 1.0, 1.0]])
+    h = T.half_lambert(np.array([-1.0, 0.0, 1.0]))
+    out = ramp_lookup(ramp, h)
+    np.testing.assert_allclose(out, [[0, 0, 0], [0.25, 0.5, 0.75], [1, 1, 1]])
+    tf2 = get_model("tf2")
+    n = np.array([[0.0, 0.0, 1.0]] * 3)
+    ls = [(np.array([[0, 0, -1.0], [1, 0, 0.0], [0, 0, 1.0]]), np.ones((3, 3)))]
+    # engine w = 2 ramp(h): 0, (0.5, 1, 1.5), 2
+    np.testing.assert_allclose(tf2.diffuse_engine(n, ls, ramp), [[0, 0, 0], [0.5, 1.0, 1.5], [2, 2, 2]])
+    # no ramp: h^2
+    np.testing.assert_allclose(tf2.diffuse_engine(n, ls, None), [[0] * 3, [0.25] * 3, [1] * 3])
+
+
+def test_ramp_lookup_ends_clamping_nearest_and_one_texel():
+    ramp = np.array([[0.0], [10.0], [20.0], [30.0]])
+    t = np.array([0.0, 1.0, -0.5, 1.5, 0.5, np.nan])
+    # index t*(M-1): 0 -> 0, 1 -> 3 (last texel), clamped, 0.5 -> 1.5 -> 15, NaN -> 0
+    np.testing.assert_allclose(ramp_lookup(ramp, t)[:, 0], [0, 30, 0, 30, 15, 0])
+    # nearest: floor(idx + 0.5): 1.5 -> 2 -> 20; 1/3 -> exactly texel 1
+    np.testing.assert_allclose(ramp_lookup(ramp, np.array([0.5, 1 / 3, 0.49]), "nearest")[:, 0], [20, 10, 10])
+    one = np.array([[0.3, 0.6, 0.9]])
+    np.testing.assert_allclose(ramp_lookup(one, np.array([0.0, 0.5, 1.0])), np.tile(one, (3, 1)))
+    assert ramp_lookup(ramp, np.array([0.5], np.float32)).dtype == np.float32
+    with pytest.raises(ValueError, match="ramp filter"):
+        ramp_lookup(ramp, t, "cubic")
+    with pytest.raises(ValueError, match="ramp"):
+        ramp_lookup(np.zeros((0, 3)), t)
+
+
+def test_ramp_from_stops():
+    r = ramp_from_stops([(1.0, (1, 1, 1)), (0.0, (0, 0, 0))], size=5)   # unsorted on purpose
+    np.testing.assert_allclose(r[:, 0], [0, 0.25, 0.5, 0.75, 1.0])
+    r = ramp_from_stops([(0.5, (0.2, 0.4, 0.6))], size=4)
+    np.testing.assert_allclose(r, np.tile([0.2, 0.4, 0.6], (4, 1)))
+    hard = ramp_from_stops([(0.0, (0, 0, 0)), (0.5, (0, 0, 0)), (0.5, (1, 1, 1)), (1.0, (1, 1, 1))], size=4)
+    np.testing.assert_allclose(hard[:, 1], [0, 0, 1, 1])   # texels at 0, 1/3, 2/3, 1
+    with pytest.raises(ValueError, match="ramp stop 0"):
+        ramp_from_stops([(1.5, (0, 0, 0))])
+    with pytest.raises(ValueError, match="at least one"):
+        ramp_from_stops([])
+
+
+def test_texture2d_lookup_bilinear_clamped():
+    tex = np.array([[[0.0], [1.0], [2.0]],
+                    [[10.0], [11.0], [12.0]]])          # H=2 rows (y), W=3 columns (x)
+    x = np.array([0.0, 0.5, 1.0, 0.25, 0.75, 2.0, -1.0])
+    y = np.array([0.0, 0.0, 1.0, 0.5, 1.0, 0.0, 1.0])
+    # 0.25 -> column 0.5, row 0.5: mean of 0,1,10,11 = 5.5; 0.75,y=1 -> 11.5; clamped 2.0 -> col 2
+    np.testing.assert_allclose(texture2d_lookup(tex, x, y)[:, 0], [0, 1, 12, 5.5, 11.5, 2, 10])
+    np.testing.assert_allclose(texture2d_lookup(np.ones((1, 1, 3)) * 0.7, x, y), np.full((7, 3), 0.7))
+
+
+def test_sample_texture_wrap_and_v_up():
+    tex = np.array([[[1.0], [2.0]],      # top row (v near 1)
+                    [[3.0], [4.0]]])     # bottom row (v near 0)
+    uv = np.array([[0.25, 0.75], [0.75, 0.25], [1.25, 0.75], [0.0, 0.75], [0.25, -0.25], [0.5, 0.5]])
+    out = sample_texture(tex, uv)[:, 0]
+    # centres; wrap u 1.25 == 0.25; u=0 sits halfway between column 1 (wrapped) and column 0;
+    # v=-0.25 == 0.75; (0.5, 0.5) is the mean of all four
+    np.testing.assert_allclose(out, [1.0, 4.0, 1.0, 1.5, 1.0, 2.5])
+    near = sample_texture(tex, np.array([[0.1, 0.9], [0.9, 0.1], [0.6, 0.4]]), "nearest")[:, 0]
+    np.testing.assert_allclose(near, [1.0, 4.0, 4.0])
+    one = sample_texture(np.full((1, 1, 4), 0.5, np.float32), np.array([[0.3, 7.2]], np.float32))
+    assert one.shape == (1, 4) and one.dtype == np.float32 and np.all(one == 0.5)
+    assert sample_texture(tex[..., 0], uv).shape == (6,)
+
+
+# ---------------------------------------------------------------- Fresnel (section 2)
+
+@pytest.mark.parametrize("ranges, expected", [((0.0, 0.5, 1.0), [0.0, 0.25, 1.0, 1.0]),
+                                              ((0.25, 0.5, 1.0), [0.25, 0.375, 1.0, 1.0])])
+def test_fresnel_ranges_at_ndotv_one_half_zero_and_backfacing(ranges, expected):
+    # n.v = 1: f=0, g=0 -> lerp(min, mid, 0) = min
+    # n.v = 0.5: f=0.5, g=0.25 -> lerp(min, mid, 0.5): 0.25 (default), 0.375 (TF2 items)
+    # n.v = 0: f=1, g=1 -> lerp(mid, max, 1) = max; n.v = -0.5 clamps to f = 1
+    got = T.fresnel_ranges(np.array([1.0, 0.5, 0.0, -0.5]), ranges)
+    np.testing.assert_allclose(got, expected)
+
+
+def test_rim_fresnel_and_view_fresnel_stay_in_unit_range_for_backfacing():
+    ndotv = np.array([1.0, 0.5, 0.0, -0.3, -1.0])
+    np.testing.assert_allclose(T.view_fresnel(ndotv), [0, 0.5, 1, 1, 1])
+    np.testing.assert_allclose(T.rim_fresnel(ndotv), [0, 0.0625, 1, 1, 1])
+
+
+def test_lobe_negative_base_fractional_exponent_is_zero_not_nan():
+    out = T.lobe(np.array([-0.5, 0.5, 1.0, -1e-9]), 2.5)
+    np.testing.assert_allclose(out, [0.0, 0.5 ** 2.5, 1.0, 0.0])
+    big = T.lobe(np.array([0.5, 0.9, 1.0], np.float32), np.float32(150.0))
+    assert big.dtype == np.float32 and np.all(np.isfinite(big))
+    np.testing.assert_allclose(big, [0.5 ** 150, 0.9 ** 150, 1.0], rtol=1e-5, atol=1e-37)
+
+
+def test_reflect_and_zero_length_normal_fallback():
+    n = np.array([[0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(T.reflect(np.array([[1.0, 0.0, 1.0]]) / math.sqrt(2), n),
+                               np.array([[-1.0, 0.0, 1.0]]) / math.sqrt(2))
+    zero = np.zeros((2, 3))
+    ng = np.array([[0.0, 2.0, 0.0], [0.0, 0.0, 0.0]])
+    v = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 3.0]])
+    np.testing.assert_allclose(T.shading_normal(zero, ng, v), [[0, 1, 0], [0, 0, 1]])
+
+
+def test_exponent_zero_or_negative_is_rejected():
+    with pytest.raises(ValueError, match="exponent"):
+        T.check_exponent(np.array([25.0, 0.0]), "k_spec")
+    with pytest.raises(ValueError, match="exponent"):
+        T.check_exponent(-1.0, "k_spec")
+    T.check_exponent(np.array([1.0, 150.0]), "k_spec")
+
+
+def test_registry():
+    assert set(MODELS) == {"lambert", "half_lambert", "gooch", "lake", "xtoon", "tf2"}
+    assert get_model("gooch").NAME == "gooch"
+    with pytest.raises(ValueError, match="'phong'.*expected one of"):
+        get_model("phong")
