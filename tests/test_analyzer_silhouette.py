@@ -244,8 +244,8 @@ def test_hard_inputs_never_crash():
 
 def test_falls_back_to_frame_alpha_for_images():
     frames = {}
-    for name, kind in (("x", 0), ("y", 2)):
-        m = _figure(kind, 48)
+    for name, kind, h in (("x", 0, 48), ("y", 2, 64)):          # frames of different sizes
+        m = _figure(kind, h)
         alpha = m.astype(float)
         alpha[0, 0] = np.nan                                     # NaN alpha is not covered
         frames[(name, "red", "front")] = Frame(rgb=np.zeros(m.shape + (3,)), alpha=alpha, source="image")
@@ -253,6 +253,8 @@ def test_falls_back_to_frame_alpha_for_images():
     by = {m.subject: m for m in res}
     assert by["x"].details["nearest_class"] == "y" and np.isfinite(by["x"].value)
     assert "frames alpha" in by["roster"].details["source"]
+    assert by["roster"].details["sizes_px"] == [68]                 # the taller frame (64 + margins)
+    assert by["x"].value == pytest.approx(silhouette_distance(_figure(0, 48), _figure(2, 64)))
 
 
 def test_details_are_plain_json():

@@ -154,19 +154,25 @@ THRESHOLDS = {
 
 
 def _collect(inputs: Inputs):
-    """(class, view, size) -> mask, and where the masks came from."""
+    """(class, view, size) -> mask, and where the masks came from.
+
+    Without Inputs.silhouettes (image-only audits) the masks are the alpha >= 0.5 of the frames, the
+    first team's where present, all keyed at one size: the tallest frame's height in px.
+    """
     if inputs.silhouettes:
         return dict(inputs.silhouettes), "silhouettes"
-    # image-only audits: fall back to the alpha of the first team's frames, one size (frame height)
-    out = {}
+    picked = {}
     teams = list(inputs.teams) or [None]
     for (cls, team, view), fr in inputs.frames.items():
         if team != teams[0] and (cls, teams[0], view) in inputs.frames:
             continue
-        m = np.asarray(fr.alpha)
-        if m.ndim == 2:
-            out.setdefault((cls, view, int(m.shape[0])), fr.mask)
-    return out, "frames alpha (no silhouettes given)"
+        if np.asarray(fr.alpha).ndim == 2:
+            picked.setdefault((cls, view), fr)
+    if not picked:
+        return {}, "frames alpha (no silhouettes given)"
+    size = max(int(np.asarray(fr.alpha).shape[0]) for fr in picked.values())
+    return ({(c, v, size): fr.mask for (c, v), fr in picked.items()},
+            f"frames alpha (no silhouettes given), keyed at the tallest frame height {size} px")
 
 
 def _ordered(values):
@@ -331,7 +337,8 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
                    "normalised_height_px": NORMALISED_HEIGHT, "source": source}
         evidence = {"pair": _pair_image(masks[(c, v, small)], masks[(c2, v, small)]),
                     "overlay": _overlay(norm[(c, v, small)], norm[(c2, v, small)]),
-                    "caption": f"{c} (left) vs its nearest class {c2} (right), {v} view, {small} px"}
+                    "captions": {"pair": f"{c} (left) vs its nearest class {c2} (right), {v} view, {small} px",
+                                 "overlay": f"aligned outlines: {c} red, {c2} blue, shared magenta"}}
         reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
                   f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
@@ -359,7 +366,8 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
         pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
         evidence["pair"] = _pair_image(masks[(a, v, small)], masks[(b, v, small)])
         evidence["overlay"] = _overlay(norm[(a, v, small)], norm[(b, v, small)])
-        evidence["caption"] = f"most confusable pair: {a} (left) vs {b} (right), {v} view, {small} px"
+        evidence["captions"] = {"pair": f"most confusable pair: {a} (left) vs {b} (right), {v} view, {small} px",
+                                "overlay": f"aligned outlines: {a} red, {b} blue, shared magenta"}
     xs = [s for s in sizes if acc_same[str(s)] is not None]
     evidence["plot"] = {"x": xs, "y": [acc_same[str(s)] for s in xs], "xlabel": "silhouette height (px)",
                         "ylabel": "same-view identification accuracy"}

@@ -267,8 +267,9 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
         "cvd_simulation": "Machado et al. 2009, linear RGB, clipped to [0,1]",
     }
     evidence = {"swatches": _swatches(res["mean_a"], res["mean_b"]),
-                "swatches_caption": f"{ta} (left) and {tb} (right) mean colours: normal, "
-                                    + ", ".join(CVD_VARIANTS) + ", grayscale (top to bottom)",
+                "captions": {"swatches": f"{ta} (left) and {tb} (right) mean colours: normal, "
+                             + ", ".join(CVD_VARIANTS) + ", grayscale (top to bottom)",
+                             "delta_e_map": f"per-pixel ΔE {SPACE_LABEL[space]} between {ta} and {tb}"},
                 "plot": {"x": ["normal", *CVD_VARIANTS, "thumbnail"],
                          "y": [_finite(cmp["normal"]), *[_finite(cvd[k]) for k in CVD_VARIANTS],
                                thumb_d["delta_e"]],
@@ -276,6 +277,8 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
     dmap = _delta_e_map(res["reg"])
     if dmap is not None:
         evidence["delta_e_map"] = dmap
+    else:
+        evidence["captions"].pop("delta_e_map")
     out = []
     where = f"{cls} ({view})"
     tail = ""
@@ -297,7 +300,8 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
         details={"cvd_delta_e": details["cvd_delta_e"], "cvd_worst": worst, "space": space,
                  "cvd_simulation": details["cvd_simulation"],
                  "grayscale_delta_j": details["grayscale_delta_j"]},
-        evidence={"swatches": evidence["swatches"], "swatches_caption": evidence["swatches_caption"]}))
+        evidence={"swatches": evidence["swatches"],
+                  "captions": {"swatches": evidence["captions"]["swatches"]}}))
     if np.isfinite(res["warmth_a"]) and np.isfinite(res["warmth_b"]):
         out.append(measure(
             CHECK, cls, pair + ":warm_cool", view, res["warmth_a"] - res["warmth_b"], unit_w, th["warm_cool"],
