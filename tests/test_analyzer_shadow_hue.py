@@ -1,0 +1,215 @@
+"""shadow_hue_shift: Lambert fails (black shadows), Gooch and a TF2 warp pass, signs follow the colours.
+
+The frames are built analytically here: an orthographic unit sphere, n = (x, y, sqrt(1 - x² - y²)),
+key light l, and the shading formulas of SHADING.md §2 and §4 written out in the test.
+"""
+import math
+
+import colour
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from readkit.analyzers import shadow_hue as sh
+from readkit.analyzers.base import Frame, Inputs
+
+M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+
+
+def cam16(rgb):
+    """CAM16-UCS J'a'b' by a direct colour-science call, viewing conditions as readkit.colour documents."""
+    rgb = np.asarray(rgb, float)
+    xyz = np.einsum("ij,...j->...i", M, rgb)
+    return np.asarray(colour.XYZ_to_CAM16UCS(xyz * 100, XYZ_w=M.sum(axis=1) * 100, L_A=64.0, Y_b=20.0,
+                                             surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
+                                             discount_illuminant=True))
+
+
+def hue(rgb):
+    j = cam16(rgb)
+    return math.degrees(math.atan2(j[2], j[1])) % 360
+
+
+def signed(h1, h0):
+    return (h1 - h0 + 180) % 360 - 180
+
+
+W = 48
+_c = (np.arange(W) + 0.5) / (W / 2) - 1
+X, Y = np.meshgrid(_c, -_c)
+MASK = X ** 2 + Y ** 2 < 1
+N = np.stack([X, Y, np.sqrt(np.clip(1 - X ** 2 - Y ** 2, 0, None))], -1)
+L = np.array([1.0, 0.6, 0.3]) / np.linalg.norm([1.0, 0.6, 0.3])
+NDL = N[..., 0] * L[0] + N[..., 1] * L[1] + N[..., 2] * L[2]
+KD = np.array([0.6, 0.4, 0.3])            # a warm paint (skin-like)
+
+
+def frame(rgb, kd=KD, source="render"):
+    m3 = MASK[..., None]
+    return Frame(rgb=np.where(m3, rgb, 0.0), alpha=MASK.astype(float),
+                 aovs={"ndotl": np.where(MASK, NDL, 0.0)[..., None], "albedo": np.where(m3, kd, 0.0)},
+                 source=source)
+
+
+def lambert(kd=KD):
+    return kd * np.clip(NDL, 0, 1)[..., None]
+
+
+def gooch(kd=KD, b=0.4, y=0.4, alpha=0.2, beta=0.6, swap=False):
+    t = ((1 + NDL) / 2)[..., None]
+    if swap:
+        t = 1 - t
+    return t * (np.array([y, y, 0]) + beta * kd) + (1 - t) * (np.array([0, 0, b]) + alpha * kd)
+
+
+RAMP = np.array([[0.12, 0.14, 0.24], [0.45, 0.20, 0.16], [0.5, 0.5, 0.5]])  # cool shadow, red terminator, x1
+
+
+def tf2_warp(kd=KD, ambient=(0.03, 0.04, 0.08)):
+    """Engine diffuse (SHADING.md §2): k_d (a + 2 ramp(h)), h = sat(0.5 n.l + 0.5), linear ramp lookup."""
+    h = np.clip(0.5 * NDL + 0.5, 0, 1) * (len(RAMP) - 1)
+    i0 = np.minimum(np.floor(h).astype(int), len(RAMP) - 2)
+    f = (h - i0)[..., None]
+    ramp = RAMP[i0] * (1 - f) + RAMP[i0 + 1] * f
+    return kd * (np.asarray(ambient) + 2 * ramp)
+
+
+def run1(fr):
+    (m,) = sh.run(Inputs(frames={("medic", "red", "front"): fr}), sh.THRESHOLDS)
+    return m
+
+
+def test_lambert_fails_shadows_black():
+    m = run1(frame(lambert()))
+    assert m.status == "fail"
+    c = m.details["criteria"]
+    assert c["not_black"]["pass"] is False and c["not_black"]["value"] == pytest.approx(0.0, abs=1e-9)
+    assert m.value == 0.0 and c["shadows_cool"]["hue_defined"] is False
+    assert "black" in m.reason
+    assert m.unit == "warmth shift (CAM16-UCS hue)"
+
+
+def test_gooch_passes_and_shadows_move_toward_blue():
+    m = run1(frame(gooch()))
+    c = m.details["criteria"]
+    assert m.status == "pass" and m.value > 0.1
+    assert c["not_black"]["pass"] and c["shadows_cool"]["pass"] and c["lit_warmer"]["pass"]
+    # independent: shadow pool lightness ratio from a direct colour-science call on the same pixels
+    rgb = gooch()
+    sh_px, lit_px = MASK & (NDL < -0.25), MASK & (NDL >= 0.5)
+    ratio = cam16(rgb[sh_px])[:, 0].mean() / cam16(rgb[lit_px])[:, 0].mean()
+    assert c["not_black"]["value"] == pytest.approx(ratio, rel=1e-6)
+    # sign: the shadow hue moves from the paint's hue in the direction of the cool colour (0,0,b)
+    toward_blue = signed(hue([0, 0, 1]), hue(KD))
+    assert np.sign(m.details["shadow"]["hue_shift"]) == np.sign(toward_blue)
+    assert m.details["method"] == "aovs"
+    assert len(m.details["bins"]) == 8 and m.evidence["plot"]["x"][0] < 0
+
+
+def test_gooch_swapped_warm_in_shadow_fails_with_opposite_sign():
+    m = run1(frame(gooch(swap=True)))
+    c = m.details["criteria"]
+    assert m.status == "fail"
+    assert c["lit_warmer"]["value"] < 0                           # the lit side is the cooler one
+    toward_yellow = signed(hue([1, 1, 0]), hue(KD))
+    assert np.sign(m.details["shadow"]["hue_shift"]) == np.sign(toward_yellow)
+
+
+def test_tf2_warp_passes_with_chroma_peak_and_red_terminator():
+    m = run1(frame(tf2_warp()))
+    c = m.details["criteria"]
+    assert m.status == "pass" and m.value > 0.1
+    assert c["chroma_peak_at_terminator"]["pass"] and c["terminator_red"]["pass"]
+    assert c["not_black"]["value"] > 0.5
+    # sign of the shadow hue shift = the sign of the shift from the paint to the ramp's shadow texel
+    # colour (k_d times the cool texel), computed directly
+    shadow_colour = KD * (np.array([0.03, 0.04, 0.08]) + 2 * RAMP[0])
+    assert np.sign(m.details["shadow"]["hue_shift"]) == np.sign(signed(hue(shadow_colour), hue(KD)))
+
+
+def test_lambert_with_grey_ambient_keeps_light_but_not_cool():
+    m = run1(frame(KD * (np.clip(NDL, 0, 1) + 0.2)[..., None]))
+    assert m.details["criteria"]["not_black"]["pass"] is True
+    assert m.details["criteria"]["shadows_cool"]["pass"] is False
+    assert m.status == "fail" and abs(m.value) < 0.02
+
+
+def test_grey_paint_gooch_is_cool():
+    grey = np.array([0.5, 0.5, 0.5])
+    m = run1(frame(gooch(kd=grey), kd=grey))
+    assert m.status == "pass"
+    assert m.details["shadow"]["albedo_warmth"] == 0.0           # neutral paint: warmth 0
+
+
+def test_image_estimate_is_marked():
+    for rgb, ok in ((gooch(), True), (lambert(), False), (tf2_warp(), True)):
+        m = run1(frame(rgb, source="image"))
+        assert m.details["method"] == "estimate" and "estimate" in m.reason
+        assert (m.status == "pass") == ok
+
+
+def _no_nan(obj):
+    if isinstance(obj, dict):
+        return all(_no_nan(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_no_nan(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return obj is None or isinstance(obj, (int, str, bool))
+
+
+def _nan():
+    rgb = gooch()
+    rgb[10:14, 10:30] = np.nan
+    f = frame(rgb)
+    f.aovs["ndotl"][30:33, 5:40, 0] = np.nan
+    f.aovs["albedo"][20, 20] = np.nan
+    return f
+
+
+HARD = {"black": lambda: frame(np.zeros((W, W, 3))),
+        "white": lambda: frame(np.ones((W, W, 3)), kd=np.ones(3)),
+        "zero_chroma": lambda: frame(lambert(np.full(3, 0.5)) + 0.05, kd=np.full(3, 0.5)),
+        "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1)),
+                                   aovs={"ndotl": np.zeros((1, 1, 1)), "albedo": np.full((1, 1, 3), 0.5)}),
+        "transparent": lambda: Frame(rgb=np.zeros((8, 8, 3)), alpha=np.zeros((8, 8)),
+                                     aovs={"ndotl": np.zeros((8, 8, 1)), "albedo": np.zeros((8, 8, 3))}),
+        "nan": _nan}
+
+
+@pytest.mark.parametrize("source", ["render", "image"])
+@pytest.mark.parametrize("name", sorted(HARD))
+def test_hard_inputs(name, source):
+    f = HARD[name]()
+    f.source = source
+    m = run1(f)
+    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
+    assert _no_nan(m.details)
+    assert m.accuracy is None or math.isfinite(m.accuracy)
+    if name in ("black", "one_pixel", "transparent"):
+        assert m.status == "incomplete"
+    if name in ("white", "zero_chroma"):
+        assert m.status == "fail" and m.value == 0.0               # no hue shift on grey
+    if name == "nan" and source == "render":
+        assert m.status == "pass"
+
+
+def test_bad_aov_shape_is_a_value_error():
+    f = frame(gooch())
+    f.aovs["albedo"] = np.zeros((3, 3, 3))
+    with pytest.raises(ValueError, match="albedo"):
+        run1(f)
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.floats(0.1, 0.5), st.floats(0.05, 0.4), st.floats(0.0, 1.0))
+def test_property_gooch_cools_any_warm_paint(base, d, g_frac):
+    """Any warm paint (grey base + an orange tint, r > g >= b) under Gooch's typical constants passes:
+    shadows cool (value > 0) and the lit side is warmer; swapping warm and cool flips lit_warmer.
+    (Not true for every setting: a strong yellow paint with a weak blue term b keeps yellow shadows.)"""
+    kd = np.array([base + d, base + d * g_frac * 0.6, base])
+    m = run1(frame(gooch(kd=kd), kd=kd))
+    assert m.status == "pass" and m.value > 0
+    assert m.details["criteria"]["lit_warmer"]["value"] > 0
+    s = run1(frame(gooch(kd=kd, swap=True), kd=kd))
+    assert s.details["criteria"]["lit_warmer"]["value"] < 0
