@@ -207,6 +207,19 @@ def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
     return img
 
 
+def _pair_evidence(masks, norm, a, b, view, sizes, title) -> dict:
+    """Side-by-side masks of a pair at the largest size both have (readable) and at the smallest
+    (where it was decided), and their aligned normalised overlay at the smallest size."""
+    small = sizes[0]
+    big = max((s for s in sizes if (a, view, s) in norm and (b, view, s) in norm), default=small)
+    return {"pair": _pair_image(masks[(a, view, big)], masks[(b, view, big)]),
+            "pair_small": _pair_image(masks[(a, view, small)], masks[(b, view, small)]),
+            "overlay": _overlay(norm[(a, view, small)], norm[(b, view, small)]),
+            "captions": {"pair": f"{title}, {view} view, {big} px",
+                         "pair_small": f"{title}, {view} view, {small} px (where the distance was measured)",
+                         "overlay": f"aligned at {small} px: {a} red, {b} blue, shared magenta"}}
+
+
 def estimate_accuracy(mask_a, mask_b, value: float) -> float:
     """Change of the distance when the masks are normalised at half height (32 instead of 64 px)."""
     half = NORMALISED_HEIGHT // 2
@@ -335,10 +348,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
         acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
         details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
                    "normalised_height_px": NORMALISED_HEIGHT, "source": source}
-        evidence = {"pair": _pair_image(masks[(c, v, small)], masks[(c2, v, small)]),
-                    "overlay": _overlay(norm[(c, v, small)], norm[(c2, v, small)]),
-                    "captions": {"pair": f"{c} (left) vs its nearest class {c2} (right), {v} view, {small} px",
-                                 "overlay": f"aligned outlines: {c} red, {c2} blue, shared magenta"}}
+        evidence = _pair_evidence(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)")
         reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
                   f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
@@ -364,10 +374,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
         a, b = classes[i], classes[j]
         v = dview[(a, b)]
         pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
-        evidence["pair"] = _pair_image(masks[(a, v, small)], masks[(b, v, small)])
-        evidence["overlay"] = _overlay(norm[(a, v, small)], norm[(b, v, small)])
-        evidence["captions"] = {"pair": f"most confusable pair: {a} (left) vs {b} (right), {v} view, {small} px",
-                                "overlay": f"aligned outlines: {a} red, {b} blue, shared magenta"}
+        evidence = _pair_evidence(masks, norm, a, b, v, sizes, f"most confusable pair: {a} (left) vs {b} (right)")
     xs = [s for s in sizes if acc_same[str(s)] is not None]
     evidence["plot"] = {"x": xs, "y": [acc_same[str(s)] for s in xs], "xlabel": "silhouette height (px)",
                         "ylabel": "same-view identification accuracy"}
