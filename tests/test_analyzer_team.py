@@ -163,6 +163,14 @@ def test_thumbnails_are_used_when_given():
     assert m.details["thumbnail"]["size_px"] == [3, 3]
 
 
+def test_malformed_thumbnail_does_not_void_the_finding():
+    frames = pair(TF2_RED, TF2_BLU)
+    bad = Frame(rgb=np.zeros((4, 4, 3)), alpha=np.ones((3, 3)))          # alpha does not match rgb
+    thumbs = {("scout", "red", "front"): bad, ("scout", "blu", "front"): flat(lin(TF2_BLU), n=4)}
+    m = run(frames, thumbnails=thumbs)[("scout", "red|blu", "front")]
+    assert m.status == "pass" and m.details["thumbnail"]["delta_e"] is None
+
+
 def test_downsample_frame_is_alpha_weighted():
     rgb = np.zeros((2, 2, 3))
     rgb[0, 0] = (1.0, 0.0, 0.0)
@@ -258,6 +266,8 @@ def test_hard_inputs(case):
         assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
     elif case in ("one_pixel", "nan", "shape_mismatch"):
         assert main.value == pytest.approx(de_cam16(lin(TF2_RED), lin(TF2_BLU)), rel=1e-6)
+        if case == "one_pixel":
+            assert main.accuracy is None                                # cannot be halved: no estimate
         if case == "nan":
             assert main.details["aligned_px"] == 144 - 36 - 1
         if case == "shape_mismatch":

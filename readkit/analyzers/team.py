@@ -205,11 +205,18 @@ def analyse_pair(fa: Frame, fb: Frame, space: str) -> dict | None:
 
 
 def estimate_accuracy(fa: Frame, fb: Frame, space: str, full: dict) -> dict:
-    """|change| of each team-mean ΔE when both frames are 2x area-downsampled (half resolution)."""
+    """|change| of each team-mean ΔE (keys of compare_means) and of the warmth difference ("warm_cool")
+    when both frames are 2x area-downsampled (half resolution); {} when a frame is too small to halve."""
+    if min(np.shape(fa.alpha)[:2] + np.shape(fb.alpha)[:2]) < 2:
+        return {}
     half = analyse_pair(downsample_frame(fa, 2), downsample_frame(fb, 2), space)
     if half is None:
         return {}
-    return {k: abs(half["cmp"][k] - v) for k, v in full["cmp"].items()}
+    out = {k: abs(half["cmp"][k] - v) for k, v in full["cmp"].items()}
+    w_full, w_half = full["warmth_a"] - full["warmth_b"], half["warmth_a"] - half["warmth_b"]
+    if np.isfinite(w_full) and np.isfinite(w_half):
+        out["warm_cool"] = abs(w_half - w_full)
+    return out
 
 
 def _delta_e_map(reg) -> np.ndarray | None:
@@ -237,7 +244,10 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
     # thumbnail
     ta_f, tb_f = thumbs if thumbs is not None else (downsample_frame(fa, THUMBNAIL_FACTOR),
                                                     downsample_frame(fb, THUMBNAIL_FACTOR))
-    thumb = analyse_pair(ta_f, tb_f, space)
+    try:
+        thumb = analyse_pair(ta_f, tb_f, space)
+    except ValueError:                      # a malformed thumbnail must not void the main finding
+        thumb = None
     thumb_src = "Inputs.thumbnails" if thumbs is not None else f"{THUMBNAIL_FACTOR}x area downsample of the frames"
     thumb_d = {"source": thumb_src,
                "delta_e": _finite(thumb["cmp"]["normal"]) if thumb else None,
@@ -308,6 +318,7 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
             reason_if_bad=(f"{ta} should read warmer than {tb}: in {where} warmth({ta}) = {res['warmth_a']:+.2f} "
                            f"(hue {res['hue_a']:.0f}°), warmth({tb}) = {res['warmth_b']:+.2f} "
                            f"(hue {res['hue_b']:.0f}°); shift {ta} toward red-orange and {tb} toward blue"),
+            accuracy=_finite(acc.get("warm_cool")), accuracy_method="change at half resolution (2x area downsample)",
             details={"hue_deg": details["hue_deg"], "warmth": details["warmth"],
                      "hue_gap_deg": details["hue_gap_deg"], "warm_reads_warm": details["warm_reads_warm"],
                      "cool_reads_cool": details["cool_reads_cool"], "space": space}))
