@@ -19,7 +19,7 @@ Layout (top level):
     [materials.<name>]   shared material library (Material field names)
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
-                         thresholds, ambient
+                         thresholds, ambient, override (Material keys applied to all its materials)
 """
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ DEFAULT_SILHOUETTE_SIZES = (256, 64, 32)
 DEFAULT_ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"],
                  "weapon": ["weapon"], "head": ["head"]}
 GENERATOR_PREFIX = "readkit.examples."
+_MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
              "roles", "materials", "teams", "classes"}
@@ -51,7 +52,7 @@ _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient"}
+               "thresholds", "ambient", "override"}
 _CLASS_TEAM_KEYS = {"parts"}
 
 
@@ -79,6 +80,7 @@ class Team:
     colour: tuple[float, float, float] | None
     colour_hex: str | None
     materials: dict[str, Material]
+    material_tables: dict[str, dict] = field(default_factory=dict, repr=False)  # merged TOML tables
 
 
 @dataclass
@@ -107,6 +109,8 @@ class ClassSpec:
     team_parts: dict[str, dict[str, str]] = field(default_factory=dict)
     thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
     ambient: AmbientCube | None = None
+    override: dict = field(default_factory=dict)       # Material keys applied to all the class's materials
+    materials: dict[str, dict[str, Material]] = field(default_factory=dict)  # team -> library, when overridden
 
     def parts_for(self, team: str) -> dict[str, str]:
         """part label -> material name for `team` (class parts, then the team's overrides)."""
@@ -191,7 +195,8 @@ class Roster:
         geom = dataclasses.replace(geom, face_material=geom.face_material.copy(),
                                    material_names=list(geom.material_names))
         where = f"{self.path}: classes.{class_name}"
-        materials = assign_materials(geom, self.teams[team].materials, spec.default_material,
+        library = spec.materials.get(team) or self.teams[team].materials
+        materials = assign_materials(geom, library, spec.default_material,
                                      spec.parts_for(team), where)
         return geom, materials
 
@@ -354,7 +359,7 @@ def _teams(d, library_doc: dict, f: str, base: Path) -> dict[str, Team]:
         colour_hex = tdoc.get("colour") if isinstance(tdoc.get("colour"), str) else None
         colour = parse_colour(tdoc["colour"], f"{at}.colour") if "colour" in tdoc else None
         overrides = _table(tdoc.get("materials", {}), f"{at}.materials")
-        materials = {}
+        materials, tables = {}, {}
         for mname in list(library_doc) + [m for m in overrides if m not in library_doc]:
             merged = dict(library_doc.get(mname, {}))
             where = f"{f}: materials.{mname}"
@@ -362,7 +367,9 @@ def _teams(d, library_doc: dict, f: str, base: Path) -> dict[str, Team]:
                 merged.update(_table(overrides[mname], f"{at}.materials.{mname}"))
                 where = f"{at}.materials.{mname}"
             materials[mname] = material_from_dict(merged, where, base, mname)
-        teams[tname] = Team(name=tname, colour=colour, colour_hex=colour_hex, materials=materials)
+            tables[mname] = merged
+        teams[tname] = Team(name=tname, colour=colour, colour_hex=colour_hex, materials=materials,
+                            material_tables=tables)
     return teams
 
 
@@ -410,9 +417,16 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
         team_parts[tname] = part_map(tdoc.get("parts", {}), f"{at}.teams.{tname}.parts")
     thresholds = _thresholds(d.get("thresholds", {}), f"{at}.thresholds")
     ambient = ambient_from_dict(d["ambient"], f"{at}.ambient") if "ambient" in d else None
+    override = dict(_table(d.get("override", {}), f"{at}.override"))
+    materials = {}
+    if override:
+        check_keys(override, _MATERIAL_KEYS, f"{at}.override")
+        for tname, team in teams.items():
+            materials[tname] = {m: material_from_dict({**t, **override}, f"{at}.override", base, m)
+                                for m, t in team.material_tables.items()}
     return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
-                     thresholds=thresholds, ambient=ambient)
+                     thresholds=thresholds, ambient=ambient, override=override, materials=materials)
 
 
 def _known_material(name: str, teams: dict[str, Team], where: str) -> None:

@@ -250,7 +250,8 @@ def _medic(f):
     knee_y = f["hip_y"] - 0.52
     p["coat"] = [_cone(tw * 0.78, (0, knee_y, 0), (0, f["waist_top"] + 0.25, 0)),
                  _cyl(tw * 0.78, (0, knee_y, 0), (0, knee_y + 0.04, 0)),
-                 _box((tw * 1.04, th * 0.9, td * 1.08), (0, f["waist_top"] + th * 0.45, 0))]
+                 _cyl(tw * 0.5, (0, f["hip_y"] - 0.02, 0), (0, f["waist_top"] + 0.02, 0))]
+    p["chest"].append(_box((tw * 1.04, th * 0.9, td * 1.08), (0, f["waist_top"] + th * 0.45, 0)))   # jacket
     p["hat"] = [_ball(r * 1.02, (0, hy + r * 0.35, -0.01), (1.0, 0.5, 1.0))]                  # hair
     # medigun: a box body with a canister and a long nozzle pointing forward-right
     d = np.array([0.8, 0.05, 0.60]); d /= np.linalg.norm(d)
@@ -285,8 +286,8 @@ def _spy(f):
     tw, th, td = f["torso"]
     p["hat"] = [_ball(r * 1.03, (0, hy + r * 0.1, -0.005), (1.0, 1.02, 1.0))]               # balaclava
     # suit: narrow lapels and jacket tails
-    p["suit"] = [_box((tw * 1.04, th * 0.95, td * 1.05), (0, f["waist_top"] + th * 0.5, 0)),
-                 _box((tw * 0.95, 0.30, td * 0.9), (0, f["waist_top"] - 0.12, -0.01)),
+    p["chest"].append(_box((tw * 1.04, th * 0.95, td * 1.05), (0, f["waist_top"] + th * 0.5, 0)))  # jacket
+    p["suit"] = [_box((tw * 0.95, 0.30, td * 0.9), (0, f["waist_top"] - 0.12, -0.01)),
                  _box((tw * 0.70, 0.34, 0.05), (0, f["waist_top"] - 0.16, -td * 0.5 - 0.03))]   # tails
     # knife: a short blade pointing up from the right hand
     k = h + np.array([0.05, 0.0, 0.02])
