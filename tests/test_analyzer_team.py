@@ -6,6 +6,8 @@ import json
 import colour
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.team import ANALYZER, downsample_frame
@@ -282,3 +284,20 @@ def test_no_frames_and_one_team():
     assert len(res) == 1 and res[0].status == "incomplete" and res[0].subject == "roster"
     res = ANALYZER.run(Inputs(frames=pair(TF2_RED, TF2_BLU), teams=["red"]), ANALYZER.thresholds)
     assert len(res) == 1 and res[0].status == "incomplete" and "two teams" in res[0].reason
+
+
+_rgb8 = st.tuples(st.integers(0, 255), st.integers(0, 255), st.integers(0, 255))
+
+
+@settings(max_examples=40, deadline=None)
+@given(_rgb8, _rgb8)
+def test_flat_pairs_match_direct_colour_science_and_swap_cleanly(c1, c2):
+    h1, h2 = "#%02X%02X%02X" % c1, "#%02X%02X%02X" % c2
+    fwd = run({("a", "red", "v"): flat(lin(h1), n=2), ("a", "blu", "v"): flat(lin(h2), n=2)})
+    rev = run({("a", "red", "v"): flat(lin(h2), n=2), ("a", "blu", "v"): flat(lin(h1), n=2)})
+    _assert_clean(fwd.values())
+    expected = de_cam16(lin(h1), lin(h2))
+    assert fwd[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)
+    assert rev[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)
+    wf, wr = fwd[("a", "red|blu:warm_cool", "v")], rev[("a", "red|blu:warm_cool", "v")]
+    assert wf.status == "incomplete" or wf.value == pytest.approx(-wr.value, abs=1e-9)
