@@ -58,10 +58,11 @@ def test_warp_lookup_at_zero_half_one_and_engine_doubling():
     tf2 = get_model("tf2")
     n = np.array([[0.0, 0.0, 1.0]] * 3)
     ls = [(np.array([[0, 0, -1.0], [1, 0, 0.0], [0, 0, 1.0]]), np.ones((3, 3)))]
+    geometry = tf2.light_geometry(n, n, ls, np.ones(3), reflection=False)
     # engine w = 2 ramp(h): 0, (0.5, 1, 1.5), 2
-    np.testing.assert_allclose(tf2.diffuse_engine(n, ls, ramp), [[0, 0, 0], [0.5, 1.0, 1.5], [2, 2, 2]])
+    np.testing.assert_allclose(tf2.diffuse_engine(geometry, ramp), [[0, 0, 0], [0.5, 1.0, 1.5], [2, 2, 2]])
     # no ramp: h^2
-    np.testing.assert_allclose(tf2.diffuse_engine(n, ls, None), [[0] * 3, [0.25] * 3, [1] * 3])
+    np.testing.assert_allclose(tf2.diffuse_engine(geometry, None), [[0] * 3, [0.25] * 3, [1] * 3])
 
 
 def test_ramp_lookup_ends_clamping_nearest_and_one_texel():
@@ -142,6 +143,17 @@ def test_lobe_negative_base_fractional_exponent_is_zero_not_nan():
     big = T.lobe(np.array([0.5, 0.9, 1.0], np.float32), np.float32(150.0))
     assert big.dtype == np.float32 and np.all(np.isfinite(big))
     np.testing.assert_allclose(big, [0.5 ** 150, 0.9 ** 150, 1.0], rtol=1e-5, atol=1e-37)
+
+
+def test_reflect_dot_equals_dot_with_reflected_vector():
+    # n = Z, v at 60 deg in XZ, l at 45 deg in YZ: r_v = (-sqrt3/2, 0, 1/2), l.r_v = 1/2 * 1/sqrt2
+    n = np.array([[0.0, 0.0, 1.0]])
+    v = np.array([[math.sqrt(3) / 2, 0.0, 0.5]])
+    l = np.array([[0.0, 1.0, 1.0]]) / math.sqrt(2)
+    got = T.reflect_dot(T.dot(n, l), T.dot(n, v), T.dot(v, l))
+    np.testing.assert_allclose(got, [0.5 / math.sqrt(2)], atol=1e-15)
+    np.testing.assert_allclose(got, T.dot(l, T.reflect(v, n)), atol=1e-15)
+    np.testing.assert_allclose(got, T.dot(v, T.reflect(l, n)), atol=1e-15)
 
 
 def test_reflect_and_zero_length_normal_fallback():

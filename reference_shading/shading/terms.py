@@ -32,18 +32,30 @@ def shading_normal(n, ng=None, v=None) -> np.ndarray:
     """Unit shading normal; zero-length rows fall back to the geometric normal, then to v, then 0.
 
     SHADING.md section 5 (zero-length normals from degenerate or collapsed geometry): never NaN.
+    The fallbacks are computed only for the rows that need them.
     """
-    fallback = None
-    if v is not None:
-        fallback = normalize(v)
-    if ng is not None:
-        fallback = normalize(ng, fallback=fallback)
-    return normalize(n, fallback=fallback)
+    len2 = dot(n, n)
+    ok = len2 > 1e-40
+    out = n / np.sqrt(np.where(ok, len2, 1.0))[:, None]
+    if ok.all():
+        return out
+    bad = ~ok
+    fallback = np.zeros((int(bad.sum()), 3), dtype=out.dtype)
+    for alt in (v, ng):                      # later entries take precedence: ng, then v
+        if alt is not None:
+            fallback = normalize(np.asarray(alt, dtype=out.dtype)[bad], fallback=fallback)
+    out[bad] = fallback
+    return out
 
 
 def reflect(x, n) -> np.ndarray:
     """r = 2 (n.x) n - x, the reflection of x about n (rows of (N,3))."""
     return 2.0 * dot(n, x)[:, None] * n - x
+
+
+def reflect_dot(ndotl, ndotv, vdotl) -> np.ndarray:
+    """l.r_v = v.r_l = 2 (n.l)(n.v) - v.l, from three dot products (no reflected vector needed)."""
+    return 2.0 * ndotl * ndotv - vdotl
 
 
 def luminance(rgb) -> np.ndarray:

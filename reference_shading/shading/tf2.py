@@ -27,6 +27,8 @@ Both: k_rim = max(rim_exponent, 1); k_spec > 0 (ValueError otherwise); every lig
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..scene import TF2_VARIANTS
@@ -34,7 +36,7 @@ from .ambient import ambient_cube
 from .common import dot, normalize, sat
 from .ramps import ramp_lookup
 from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
-                    lobe, reflect, rim_fresnel, shading_normal, view_fresnel)
+                    lobe, reflect_dot, rim_fresnel, shading_normal, view_fresnel)
 
 NAME = "tf2"
 TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
@@ -94,6 +96,24 @@ def terms_needed(material, lights) -> frozenset:
 
 # ---------------------------------------------------------------- terms shared by both variants
 
+class LightGeometry(NamedTuple):
+    """One light as the terms see it: c (N,3), n.l (N,), and l.r_v = v.r_l (N,) (None if not needed)."""
+
+    c: np.ndarray
+    ndotl: np.ndarray
+    ldotr: np.ndarray | None
+
+
+def light_geometry(n, v, lights, ndotv, reflection=True) -> list:
+    """Per light the dot products every term shares, computed once: n.l and, with `reflection`,
+    l.r_v = 2 (n.l)(n.v) - v.l (equal to v.r_l, SHADING.md section 2)."""
+    out = []
+    for l, c in lights:
+        ndotl = dot(n, l)
+        out.append(LightGeometry(c, ndotl, reflect_dot(ndotl, ndotv, dot(v, l)) if reflection else None))
+    return out
+
+
 def ambient_term(n, ambient) -> np.ndarray:
     """a(n): the ambient cube in the normal direction (N,3); times k_d by the caller."""
     return ambient_cube(n, ambient)
@@ -106,36 +126,34 @@ def rim_exponent(material) -> float:
 
 # ---------------------------------------------------------------- engine terms
 
-def diffuse_engine(n, lights, warp=None) -> np.ndarray:
+def diffuse_engine(geometry, warp=None) -> np.ndarray:
     """sum_i c_i w_i, w_i = 2 ramp(h_i) with a warp ramp (ramp value 0.5 -> x1), else h_i^2;
-    h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d."""
-    total = np.zeros(n.shape, dtype=n.dtype)
-    for l, c in lights:
-        h = half_lambert(dot(n, l))
-        if warp is not None:
-            w = 2.0 * ramp_lookup(warp, h, "linear")
-        else:
-            w = (h * h)[:, None]
-        total = total + c * w
+    h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d. `geometry`: list of LightGeometry."""
+    total = None
+    for g in geometry:
+        h = half_lambert(g.ndotl)
+        w = 2.0 * ramp_lookup(warp, h, "linear") if warp is not None else (h * h)[:, None]
+        total = g.c * w if total is None else total + g.c * w
     return total
 
 
-def specular_engine(n, v, lights, k_s, k_spec, ranges=(0.0, 0.5, 1.0), phong_boost=1.0) -> np.ndarray:
+def _masked_lobe_sum(geometry, exponent):
+    """sum_i c_i sat(n.l_i) sat(l_i.r_v)^exponent, (N,3)."""
+    total = None
+    for g in geometry:
+        term = g.c * (sat(g.ndotl) * lobe(g.ldotr, exponent))[:, None]
+        total = term if total is None else total + term
+    return total
+
+
+def specular_engine(geometry, ndotv, k_s, k_spec, ranges=(0.0, 0.5, 1.0), phong_boost=1.0) -> np.ndarray:
     """S = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_spec) k_s f_s phong_boost, f_s = fresnel_ranges(n.v). (N,3)"""
-    r_v = reflect(v, n)
-    total = np.zeros(n.shape, dtype=n.dtype)
-    for l, c in lights:
-        total = total + c * (sat(dot(n, l)) * lobe(dot(l, r_v), k_spec))[:, None]
-    return total * (k_s * fresnel_ranges(dot(n, v), ranges) * phong_boost)[:, None]
+    return _masked_lobe_sum(geometry, k_spec) * (k_s * fresnel_ranges(ndotv, ranges) * phong_boost)[:, None]
 
 
-def rim_engine(n, v, lights, k_r, k_rim) -> np.ndarray:
+def rim_engine(geometry, ndotv, k_r, k_rim) -> np.ndarray:
     """R = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_rim) k_r f_r, f_r = sat(1 - n.v)^4. (N,3)"""
-    r_v = reflect(v, n)
-    total = np.zeros(n.shape, dtype=n.dtype)
-    for l, c in lights:
-        total = total + c * (sat(dot(n, l)) * lobe(dot(l, r_v), k_rim))[:, None]
-    return total * (k_r * rim_fresnel(dot(n, v)))[:, None]
+    return _masked_lobe_sum(geometry, k_rim) * (k_r * rim_fresnel(ndotv))[:, None]
 
 
 def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
@@ -146,13 +164,15 @@ def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
 
 # ---------------------------------------------------------------- paper terms
 
-def diffuse_paper(n, lights, warp=None, alpha=0.5, beta=0.5, gamma=1.0) -> np.ndarray:
+def diffuse_paper(geometry, warp=None, alpha=0.5, beta=0.5, gamma=1.0) -> np.ndarray:
     """sum_i c_i w(sat(alpha n.l_i + beta)^gamma); w = warp ramp lookup, identity without one. (N,3)"""
-    total = np.zeros(n.shape, dtype=n.dtype)
-    for l, c in lights:
-        h = half_lambert(dot(n, l), alpha, beta) ** gamma
+    total = None
+    for g in geometry:
+        h = half_lambert(g.ndotl, alpha, beta)
+        if gamma != 1.0:
+            h = h ** gamma
         w = ramp_lookup(warp, h, "linear") if warp is not None else h[:, None]
-        total = total + c * w
+        total = g.c * w if total is None else total + g.c * w
     return total
 
 
@@ -211,31 +231,34 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     k_rim = rim_exponent(material)
     paper = material.variant == "paper"
 
+    ndotv = dot(n, v)
+    geometry = light_geometry(n, v, ls, ndotv, reflection=bool(terms & {"specular", "rim"}))
     acc = ambient_term(n, amb) if "ambient" in terms else None
-    if "diffuse" in terms:
+    if "diffuse" in terms and geometry:
         if paper:
             alpha, beta, gamma = (float(x) for x in material.half_lambert)
-            d = diffuse_paper(n, ls, warp, alpha, beta, gamma)
+            d = diffuse_paper(geometry, warp, alpha, beta, gamma)
         else:
-            d = diffuse_engine(n, ls, warp)
+            d = diffuse_engine(geometry, warp)
         acc = d if acc is None else acc + d
     diffuse = k_d * acc if acc is not None else np.zeros(n.shape, dtype=dtype)
 
     if paper:
-        view = _view_paper(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms)
+        view = _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms)
     else:
-        view = _view_engine(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms)
+        view = _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms)
     if view is None:
         return diffuse
     return view * tint + diffuse
 
 
-def _view_engine(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms):
+def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms):
     s = r = None
-    if "specular" in terms:
-        s = specular_engine(n, v, ls, k_s, k_spec, tuple(material.fresnel_ranges), float(material.phong_boost))
-    if "rim" in terms:
-        r = rim_engine(n, v, ls, k_r, k_rim)
+    if "specular" in terms and geometry:
+        s = specular_engine(geometry, ndotv, k_s, k_spec, tuple(material.fresnel_ranges),
+                            float(material.phong_boost))
+    if "rim" in terms and geometry:
+        r = rim_engine(geometry, ndotv, k_r, k_rim)
     view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
     if "dedicated_rim" in terms:
         dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost))
@@ -243,20 +266,18 @@ def _view_engine(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms):
     return view
 
 
-def _view_paper(n, v, u, amb, ls, k_s, k_spec, k_r, k_rim, material, terms):
+def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms):
     view = None
     want_s, want_r = "specular" in terms, "rim" in terms
-    if want_s or want_r:
-        ndotv = dot(n, v)
+    if (want_s or want_r) and geometry:
         f_s = fresnel_paper(ndotv) if want_s else None
         f_r = rim_fresnel(ndotv) if want_r else None
-        view = np.zeros(n.shape, dtype=n.dtype)
-        for l, c in ls:
-            vdotr = dot(v, reflect(l, n))
-            s = specular_paper(vdotr, f_s, k_s, k_spec, float(material.phong_boost)) if want_s else None
-            r = rim_paper(vdotr, f_r, k_r, k_rim) if want_r else None
+        for g in geometry:
+            s = specular_paper(g.ldotr, f_s, k_s, k_spec, float(material.phong_boost)) if want_s else None
+            r = rim_paper(g.ldotr, f_r, k_r, k_rim) if want_r else None
             m = np.maximum(s, r) if (want_s and want_r) else (s if want_s else r)
-            view = view + c * m[:, None]
+            term = g.c * m[:, None]
+            view = term if view is None else view + term
     if "dedicated_rim" in terms:
         dr = dedicated_rim_paper(n, v, u, amb, k_r, float(material.rim_boost))
         view = dr if view is None else view + dr
