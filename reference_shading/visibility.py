@@ -114,44 +114,68 @@ class Visibility:
         self._pool = None
 
     # ---------------------------------------------------------------- per-face tables (built lazily)
-    def _table(self, name: str) -> np.ndarray:
-        """Per-face tables with a trailing zero row (index -1 = miss gathers zeros)."""
-        t = self._tables.get(name)
-        if t is not None:
-            return t
+    def _columns(self, name: str) -> np.ndarray:
+        """(F, k) float64 per-face columns of one attribute (no zero row)."""
         g, F, V = self.geometry, self._faces, self._vertices
-        if name == "pos":        # float64 (F+1, 9): v0, v1 - v0, v2 - v0
+        if name == "pos":        # v0, v1 - v0, v2 - v0
             v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-            t = _with_zero_row(np.hstack([v0, v1 - v0, v2 - v0]))
-        elif name == "ng":       # float32 (F+1, 3): unit face normal (v1-v0)x(v2-v0), zero if degenerate
+            return np.hstack([v0, v1 - v0, v2 - v0])
+        if name == "ng":         # unit face normal (v1 - v0) x (v2 - v0), zero if degenerate
             v0, v1, v2 = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-            t = _with_zero_row(_unit_rows(np.cross(v1 - v0, v2 - v0)).astype(np.float32))
-        elif name == "n":        # float32 (F+1, 9): n0, n1 - n0, n2 - n0 (vertex normals, NaN -> 0)
+            return _unit_rows(np.cross(v1 - v0, v2 - v0))
+        if name == "n":          # n0, n1 - n0, n2 - n0 (vertex normals; NaN/inf rows -> 0)
             N = np.asarray(g.vertex_normals, dtype=np.float64)
             if N.shape != V.shape:
                 raise ValueError(f"geometry: vertex_normals must be {V.shape}, got {N.shape}")
-            N = np.where(np.isfinite(N), N, 0.0)
+            N = np.where(np.all(np.isfinite(N), axis=1, keepdims=True), N, 0.0)
             n0, n1, n2 = N[F[:, 0]], N[F[:, 1]], N[F[:, 2]]
-            t = _with_zero_row(np.hstack([n0, n1 - n0, n2 - n0]).astype(np.float32))
-        elif name == "uv":       # float32 (F+1, 6): uv0, uv1 - uv0, uv2 - uv0
+            return np.hstack([n0, n1 - n0, n2 - n0])
+        if name == "uv":         # uv0, uv1 - uv0, uv2 - uv0
             UV = np.asarray(g.uv, dtype=np.float64)
             if UV.shape != (len(V), 2):
                 raise ValueError(f"geometry: uv must be ({len(V)},2), got {UV.shape}")
             UV = np.where(np.isfinite(UV), UV, 0.0)
             a, b, c = UV[F[:, 0]], UV[F[:, 1]], UV[F[:, 2]]
-            t = _with_zero_row(np.hstack([a, b - a, c - a]).astype(np.float32))
-        elif name == "part":
-            t = np.append(np.asarray(g.face_part, dtype=np.int32), np.int32(-1))
-            if len(t) != len(F) + 1:
-                raise ValueError(f"geometry: face_part must have {len(F)} entries, got {len(t) - 1}")
-        elif name == "material":
-            t = np.append(np.asarray(g.face_material, dtype=np.int32), np.int32(-1))
-            if len(t) != len(F) + 1:
-                raise ValueError(f"geometry: face_material must have {len(F)} entries, got {len(t) - 1}")
-        else:
-            raise KeyError(name)
-        self._tables[name] = t
+            return np.hstack([a, b - a, c - a])
+        raise KeyError(name)
+
+    def _table(self, names: tuple[str, ...], dtype=np.float32) -> np.ndarray:
+        """Row table (F+1, sum k) of the named attributes side by side, with a trailing zero row,
+        so one `take` gathers every attribute of a hit and index -1 (a miss) gathers zeros."""
+        key = (names, np.dtype(dtype).str)
+        t = self._tables.get(key)
+        if t is None:
+            t = _with_zero_row(np.hstack([self._columns(n) for n in names]).astype(dtype))
+            self._tables[key] = t
         return t
+
+    def _labels(self, name: str) -> np.ndarray:
+        """int32 (F+1,) face_part or face_material with -1 appended (index -1 = miss)."""
+        t = self._tables.get(name)
+        if t is None:
+            src = self.geometry.face_part if name == "part" else self.geometry.face_material
+            t = np.append(np.asarray(src, dtype=np.int32), np.int32(-1))
+            if len(t) != len(self._faces) + 1:
+                raise ValueError(f"geometry: face_{name} must have {len(self._faces)} entries, got {len(t) - 1}")
+            self._tables[name] = t
+        return t
+
+    def _risky_normals(self) -> np.ndarray | None:
+        """bool (F+1,) faces whose interpolated vertex normal can be (near) zero, or None if none.
+
+        If every corner normal has length >= 1e-12 and every pair has a non-negative dot product,
+        |sum w_i n_i|^2 >= sum w_i^2 |n_i|^2 > 0 for barycentric weights w, so the interpolated
+        normal cannot vanish; only the other faces need the geometric-normal fallback at run time.
+        """
+        if "risky" not in self._tables:
+            c = self._columns("n")
+            n0, n1, n2 = c[:, 0:3], c[:, 0:3] + c[:, 3:6], c[:, 0:3] + c[:, 6:9]
+            ln = [np.sqrt(np.sum(x * x, axis=1)) for x in (n0, n1, n2)]
+            dots = [np.sum(a * b, axis=1) for a, b in ((n0, n1), (n0, n2), (n1, n2))]
+            risky = (np.minimum(np.minimum(ln[0], ln[1]), ln[2]) < 1e-12) | \
+                    (np.minimum(np.minimum(dots[0], dots[1]), dots[2]) < 0)
+            self._tables["risky"] = np.append(risky, False) if risky.any() else None
+        return self._tables["risky"]
 
     # ---------------------------------------------------------------- ray preparation and threading
     def _local_origins(self, origins) -> np.ndarray:
@@ -238,69 +262,94 @@ class Visibility:
         o = self._local_origins(origins)
         n = len(o)
         d = self._dirs(dirs, n)
-        need_ng = bool(want & {"geometric_normal", "normal"})
         has_uv = self.geometry.uv is not None
-        tab = {k: self._table(k) for k, w in (("pos", "position" in want), ("ng", need_ng),
-                                             ("n", "normal" in want), ("uv", "uv" in want and has_uv),
-                                             ("part", "part" in want), ("material", "material" in want)) if w}
-        out = {}
+        want_n, want_ng = "normal" in want, "geometric_normal" in want
+        want_uv = "uv" in want and has_uv
+        # one float32 row table for the per-hit attributes wanted: [n0 e1 e2 | uv0 e1 e2]
+        names = tuple(k for k, w in (("n", want_n), ("uv", want_uv)) if w)
+        attr = self._table(names) if names else None
+        col_uv = 9 if want_n else 0
+        ngtab = self._table(("ng",)) if (want_n or want_ng) else None
+        risky = self._risky_normals() if want_n else None
+        postab = self._table(("pos",), np.float64) if "position" in want else None
+        labels = {k: self._labels(k) for k in ("part", "material") if k in want}
         alloc = {"hit": ((n,), bool), "t": ((n,), np.float32), "face_id": ((n,), np.int32),
                  "position": ((n, 3), np.float64), "geometric_normal": ((n, 3), np.float32),
                  "normal": ((n, 3), np.float32), "uv": ((n, 2), np.float32),
                  "part": ((n,), np.int32), "material": ((n,), np.int32)}
-        for k in want:
-            shape, dt = alloc[k]
-            out[k] = np.zeros(shape, dt) if (k == "uv" and not has_uv) else np.empty(shape, dt)
+        out = {k: np.zeros(*alloc[k]) for k in want}
 
         def work(a, b):
             r = self._scene.run(o[a:b], d[a:b], output=1)
-            f = r["primID"]                       # -1 on a miss: gathers the tables' zero row
+            f = r["primID"]                       # -1 on a miss
+            h = f >= 0
             if "hit" in out:
-                out["hit"][a:b] = f >= 0
+                out["hit"][a:b] = h
             if "face_id" in out:
                 out["face_id"][a:b] = f
             if "t" in out:
-                out["t"][a:b] = np.where(f >= 0, r["tfar"], np.float32(np.inf))
-            if not tab:
+                out["t"][a:b] = np.where(h, r["tfar"], np.float32(np.inf))
+            for k, lab in labels.items():
+                out[k][a:b] = lab.take(f)         # index -1 gathers the appended -1
+            if attr is None and postab is None and ngtab is None:
                 return
-            u = r["u"][:, None]
-            v = r["v"][:, None]
-            if "pos" in tab:
-                g = tab["pos"].take(f, axis=0)
-                p = out["position"][a:b]
-                np.multiply(g[:, 3:6], u, out=p)
-                p += g[:, 6:9] * v
-                p += g[:, 0:3]
-                p[f < 0] = 0.0
-            if need_ng:
-                ng = tab["ng"].take(f, axis=0)
-                dd = d[a:b]
-                s = ng[:, 0] * dd[:, 0] + ng[:, 1] * dd[:, 1] + ng[:, 2] * dd[:, 2]
-                ng *= np.where(s > 0, np.float32(-1), np.float32(1))[:, None]
-                if "geometric_normal" in out:
-                    out["geometric_normal"][a:b] = ng
-            if "n" in tab:
-                g = tab["n"].take(f, axis=0)
-                nn = out["normal"][a:b]
-                np.multiply(g[:, 3:6], u, out=nn)
-                nn += g[:, 6:9] * v
-                nn += g[:, 0:3]
-                ln = np.sqrt(nn[:, 0] * nn[:, 0] + nn[:, 1] * nn[:, 1] + nn[:, 2] * nn[:, 2])
-                bad = ~(ln > 1e-12)               # zero-length or NaN
-                ln[bad] = 1.0
-                nn /= ln[:, None]
-                if bad.any():
-                    nn[bad] = ng[bad]
-            if "uv" in tab:
-                g = tab["uv"].take(f, axis=0)
-                w = out["uv"][a:b]
-                np.multiply(g[:, 2:4], u, out=w)
-                w += g[:, 4:6] * v
-                w += g[:, 0:2]
-            if "part" in tab:
-                out["part"][a:b] = tab["part"].take(f)
-            if "material" in tab:
-                out["material"][a:b] = tab["material"].take(f)
+            u, v = r["u"], r["v"]
+            # Mostly-empty chunks: work on the hits only. Otherwise on every ray: a miss gathers
+            # the tables' zero row, so its attributes come out 0 without masking.
+            sel = None
+            if np.count_nonzero(h) < 0.5 * (b - a):
+                sel = np.flatnonzero(h)
+                if len(sel) == 0:
+                    return
+                f, u, v = f[sel], u[sel], v[sel]
+
+            def put(key, rows_by_component):       # (k, M) component-major -> out[key][a:b] (M, k)
+                dst = out[key][a:b]
+                if sel is None:
+                    dst[...] = rows_by_component.T
+                else:
+                    dst[sel] = rows_by_component.T
+
+            if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+                g = np.ascontiguousarray(postab.take(f, axis=0).T)
+                p = g[3:6] * u
+                p += g[6:9] * v
+                p += g[0:3]
+                put("position", p)
+            ng = None
+            if ngtab is not None:                 # unit face normal, flipped to face the ray
+                ng = np.ascontiguousarray(ngtab.take(f, axis=0).T)
+                dd = d[a:b] if sel is None else d[a:b][sel]
+                s = ng[0] * dd[:, 0]
+                s += ng[1] * dd[:, 1]
+                s += ng[2] * dd[:, 2]
+                ng *= np.where(s > 0, np.float32(-1), np.float32(1))
+                if want_ng:
+                    put("geometric_normal", ng)
+            if attr is None:
+                return
+            g = np.ascontiguousarray(attr.take(f, axis=0).T)
+            if want_n:                            # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+                nn = g[3:6] * u
+                nn += g[6:9] * v
+                nn += g[0:3]
+                ln2 = nn[0] * nn[0]
+                ln2 += nn[1] * nn[1]
+                ln2 += nn[2] * nn[2]
+                inv = np.sqrt(ln2)
+                np.maximum(inv, np.float32(1e-30), out=inv)
+                np.divide(np.float32(1), inv, out=inv)
+                nn *= inv
+                if risky is not None:             # zero-length or NaN -> geometric normal
+                    bad = risky.take(f) & ~(ln2 > np.float32(1e-24))
+                    if bad.any():
+                        nn[:, bad] = ng[:, bad]
+                put("normal", nn)
+            if want_uv:                           # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
+                w = g[col_uv + 2:col_uv + 4] * u
+                w += g[col_uv + 4:col_uv + 6] * v
+                w += g[col_uv:col_uv + 2]
+                put("uv", w)
 
         self._map(work, n)
         return out
