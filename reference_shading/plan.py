@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Needs:
@@ -39,3 +41,45 @@ class Plan:
         return {"passes": list(self.passes), "terms": {k: list(v) for k, v in self.terms.items()},
                 "shadow_lights": list(self.shadow_lights), "aovs": list(self.aovs),
                 "notes": list(self.notes)}
+
+
+def make_plan(scene, needs: Needs = Needs()) -> Plan:
+    """Decide, before any ray is cast, which passes, shadow rays, shading terms and AOVs to run."""
+    from .shading import get_model
+
+    plan = Plan(passes=["primary"], aovs=sorted(set(needs.aovs) | {"coverage"}))
+    if not needs.shading:
+        plan.notes.append("coverage only: no shading, no shadow rays")
+        if "shadow" in needs.aovs:
+            plan.shadow_lights = [i for i, light in enumerate(scene.lights) if light.shadows]
+            plan.passes += [f"shadow:{_light_name(scene, i)}" for i in plan.shadow_lights]
+        return plan
+    ambient_zero = not np.any(np.asarray(scene.ambient.colours) != 0)
+    for material in _used_materials(scene):
+        terms = set(get_model(material.model).terms_needed(material, scene.lights))
+        if ambient_zero:
+            dropped = terms & {"ambient", "dedicated_rim"}
+            if dropped:
+                terms -= dropped
+                plan.notes.append(f"{material.name}: ambient cube is black, skipped {', '.join(sorted(dropped))}")
+        plan.terms[material.name] = sorted(terms)
+    for i, light in enumerate(scene.lights):
+        if not light.shadows:
+            plan.notes.append(f"light {_light_name(scene, i)}: casts no shadow, no shadow rays")
+        elif light.intensity == 0 or not any(light.colour):
+            plan.notes.append(f"light {_light_name(scene, i)}: black, no shadow rays")
+        else:
+            plan.shadow_lights.append(i)
+    plan.passes += [f"shadow:{_light_name(scene, i)}" for i in plan.shadow_lights]
+    plan.passes.append("shade")
+    return plan
+
+
+def _light_name(scene, i: int) -> str:
+    return scene.lights[i].name or str(i)
+
+
+def _used_materials(scene):
+    """Materials that some face uses, in material-index order."""
+    used = np.unique(scene.geometry.face_material) if len(scene.geometry.face_material) else []
+    return [scene.materials[i] for i in used if 0 <= i < len(scene.materials)]

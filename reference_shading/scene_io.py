@@ -280,7 +280,6 @@ UP_AXES = {"+Y": (0.0, 1.0, 0.0), "+Z": (0.0, 0.0, 1.0)}
 
 def load_scene(path) -> tuple[Scene, frozenset]:
     """Scene TOML -> (Scene, AOV names asked for in [output].aovs). Meshes are rotated to +Y up."""
-    from .meshio import load_geometry
     from .primitives import primitive_geometry
     from .result import AOV_NAMES
 
@@ -297,6 +296,8 @@ def load_scene(path) -> tuple[Scene, frozenset]:
     if ("path" in mesh) == ("primitive" in mesh):
         raise ValueError(f"{where}: mesh: give exactly one of path or primitive")
     if "path" in mesh:
+        from .meshio import load_geometry
+
         geometry = load_geometry(path.parent / _path(mesh["path"], f"{where}: mesh.path"),
                                  labels=parse_choice(mesh.get("labels", "auto"), f"{where}: mesh.labels",
                                                      ("auto", "node", "material", "sidecar")),

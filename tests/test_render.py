@@ -1,0 +1,189 @@
+"""The integrator against analytic answers: an orthographic unit sphere, where every pixel's normal
+is known, shaded with the TF2 engine equation written out independently here (SHADING.md §2)."""
+import numpy as np
+import pytest
+
+from reference_shading import plan as plan_module
+from reference_shading.plan import COVERAGE_ONLY, Needs, make_plan
+from reference_shading.primitives import primitive_geometry
+from reference_shading.render import render
+from reference_shading.scene import AmbientCube, Camera, Light, Material, Scene
+from reference_shading.shading import tf2
+
+H = W = 40
+SPAN = 2.4
+
+
+@pytest.fixture(scope="module")
+def sphere_geometry():
+    return primitive_geometry("sphere", subdivisions=7)
+
+
+def _camera(spp=1):
+    return Camera(projection="orthographic", position=(0, 0, 5), target=(0, 0, 0), up=(0, 1, 0),
+                  ortho_height=SPAN, width=W, height=H, spp=spp)
+
+
+CUBE = np.array([[0.20, 0.10, 0.05], [0.02, 0.03, 0.04], [0.30, 0.30, 0.35],
+                 [0.05, 0.04, 0.03], [0.10, 0.12, 0.15], [0.00, 0.00, 0.00]])
+LIGHTS = [Light(direction=tuple(np.array([0.3, 0.5, 0.8]) / np.linalg.norm([0.3, 0.5, 0.8])),
+                colour=(1.0, 0.9, 0.8), intensity=1.0, shadows=False, name="key"),
+          Light(direction=tuple(np.array([-0.6, -0.2, 0.5]) / np.linalg.norm([-0.6, -0.2, 0.5])),
+                colour=(0.3, 0.4, 0.6), intensity=1.0, shadows=False, name="fill")]
+MATERIAL = Material(name="m", model="tf2", variant="engine", albedo=(0.6, 0.3, 0.2), specular_mask=0.8,
+                    exponent=6.0, rim_mask=0.9, fresnel_ranges=(0.25, 0.5, 1.0), phong_boost=1.5,
+                    rim_exponent=4.0, rim_boost=2.0)
+
+
+def _scene(geometry, material=MATERIAL, lights=LIGHTS, cube=CUBE, spp=1):
+    return Scene(geometry=geometry, materials=[material], lights=list(lights), ambient=AmbientCube(np.array(cube)),
+                 camera=_camera(spp), up=(0, 1, 0))
+
+
+def _expected_engine(n, m=MATERIAL, lights=LIGHTS, cube=CUBE):
+    """Scalar re-derivation of SHADING.md §2 for one unit normal n, view v = +Z, up = +Y."""
+    v = np.array([0.0, 0.0, 1.0])
+    up = np.array([0.0, 1.0, 0.0])
+
+    def amb(x):
+        return (x[0] ** 2 * cube[0 if x[0] >= 0 else 1] + x[1] ** 2 * cube[2 if x[1] >= 0 else 3]
+                + x[2] ** 2 * cube[4 if x[2] >= 0 else 5])
+
+    kd = np.array(m.albedo)
+    diffuse = amb(n).copy()
+    spec = np.zeros(3)
+    rim = np.zeros(3)
+    nv = float(n @ v)
+    r_v = 2 * nv * n - v
+    for light in lights:
+        l = np.array(light.direction)
+        c = np.array(light.colour) * light.intensity
+        nl = float(n @ l)
+        h = min(max(0.5 * nl + 0.5, 0.0), 1.0)
+        diffuse += c * h * h
+        base = min(max(float(l @ r_v), 0.0), 1.0)
+        spec += c * max(nl, 0.0) * base ** m.exponent
+        rim += c * max(nl, 0.0) * base ** m.rim_exponent
+    f = min(max(1 - nv, 0.0), 1.0)
+    g = f * f
+    lo, mid, hi = m.fresnel_ranges
+    f_s = lo + (mid - lo) * 2 * g if g < 0.5 else mid + (hi - mid) * (2 * g - 1)
+    f_r = f ** 4
+    s = spec * m.specular_mask * f_s * m.phong_boost
+    r = rim * m.rim_mask * f_r
+    s_prime = np.maximum(s, r) + amb(v) * m.rim_boost * min(max(f_r * m.rim_mask * float(n @ up), 0.0), 1.0)
+    return s_prime + kd * diffuse
+
+
+def _pixel_normal(row, col):
+    x = (col + 0.5) / W * SPAN - SPAN / 2
+    y = SPAN / 2 - (row + 0.5) / H * SPAN
+    return np.array([x, y, np.sqrt(1 - x * x - y * y)])
+
+
+PIXELS = [(20, 20), (8, 14), (12, 30), (28, 8), (26, 27), (5, 20), (20, 34), (34, 20), (16, 9)]
+
+
+def test_sphere_matches_the_engine_equation_per_pixel(sphere_geometry):
+    result = render(_scene(sphere_geometry), Needs(aovs=frozenset({"normal", "ndotl"})))
+    for row, col in PIXELS:
+        n = _pixel_normal(row, col)
+        assert np.allclose(result.aovs["normal"][row, col], n, atol=1e-4)
+        assert np.allclose(result.aovs["ndotl"][row, col], [n @ np.array(l.direction) for l in LIGHTS], atol=1e-4)
+        assert np.allclose(result.linear[row, col], _expected_engine(n), atol=1e-4), (row, col)
+
+
+def test_paper_variant_differs_from_engine_on_the_sphere(sphere_geometry):
+    """Paper: no sat(n·l) mask on spec/rim and the max per light: the back-lit rim differs."""
+    engine = render(_scene(sphere_geometry)).linear
+    paper = render(_scene(sphere_geometry, material=Material(**{**MATERIAL.__dict__, "variant": "paper"}))).linear
+    inside = render(_scene(sphere_geometry), COVERAGE_ONLY).coverage > 0.99
+    assert np.abs(engine - paper)[inside].max() > 0.01
+
+
+def test_background_is_empty_and_coverage_is_exact(sphere_geometry):
+    result = render(_scene(sphere_geometry), Needs(aovs=frozenset({"part", "mask"})))
+    assert result.coverage[0, 0] == 0 and result.aovs["part"][0, 0] == -1
+    assert result.coverage[20, 20] == 1 and result.aovs["part"][20, 20] == 0
+    # area of the unit disc in pixels: pi r^2 with r = W / SPAN
+    assert abs(result.mask.sum() - np.pi * (W / SPAN) ** 2) < 0.02 * np.pi * (W / SPAN) ** 2
+
+
+def test_two_renders_are_bit_identical(sphere_geometry):
+    a = render(_scene(sphere_geometry, spp=4), Needs(aovs=frozenset({"normal", "albedo", "part"})), threads=2)
+    b = render(_scene(sphere_geometry, spp=4), Needs(aovs=frozenset({"normal", "albedo", "part"})), threads=1)
+    assert np.array_equal(a.linear, b.linear) and np.array_equal(a.coverage, b.coverage)
+    for name in a.aovs:
+        assert np.array_equal(a.aovs[name], b.aovs[name]), name
+
+
+def test_coverage_only_runs_no_shading(sphere_geometry, monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("a shading model was called for a coverage-only render")
+
+    monkeypatch.setattr(tf2, "shade", boom)
+    monkeypatch.setattr("reference_shading.render.get_model", boom)
+    result = render(_scene(sphere_geometry), COVERAGE_ONLY)
+    assert result.linear is None
+    assert result.plan.passes == ["primary"]
+    assert result.coverage.sum() > 0
+
+
+def test_absent_specular_is_never_evaluated_and_changes_no_pixel(sphere_geometry, monkeypatch):
+    no_spec = Material(**{**MATERIAL.__dict__, "specular_mask": 0.0})
+    plan = make_plan(_scene(sphere_geometry, material=no_spec))
+    assert "specular" not in plan.terms["m"] and "rim" in plan.terms["m"]
+    evaluated_at_zero = render(_scene(sphere_geometry, material=no_spec)).linear   # baseline, before patching
+
+    # the same material with the term forced into the plan: evaluated at zero weight (k_s = 0)
+    real_terms_needed = tf2.terms_needed
+    monkeypatch.setattr(tf2, "terms_needed", lambda m, l: real_terms_needed(m, l) | {"specular"})
+    forced = render(_scene(sphere_geometry, material=no_spec))
+    assert "specular" in forced.plan.terms["m"]
+    monkeypatch.setattr(tf2, "terms_needed", real_terms_needed)
+
+    def boom(*a, **k):
+        raise AssertionError("specular evaluated although the plan left it out")
+
+    monkeypatch.setattr(tf2, "specular_engine", boom)
+    left_out = render(_scene(sphere_geometry, material=no_spec)).linear
+    assert np.array_equal(left_out, evaluated_at_zero)
+    assert np.array_equal(left_out, forced.linear)
+
+
+def test_lights_without_shadows_cast_no_shadow_rays(sphere_geometry, monkeypatch):
+    from reference_shading.visibility import Visibility
+
+    def boom(*a, **k):
+        raise AssertionError("shadow rays cast for a light that casts no shadow")
+
+    monkeypatch.setattr(Visibility, "occluded", boom)
+    result = render(_scene(sphere_geometry))
+    assert result.plan.shadow_lights == [] and not any(p.startswith("shadow") for p in result.plan.passes)
+
+
+def test_black_ambient_drops_ambient_terms_and_says_so(sphere_geometry):
+    plan = make_plan(_scene(sphere_geometry, cube=np.zeros((6, 3))))
+    assert "ambient" not in plan.terms["m"] and "dedicated_rim" not in plan.terms["m"]
+    assert any("ambient cube is black" in note for note in plan.notes)
+
+
+def test_shadowed_half_is_darker_with_a_blocker():
+    """A sphere behind a large occluding sphere, lit from behind the occluder: fully in its shadow."""
+    import trimesh
+
+    from reference_shading.meshio import geometry_from_trimesh, merge_geometries
+
+    target = geometry_from_trimesh(trimesh.creation.icosphere(subdivisions=3), part="target", material="m")
+    blocker_mesh = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    blocker_mesh.apply_translation((0, 3, 0))
+    geometry = merge_geometries([target, geometry_from_trimesh(blocker_mesh, part="blocker", material="m")])
+    lam = Material(name="m", model="lambert", albedo=(1, 1, 1))
+    up_light = Light(direction=(0, 1, 0), shadows=True)
+    cam = Camera(projection="orthographic", position=(0, 0, 5), target=(0, 1.5, 0), ortho_height=6, width=40, height=40)
+    lit = render(Scene(geometry, [lam], [Light(direction=(0, 1, 0), shadows=False)], AmbientCube(), cam))
+    shadowed = render(Scene(geometry, [lam], [up_light], AmbientCube(), cam), Needs(aovs=frozenset({"part", "shadow"})))
+    top_of_target = (shadowed.aovs["part"] == 0) & (lit.linear[..., 0] > 0.3)
+    assert top_of_target.sum() > 10
+    assert np.all(shadowed.linear[..., 0][top_of_target] == 0)       # the blocker hides the key light
+    assert np.all(shadowed.aovs["shadow"][..., 0][top_of_target] == 0)
