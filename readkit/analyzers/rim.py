@@ -1,0 +1,186 @@
+"""rim_highlight: silhouettes picked out by rim highlights, not dark outlines (ANALYZERS.md §6).
+
+Bands from the Euclidean distance d to the nearest background pixel (scipy.ndimage
+distance_transform_edt on the mask padded with background, so the image border counts as outside):
+  rim band       0 < d ≤ w           (w = clip(round(figure height / 60), 1, 3) px)
+  interior band  w < d ≤ 3w          (the next 2w px inside)
+For d ≤ 1 this is the mask minus its erosion by the 4-neighbour cross. The coverage (alpha ≥ 0.5)
+places the bands; pixels with non-finite colour are then left out of them (no edges around holes).
+
+Per rim-band pixel: its J' (Inputs.colour_space) minus the mean J' of the interior-band pixels in the
+(6w + 3)² window around it ("the interior beside it"). A pixel is *rim* when it is more than 2 J'
+brighter, *outline* when more than 2 J' darker.
+Main value: rim fraction − outline fraction, in [−1, 1] (+1 every boundary pixel lit up, −1 a dark
+outline all round). Chosen over the rim fraction alone so a dark outline scores below no edge at all.
+
+Where the rim comes from: the outward direction of each boundary pixel, "up" component u in [−1, 1]
+(from the AOV "normal" when present — world space, taking +Y as up on screen — otherwise from the
+gradient of the mask blurred with σ = 1.5 px), averaged with weights max(ΔJ', 0) over rim-band pixels;
+rim_from_above when that mean exceeds 0.1 (the paper's dedicated rim term ∝ n·u lights tops).
+Also the mean ΔJ' of the rim-band pixels in the top half of the figure's box minus the bottom half.
+
+Accuracy: change of the value at half resolution (2x2 box mean).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from reference_shading.plan import Needs
+from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask
+from readkit.colour import SPACE_LABEL
+
+ID = "rim_highlight"
+DELTA = 2.0            # J' units: brighter/darker than this counts as rim/outline
+FROM_ABOVE = 0.1
+MIN_BAND = 4
+N_ANGLE_BINS = 12
+
+
+def band_width(mask: np.ndarray) -> int:
+    """Rim band width w in px: clip(round(figure height / 60), 1, 3)."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    h = rows[-1] - rows[0] + 1 if rows.size else 0
+    return int(np.clip(round(h / 60.0), 1, 3))
+
+
+def boundary_distance(mask: np.ndarray) -> np.ndarray:
+    """Euclidean distance (px) of each mask pixel to the nearest background pixel; 0 outside."""
+    from scipy.ndimage import distance_transform_edt
+
+    padded = np.pad(mask, 1, constant_values=False)
+    return distance_transform_edt(padded)[1:-1, 1:-1]
+
+
+def local_interior_mean(J, interior, radius) -> tuple[np.ndarray, np.ndarray]:
+    """Mean J' of interior-band pixels in the (2·radius+1)² window around every pixel, and their count."""
+    from scipy.ndimage import uniform_filter
+
+    size = 2 * radius + 1
+    w = interior.astype(float)
+    cnt = uniform_filter(w, size=size, mode="constant") * size * size
+    s = uniform_filter(np.where(interior, J, 0.0), size=size, mode="constant") * size * size
+    cnt = np.round(cnt, 6)
+    return np.where(cnt > 0, s / np.maximum(cnt, 1e-12), 0.0), cnt
+
+
+def outward_up(frame, mask) -> tuple[np.ndarray, np.ndarray, str]:
+    """(up component, outward angle in degrees with 90 = up) per pixel, and the source used."""
+    from scipy.ndimage import gaussian_filter
+
+    b = gaussian_filter(mask.astype(float), 1.5)
+    g_row, g_col = np.gradient(b)
+    ox, oy_up = -g_col, g_row          # outward = -grad(b); screen up = -row
+    norm = np.hypot(ox, oy_up)
+    ox, oy_up = np.where(norm > 0, ox / np.maximum(norm, 1e-12), 0.0), np.where(norm > 0, oy_up / np.maximum(norm, 1e-12), 0.0)
+    angle = np.degrees(np.arctan2(oy_up, ox)) % 360.0
+    n = frame.aovs.get("normal")
+    if n is not None and np.asarray(n).shape == mask.shape + (3,):
+        n = np.nan_to_num(np.asarray(n, float))
+        up = np.clip(n[..., 1], -1.0, 1.0)
+        return up, angle, "aov normal (+Y up)"
+    return oy_up, angle, "mask gradient"
+
+
+def analyse(frame, space):
+    """Bands, per-pixel differences and the summary numbers; (result, None) or (None, reason)."""
+    mask = figure_mask(frame)
+    if mask.sum() < MIN_BAND:
+        return None, f"only {int(mask.sum())} covered pixels"
+    # the silhouette (coverage) places the bands; pixels with non-finite colour are left out of them
+    # rather than opening holes with edges of their own
+    shape = np.nan_to_num(np.asarray(frame.alpha, float), nan=0.0) >= 0.5
+    w = band_width(shape)
+    d = boundary_distance(shape)
+    rim_band = mask & (d > 0) & (d <= w)
+    interior = mask & (d > w) & (d <= 3 * w)
+    if interior.sum() < MIN_BAND:
+        return None, f"the figure is too thin for an interior band {w}-{3 * w} px inside its edge"
+    jab = perceptual_on_mask(frame.rgb, mask, space)
+    J = jab[..., 0]
+    local, cnt = local_interior_mean(J, interior, 3 * w + 1)
+    judged = rim_band & (cnt > 0)
+    if judged.sum() < MIN_BAND:
+        return None, "no interior pixels next to the edge to compare with"
+    diff = np.where(judged, J - local, 0.0)
+    dv = diff[judged]
+    rim = float(np.mean(dv > DELTA))
+    outline = float(np.mean(dv < -DELTA))
+    up, angle, source = outward_up(frame, shape)
+    wts = np.maximum(dv, 0.0)
+    weighted_up = float(np.sum(wts * up[judged]) / wts.sum()) if wts.sum() > 0 else None
+    rows = np.flatnonzero(shape.any(axis=1))
+    mid = 0.5 * (rows[0] + rows[-1])
+    rr = np.nonzero(judged)[0]
+    top, bottom = dv[rr < mid], dv[rr >= mid]
+    tmb = float(top.mean() - bottom.mean()) if top.size and bottom.size else None
+    # evidence: mean ΔJ' per outward-direction bin (90° = up)
+    a = angle[judged]
+    edges = np.linspace(0.0, 360.0, N_ANGLE_BINS + 1)
+    idx = np.clip(np.digitize(a, edges) - 1, 0, N_ANGLE_BINS - 1)
+    prof = [float(dv[idx == i].mean()) if np.any(idx == i) else None for i in range(N_ANGLE_BINS)]
+    return {"value": rim - outline, "rim_fraction": rim, "outline_fraction": outline, "width_px": w,
+            "band_px": int(judged.sum()), "band_J": float(J[rim_band].mean()), "interior_J": float(J[interior].mean()),
+            "band_delta_J": float(J[rim_band].mean() - J[interior].mean()), "mean_delta_J": float(dv.mean()),
+            "weighted_up": weighted_up, "top_minus_bottom": tmb,
+            "rim_from_above": weighted_up is not None and weighted_up > FROM_ABOVE and rim > 0,
+            "direction_source": source, "profile_x": [float(0.5 * (edges[i] + edges[i + 1])) for i in range(N_ANGLE_BINS)],
+            "profile_y": prof, "diff": diff}, None
+
+
+def estimate_accuracy(frame, space, value) -> float | None:
+    """|value − value at half resolution| (None when the frame cannot be halved or measured there)."""
+    half = half_resolution(frame)
+    if half is None:
+        return None
+    a, _ = analyse(half, space)
+    return None if a is None else abs(value - a["value"])
+
+
+def measure_frame(frame, space, threshold, key) -> Measurement:
+    cls, team, view = key
+    unit = f"rim − outline fraction (ΔJ' {SPACE_LABEL[space]} > {DELTA:g})"
+    a, why = analyse(frame, space)
+    if a is None:
+        return incomplete(ID, cls, team, view, unit, why, threshold)
+    diff = a.pop("diff")
+    px, py = a.pop("profile_x"), a.pop("profile_y")
+    details = dict(a, colour_space=space)
+    details.pop("value")
+    evidence = {"image": diff.astype(np.float32),
+                "plot": {"x": px, "y": py, "xlabel": "outward direction of the edge (degrees, 90 = up)",
+                         "ylabel": f"edge minus interior J' {SPACE_LABEL[space]}"}}
+    value = a["value"]
+    reason = (f"{a['rim_fraction']:.0%} of the edge is brighter than the interior beside it and "
+              f"{a['outline_fraction']:.0%} darker (value {value:+.2f}, expected ≥ {threshold.good:g}); "
+              f"{'a dark outline' if a['outline_fraction'] > a['rim_fraction'] else 'a weak rim'} — see the "
+              "edge-minus-interior map")
+    return measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
+                   accuracy=finite_or_none(estimate_accuracy(frame, space, value)),
+                   accuracy_method="change at half resolution (2x2 box mean)",
+                   details=clean(details), evidence=evidence)
+
+
+def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
+    th = thresholds.get("rim_minus_outline", THRESHOLDS["rim_minus_outline"])
+    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+
+
+THRESHOLDS = {"rim_minus_outline": Threshold(good=0.2, poor=0.0)}
+
+ANALYZER = Analyzer(
+    id=ID,
+    title="Silhouettes are picked out by rim light",
+    failure_title="The silhouette edge is dark (an outline) rather than rim-lit",
+    explanation=("The style separates a character from the background with rim highlights — a thin bright "
+                 "edge, strongest on top, lit from above — instead of dark outlines. This check compares a "
+                 "thin band just inside the silhouette with the interior right next to it and reports the "
+                 "share of the edge that is brighter (rim) minus the share that is darker (outline), and "
+                 "whether the rim light comes from above. A negative value means the edge reads as a dark "
+                 "outline."),
+    needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
+    thresholds=THRESHOLDS,
+    run=run,
+    works_on_images=True,
+    needs_silhouettes=False,
+)

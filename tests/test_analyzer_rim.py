@@ -1,0 +1,142 @@
+"""rim_highlight: a bright rim passes, a dark outline fails, rim from above is detected, hard inputs."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.ndimage import binary_erosion
+
+from readkit.analyzers import rim
+from readkit.analyzers.base import Frame, Inputs
+
+S = 80
+_r, _c = np.mgrid[0:S, 0:S]
+DISK = (_r - 40.0) ** 2 + (_c - 40.0) ** 2 < 30.0 ** 2          # 59 rows tall: band width w = 1
+# the rim band by a second formula: the mask minus its erosion by the 4-neighbour cross
+EDGE = DISK & ~binary_erosion(DISK)
+
+
+def figure(edge_grey=None, where=None, inside=0.2, normal=False):
+    rgb = np.zeros((S, S, 3))
+    rgb[DISK] = inside
+    if edge_grey is not None:
+        sel = EDGE if where is None else EDGE & where
+        rgb[sel] = edge_grey
+    f = Frame(rgb=rgb, alpha=DISK.astype(float), source="image")
+    if normal:
+        x, y = (_c - 40.0) / 30.0, (40.0 - _r) / 30.0
+        z = np.sqrt(np.clip(1 - x * x - y * y, 0, None))
+        f.aovs["normal"] = np.where(DISK[..., None], np.stack([x, y, z], -1), 0.0)
+        f.source = "render"
+    return f
+
+
+def run1(fr):
+    (m,) = rim.run(Inputs(frames={("spy", "blu", "side"): fr}), rim.THRESHOLDS)
+    return m
+
+
+def test_bright_rim_passes():
+    m = run1(figure(0.8))
+    assert m.value == pytest.approx(1.0) and m.status == "pass"
+    assert m.details["rim_fraction"] == 1.0 and m.details["outline_fraction"] == 0.0
+    assert m.details["width_px"] == 1 and m.details["band_px"] == int(EDGE.sum())
+    assert m.unit.startswith("rim − outline fraction")
+
+
+def test_dark_outline_fails():
+    m = run1(figure(0.01))
+    assert m.value == pytest.approx(-1.0) and m.status == "fail"
+    assert m.details["outline_fraction"] == 1.0 and "outline" in m.reason
+
+
+def test_no_edge_treatment_warns_at_zero():
+    m = run1(figure(None))
+    assert m.value == pytest.approx(0.0) and m.status == "warn"
+    assert m.details["band_delta_J"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_rim_on_top_half_from_above_with_known_fraction():
+    top = _r < 40
+    m = run1(figure(0.8, where=top))
+    assert m.value == pytest.approx((EDGE & top).sum() / EDGE.sum(), abs=1e-9)
+    assert m.details["rim_from_above"] is True and m.details["weighted_up"] > 0.4
+    assert m.details["top_minus_bottom"] > 0
+    assert m.details["direction_source"] == "mask gradient"
+
+
+def test_rim_on_bottom_is_not_from_above():
+    m = run1(figure(0.8, where=_r >= 40))
+    assert m.details["rim_from_above"] is False and m.details["weighted_up"] < -0.4
+    assert m.details["top_minus_bottom"] < 0
+
+
+def test_normal_aov_gives_direction():
+    m = run1(figure(0.8, where=_r < 40, normal=True))
+    assert m.details["direction_source"] == "aov normal (+Y up)" and m.details["rim_from_above"] is True
+    # the brightness-weighted mean of n_y over the lit edge pixels, computed directly
+    sel = EDGE & (_r < 40)
+    assert m.details["weighted_up"] == pytest.approx(np.mean((40.0 - _r[sel]) / 30.0), abs=1e-9)
+
+
+def test_mixed_edge_known_value():
+    # left half rim, right half outline: value = (rim px - outline px) / all edge px
+    left, right = _c < 40, _c >= 40
+    f = figure(0.8, where=left)
+    f.rgb[EDGE & right] = 0.01
+    m = run1(f)
+    assert m.value == pytest.approx(((EDGE & left).sum() - (EDGE & right).sum()) / EDGE.sum(), abs=1e-9)
+
+
+def _no_nan(obj):
+    if isinstance(obj, dict):
+        return all(_no_nan(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(_no_nan(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return obj is None or isinstance(obj, (int, str, bool))
+
+
+def _nan():
+    f = figure(0.8)
+    f.rgb[35:45, 35:45] = np.nan
+    f.alpha[0, 0] = np.nan
+    return f
+
+
+HARD = {"black": lambda: figure(0.0, inside=0.0), "white": lambda: figure(1.0, inside=1.0),
+        "zero_chroma": lambda: figure(None, inside=0.5),
+        "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1))),
+        "transparent": lambda: Frame(rgb=np.zeros((8, 8, 3)), alpha=np.zeros((8, 8))),
+        "thin_line": lambda: Frame(rgb=np.full((20, 20, 3), 0.5), alpha=np.pad(np.ones((20, 1)), ((0, 0), (9, 10)))),
+        "nan": _nan}
+
+
+@pytest.mark.parametrize("name", sorted(HARD))
+def test_hard_inputs(name):
+    m = run1(HARD[name]())
+    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
+    assert _no_nan(m.details)
+    assert m.accuracy is None or math.isfinite(m.accuracy)
+    if name in ("black", "white", "zero_chroma"):
+        assert m.value == pytest.approx(0.0)
+    if name in ("one_pixel", "transparent", "thin_line"):
+        assert m.status == "incomplete"
+    if name == "nan":
+        assert m.value == pytest.approx(1.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(0.0, 1.0), st.floats(0.02, 0.98), st.integers(-10, 10), st.integers(-10, 10))   # the disk spans 11..69: stays inside
+def test_property_sign_and_translation(edge, inside, dx, dy):
+    """Value is +1 / -1 / 0 as the edge is clearly brighter / darker / the same, wherever the figure is."""
+    f = figure(edge, inside=inside)
+    m = run1(f)
+    g = Frame(rgb=np.roll(f.rgb, (dy, dx), axis=(0, 1)), alpha=np.roll(f.alpha, (dy, dx), axis=(0, 1)))
+    assert run1(g).value == pytest.approx(m.value, abs=1e-9)
+    assert -1.0 <= m.value <= 1.0
+    if edge > inside + 0.05:
+        assert m.value == pytest.approx(1.0)
+    elif edge < inside - 0.05:
+        assert m.value == pytest.approx(-1.0)
