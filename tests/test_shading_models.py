@@ -82,6 +82,18 @@ def test_lake_flat_bands_boundary_and_pseudo_specular():
                                            "specular_start": 1.0})
     out = lk.shade(s, [light(Z, m=len(n))], black(), Z, three, frozenset({"diffuse"}))
     np.testing.assert_allclose(out[:, 0], [0.1, 0.3, 0.3, 0.3, 0.3, 0.5, 0.5], atol=1e-12)
+    # cast shadow (c = 0) and no light at all: the darkest band, never black
+    for lights in ([light(Z, c=(0, 0, 0), m=len(n))], []):
+        out = lk.shade(s, lights, black(), Z, mat, lk.TERMS)
+        np.testing.assert_allclose(out, np.full((len(n), 3), 0.225), atol=1e-12)
+    # light colour enters by luminance: Y((1, 0.5, 0.25)) = 0.2126 + 0.3576 + 0.01805 = 0.58825;
+    # n.l = 1 -> t = 0.58825 (lit band, no highlight); n.l = 0.7 -> t = 0.4118 (shadow band)
+    out = lk.shade(s, [light(Z, c=(1.0, 0.5, 0.25), m=len(n))], black(), Z, mat, lk.TERMS)
+    np.testing.assert_allclose(out[[4, 6], 0], [0.225, 0.5], atol=1e-12)
+    # two half-luminance lights add before the lookup: 0.5 * 1 + 0.5 * 1 = 1 -> the highlight band
+    half = (0.5, 0.5, 0.5)
+    out = lk.shade(s, [light(Z, c=half, m=len(n)), light(Z, c=half, m=len(n))], black(), Z, mat, lk.TERMS)
+    np.testing.assert_allclose(out[-1], [0.875] * 3, atol=1e-12)
     with pytest.raises(ValueError, match="params.boundaries"):
         lk.shade(s, [], black(), Z, Material(model="lake", params={"boundaries": [0.7, 0.2]}), lk.TERMS)
 
@@ -117,6 +129,14 @@ def test_xtoon_orientation_depth_highlight_and_texture():
     mat = Material(model="xtoon", params={"detail": "highlight", "s": 8.0, "texture": tex})
     out = xt.shade(sh, [light(Z, m=2)], black(), Z, mat, xt.TERMS)
     np.testing.assert_allclose(out[:, 2], [1.0, 0.5 ** 8], atol=1e-12)
+    # highlight D follows the key (first) light only; a shadowed key light gives the darkest tone x = 0
+    out = xt.shade(sh, [light(Z, m=2), light((1.0, 0, 0), c=(0, 0, 0), m=2)], black(), Z, mat, xt.TERMS)
+    np.testing.assert_allclose(out[:, 2], [1.0, 0.5 ** 8], atol=1e-12)
+    out = xt.shade(sh, [light(Z, c=(0, 0, 0), m=2)], black(), Z, mat, xt.TERMS)
+    np.testing.assert_allclose(out[:, 0], [0.0, 0.0], atol=1e-12)        # column 0 of the texture
+    mat_o = Material(model="xtoon", params={"detail": "orientation", "r": 1.0})
+    out = xt.shade(s, [], black(), Z, mat_o, xt.TERMS)                    # no light: k_d * shadow at D = 1
+    np.testing.assert_allclose(out[0], [0.1, 0.0625, 0.45], atol=1e-12)
     with pytest.raises(ValueError, match="params.r"):
         xt.shade(sd, [], black(), Z, Material(model="xtoon", params={"detail": "depth", "r": 0.5}), xt.TERMS)
     with pytest.raises(ValueError, match="params.detail"):

@@ -1,8 +1,8 @@
 """Lake et al. 2000 cel shading: a 1D texture of flat colours indexed by sat(n.l) (SHADING.md section 4).
 
-    t_i = sat(n.l_i);   L, s = lake_ramp(...)[nearest(t_i)]   (level, pseudo-specular band flag)
-    diffuse_i = k_d L(t_i);   with "specular": diffuse_i (1 - a s(t_i)) + a s(t_i)
-    I = sum_i c_i * (the above)
+    t = sat(sum_i Y(c_i) sat(n.l_i))      (= sat(n.l) for one white light of intensity 1)
+    L, s = lake_ramp(...)[nearest(t)]     (band level, pseudo-specular band flag)
+    I = k_d L(t);   with "specular": I (1 - a s(t)) + a s(t)
 
 NEAREST filtering gives hard cel boundaries. Params (material.params):
 - "levels": brightness of each band as a fraction of k_d, dark to lit, default [0.45, 1.0];
@@ -12,8 +12,10 @@ NEAREST filtering gives hard cel boundaries. Params (material.params):
 - "specular_amount": a, how far those texels mix k_d toward white (1), default 0.75;
 - "size": texels in the ramp, default 256. Texel j sits at t = j/(size-1) (ramp_lookup convention), so
   boundaries are quantised to 1/(2(size-1)); with an even size t = 0.5 falls exactly on a texel edge.
-The highlight is view independent, as in the paper. A light whose c is 0 (shadowed, or black)
-adds nothing; this model has no ambient term, so cast shadows are black unless the light casts none.
+The highlight is view independent, as in the paper. The bands are flat colours of k_d, so light
+colours enter only through their Rec. 709 luminance Y(c_i) (which holds intensity, attenuation and
+shadow visibility): a point in cast shadow, or a scene without lights, gets the darkest band, never
+black. Several lights add up their luminance-weighted sat(n.l) before the lookup.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import numpy as np
 from .common import dot, sat
 from .lambert import prepare
 from .ramps import ramp_lookup
-from .terms import active_lights
+from .terms import active_lights, luminance
 
 NAME = "lake"
 TERMS = ("diffuse", "specular")
@@ -63,11 +65,10 @@ def validate_material(m) -> None:
 
 
 def terms_needed(material, lights) -> frozenset:
-    """diffuse when a light has colour; specular also when phong is on and specular_amount > 0."""
-    if not active_lights(lights):
-        return frozenset()
+    """diffuse always (unlit is the darkest band); specular when a light has colour, phong is on and
+    specular_amount > 0 (with no light t = 0 and the band at the lit end is never reached)."""
     p = params(material)
-    if material.phong and p["specular_amount"] > 0:
+    if active_lights(lights) and material.phong and p["specular_amount"] > 0:
         return frozenset({"diffuse", "specular"})
     return frozenset({"diffuse"})
 
@@ -86,13 +87,21 @@ def lake_ramp(levels=(0.45, 1.0), boundaries=None, specular_start=0.95, size=256
     return np.stack([levels[band], (t >= specular_start).astype(np.float64)], axis=1)
 
 
-def cel_lookup(ramp, ndotl) -> np.ndarray:
-    """(N,2) level and band flag at t = sat(n.l), NEAREST filtering."""
-    return ramp_lookup(ramp, sat(ndotl), "nearest")
+def cel_index(n, lights) -> np.ndarray:
+    """t = sat(sum_i Y(c_i) sat(n.l_i)) in [0,1], (N,); 0 with no light."""
+    t = np.zeros(len(n), dtype=n.dtype)
+    for l, c in lights:
+        t = t + luminance(c) * sat(dot(n, l))
+    return sat(t)
+
+
+def cel_lookup(ramp, t) -> np.ndarray:
+    """(N,2) band level and pseudo-specular flag at t, NEAREST filtering (hard cel edges)."""
+    return ramp_lookup(ramp, t, "nearest")
 
 
 def diffuse_lake(k_d, texel) -> np.ndarray:
-    """One light's flat band colour k_d L, (N,3)."""
+    """The flat band colour k_d L, (N,3)."""
     return k_d * texel[:, 0:1]
 
 
@@ -110,10 +119,8 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
         return out
     p = params(material)
     ramp = lake_ramp(p["levels"], p["boundaries"], p["specular_start"], p["size"]).astype(dtype)
-    for l, c in ls:
-        texel = cel_lookup(ramp, dot(n, l))
-        col = diffuse_lake(k_d, texel) if "diffuse" in terms else np.zeros(n.shape, dtype=dtype)
-        if "specular" in terms:
-            col = specular_lake(col, texel, p["specular_amount"])
-        out = out + c * col
+    texel = cel_lookup(ramp, cel_index(n, ls))
+    out = diffuse_lake(k_d, texel) if "diffuse" in terms else out
+    if "specular" in terms:
+        out = specular_lake(out, texel, p["specular_amount"])
     return out

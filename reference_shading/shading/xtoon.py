@@ -1,14 +1,19 @@
 """X-Toon (Barla, Thollot, Markosian, NPAR 2006): a 2D toon texture T(x, D) (SHADING.md section 4).
 
-    x_i = 0.5 (n.l_i) + 0.5          (n.l mapped from [-1,1] to [0,1])
-    I = sum_i c_i T(x_i, D_i)
+    x = sat(sum_i Y(c_i) (0.5 (n.l_i) + 0.5))   (n.l mapped from [-1,1] to [0,1] for one white light)
+    I = T(x, D)
+
+The texture holds the final colours, so light colours enter only through their Rec. 709 luminance
+Y(c_i) (which holds intensity, attenuation and shadow visibility): cast shadow, or no light, is the
+darkest tone x = 0, never black.
 
 Detail D in [0,1], chosen by params["detail"]:
 - "depth" (default): D = 1 - log(z/z_min) / log(z_max/z_min), z_max = r z_min, clamped to [0,1];
   z = surface.depth; params "z_min" (default: the smallest positive depth among the samples
   shaded together) and "r" (> 1, default 4); z <= z_min gives D = 1.
 - "orientation": D = |n.v|^r, params "r" (> 0, default 1): D falls to 0 at the silhouette.
-- "highlight": D = |v.r_l|^s, r_l = 2 (n.l) n - l, params "s" (> 0, default 8).
+- "highlight": D = |v.r_l|^s, r_l = 2 (n.l) n - l of the key (first) light, params "s" (> 0,
+  default 8); D = 0 with no light.
 
 The texture: params["texture"] an (H,W,3) linear-RGB array, columns along x, rows along D (row 0 is
 D = 0), read with `texture2d_lookup` and used as the colour itself (k_d not applied). Without one,
@@ -25,7 +30,7 @@ import numpy as np
 from .common import dot
 from .lambert import prepare
 from .ramps import texture2d_lookup
-from .terms import active_lights, as_rgb, check_exponent, lobe, luminance, reflect
+from .terms import as_rgb, check_exponent, lobe, luminance, reflect
 
 NAME = "xtoon"
 TERMS = ("diffuse",)
@@ -72,8 +77,8 @@ def validate_material(m) -> None:
 
 
 def terms_needed(material, lights) -> frozenset:
-    """diffuse when a light has colour (X-Toon has no ambient: unlit is black)."""
-    return frozenset({"diffuse"}) if active_lights(lights) else frozenset()
+    """Always the one term (unlit is the darkest tone, not black)."""
+    return frozenset({"diffuse"})
 
 
 def detail_depth(z, z_min, r) -> np.ndarray:
@@ -106,31 +111,37 @@ def default_toon(x, d, k_d, shadow=DEFAULT_SHADOW, background=None) -> np.ndarra
     return d * base + (1.0 - d) * bg
 
 
-def diffuse_xtoon(n, v, depth, lights, k_d, p) -> np.ndarray:
-    """sum_i c_i T(x_i, D_i), (N,3)."""
-    total = np.zeros(n.shape, dtype=n.dtype)
-    if not lights:
-        return total
+def tone_index(n, lights) -> np.ndarray:
+    """x = sat(sum_i Y(c_i) (0.5 n.l_i + 0.5)) in [0,1], (N,); 0 with no light."""
+    x = np.zeros(len(n), dtype=n.dtype)
+    for l, c in lights:
+        x = x + luminance(c) * (0.5 * dot(n, l) + 0.5)
+    return np.clip(x, 0.0, 1.0)
+
+
+def detail(n, v, depth, lights, p) -> np.ndarray:
+    """D in [0,1] for the detail mode in p["detail"] (module docstring), (N,)."""
     if p["detail"] == "depth":
         z = np.asarray(depth, dtype=n.dtype)
         z_min = p["z_min"]
         if z_min is None:
             pos = z[np.isfinite(z) & (z > 0)]
             z_min = float(pos.min()) if pos.size else 1.0
-        d_shared = detail_depth(z, z_min, p["r"]).astype(n.dtype)
-    elif p["detail"] == "orientation":
-        d_shared = detail_orientation(dot(n, v), p["r"])
-    else:
-        d_shared = None
-    for l, c in lights:
-        x = 0.5 * dot(n, l) + 0.5
-        d = d_shared if d_shared is not None else detail_highlight(dot(v, reflect(l, n)), p["s"])
-        if p["texture"] is not None:
-            t = texture2d_lookup(p["texture"].astype(n.dtype), x, d)
-        else:
-            t = default_toon(x, d, k_d, p["shadow"], p["background"])
-        total = total + c * t
-    return total
+        return detail_depth(z, z_min, p["r"]).astype(n.dtype)
+    if p["detail"] == "orientation":
+        return detail_orientation(dot(n, v), p["r"])
+    if not lights:
+        return np.zeros(len(n), dtype=n.dtype)
+    return detail_highlight(dot(v, reflect(lights[0][0], n)), p["s"])
+
+
+def diffuse_xtoon(n, v, depth, lights, k_d, p) -> np.ndarray:
+    """T(x, D), (N,3)."""
+    x = tone_index(n, lights)
+    d = detail(n, v, depth, lights, p)
+    if p["texture"] is not None:
+        return texture2d_lookup(p["texture"].astype(n.dtype), x, d)
+    return default_toon(x, d, k_d, p["shadow"], p["background"])
 
 
 def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
