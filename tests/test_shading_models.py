@@ -357,8 +357,8 @@ def test_tf2_terms_needed_rules():
     assert tf2.terms_needed(Material(), ls) == full
     assert tf2.terms_needed(Material(phong=False), ls) == full - {"specular"}
     assert tf2.terms_needed(Material(specular_mask=0.0), ls) == full - {"specular"}
-    assert tf2.terms_needed(Material(specular_mask=0.0, specular_mask_texture=np.ones((2, 2, 1))), ls) \
-        == full - {"specular"}
+    # a texture overrides the constant beside it
+    assert tf2.terms_needed(Material(specular_mask=0.0, specular_mask_texture=np.ones((2, 2, 1))), ls) == full
     assert tf2.terms_needed(Material(specular_mask=1.0, specular_mask_texture=np.zeros((2, 2, 1))), ls) \
         == full - {"specular"}
     assert tf2.terms_needed(Material(specular_mask=1.0, specular_mask_texture=np.ones((2, 2, 1))), ls) == full

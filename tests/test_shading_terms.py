@@ -102,6 +102,9 @@ def test_texture2d_lookup_bilinear_clamped():
     # 0.25 -> column 0.5, row 0.5: mean of 0,1,10,11 = 5.5; 0.75,y=1 -> 11.5; clamped 2.0 -> col 2
     np.testing.assert_allclose(texture2d_lookup(tex, x, y)[:, 0], [0, 1, 12, 5.5, 11.5, 2, 10])
     np.testing.assert_allclose(texture2d_lookup(np.ones((1, 1, 3)) * 0.7, x, y), np.full((7, 3), 0.7))
+    out32 = texture2d_lookup(tex, x.astype(np.float32), y.astype(np.float32))
+    assert out32.dtype == np.float32
+    np.testing.assert_allclose(out32[:, 0], [0, 1, 12, 5.5, 11.5, 2, 10], atol=1e-5)
 
 
 def test_sample_texture_wrap_and_v_up():

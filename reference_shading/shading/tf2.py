@@ -64,8 +64,10 @@ def validate_material(m) -> None:
 
 
 def _nonzero_mask(constant, texture) -> bool:
+    """A texture overrides the constant beside it (scene.Material); the mask is read from channel 0."""
     if texture is not None:
-        return float(constant) != 0.0 and bool(np.any(np.asarray(texture) != 0))
+        tex = np.asarray(texture)
+        return bool(np.any((tex[..., 0] if tex.ndim == 3 else tex) != 0))
     return float(constant) != 0.0
 
 
@@ -74,7 +76,7 @@ def terms_needed(material, lights) -> frozenset:
 
     ambient is always listed (the renderer drops it when the scene's cube is black); diffuse, specular
     and rim need a light with non-zero colour; specular needs phong on, phong_boost != 0 and a
-    non-zero specular mask (constant x texture); rim needs rim on and rim_mask != 0; dedicated_rim
+    non-zero specular mask (the texture's first channel when there is one, else the constant); rim needs rim on and rim_mask != 0; dedicated_rim
     needs rim on, rim_mask != 0 and rim_boost != 0. A black phong_tint removes all three.
     """
     terms = {"ambient"}
