@@ -41,18 +41,19 @@ def test_bright_rim_passes():
     assert m.value == pytest.approx(1.0) and m.status == "pass"
     assert m.details["rim_fraction"] == 1.0 and m.details["outline_fraction"] == 0.0
     assert m.details["width_px"] == 1 and m.details["band_px"] == int(EDGE.sum())
-    assert m.unit.startswith("rim − outline fraction")
+    assert m.unit == "fraction of edge brighter by ΔJ' CAM16-UCS > 2"
 
 
 def test_dark_outline_fails():
     m = run1(figure(0.01))
-    assert m.value == pytest.approx(-1.0) and m.status == "fail"
-    assert m.details["outline_fraction"] == 1.0 and "outline" in m.reason
+    assert m.value == pytest.approx(0.0) and m.status == "fail"
+    assert m.details["outline_fraction"] == 1.0 and m.details["rim_minus_outline"] == -1.0
+    assert "outline" in m.reason
 
 
-def test_no_edge_treatment_warns_at_zero():
+def test_no_edge_treatment_fails():
     m = run1(figure(None))
-    assert m.value == pytest.approx(0.0) and m.status == "warn"
+    assert m.value == pytest.approx(0.0) and m.status == "fail" and m.details["outline_fraction"] == 0.0
     assert m.details["band_delta_J"] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -80,12 +81,14 @@ def test_normal_aov_gives_direction():
 
 
 def test_mixed_edge_known_value():
-    # left half rim, right half outline: value = (rim px - outline px) / all edge px
+    # left half rim, right half outline: value = rim px / edge px, rim - outline = (rim - outline px) / edge px
     left, right = _c < 40, _c >= 40
     f = figure(0.8, where=left)
     f.rgb[EDGE & right] = 0.01
     m = run1(f)
-    assert m.value == pytest.approx(((EDGE & left).sum() - (EDGE & right).sum()) / EDGE.sum(), abs=1e-9)
+    assert m.value == pytest.approx((EDGE & left).sum() / EDGE.sum(), abs=1e-9)
+    assert m.details["rim_minus_outline"] == pytest.approx(((EDGE & left).sum() - (EDGE & right).sum())
+                                                           / EDGE.sum(), abs=1e-9)
 
 
 def _no_nan(obj):
@@ -130,13 +133,44 @@ def test_hard_inputs(name):
 @settings(max_examples=20, deadline=None)
 @given(st.floats(0.0, 1.0), st.floats(0.02, 0.98), st.integers(-10, 10), st.integers(-10, 10))   # the disk spans 11..69: stays inside
 def test_property_sign_and_translation(edge, inside, dx, dy):
-    """Value is +1 / -1 / 0 as the edge is clearly brighter / darker / the same, wherever the figure is."""
+    """rim - outline is +1 / -1 as the edge is clearly brighter / darker, wherever the figure is."""
     f = figure(edge, inside=inside)
     m = run1(f)
     g = Frame(rgb=np.roll(f.rgb, (dy, dx), axis=(0, 1)), alpha=np.roll(f.alpha, (dy, dx), axis=(0, 1)))
     assert run1(g).value == pytest.approx(m.value, abs=1e-9)
-    assert -1.0 <= m.value <= 1.0
-    if edge > inside + 0.05:
-        assert m.value == pytest.approx(1.0)
-    elif edge < inside - 0.05:
-        assert m.value == pytest.approx(-1.0)
+    assert 0.0 <= m.value <= 1.0
+    net = m.details["rim_minus_outline"]
+    # 25 % more (less) luminance plus 0.01 is well over 2 J' at any grey level
+    if edge > inside * 1.25 + 0.01:
+        assert m.value == pytest.approx(1.0) and net == pytest.approx(1.0)
+    elif edge < inside / 1.25 - 0.01:
+        assert m.value == pytest.approx(0.0) and net == pytest.approx(-1.0)
+
+
+# ---------------------------------------------------------------- through the reference shader
+
+def _rendered_sphere(rim_on):
+    from reference_shading.plan import Needs
+    from reference_shading.primitives import primitive_geometry
+    from reference_shading.render import render
+    from reference_shading.scene import AmbientCube, Camera, Light, Material, Scene
+
+    mat = Material(model="tf2", albedo=(0.6, 0.4, 0.3), phong=False, rim=rim_on, rim_boost=4.0)
+    key = np.array([0.3, 0.5, 1.0]) / np.linalg.norm([0.3, 0.5, 1.0])
+    sc = Scene(geometry=primitive_geometry("sphere", 4), materials=[mat],
+               lights=[Light(direction=tuple(key), shadows=False)], ambient=AmbientCube.uniform((0.3, 0.3, 0.35)),
+               camera=Camera(projection="orthographic", position=(0, 0, 5), ortho_height=2.2, width=64, height=64))
+    r = render(sc, Needs(aovs=frozenset({"normal"})))
+    return Frame(rgb=r.linear.astype(float), alpha=r.coverage, aovs={"normal": r.aovs["normal"]})
+
+
+def test_reference_shader_rim_term_passes_dark_outline_fails():
+    on = run1(_rendered_sphere(True))
+    assert on.status == "pass" and on.details["rim_from_above"] is True     # dedicated rim ∝ n·u
+    off = _rendered_sphere(False)
+    m_off = run1(off)
+    mk = off.alpha >= 0.5
+    off.rgb[mk & ~binary_erosion(mk)] = 0.01                                   # ink a 1-px outline
+    m_ink = run1(off)
+    assert m_off.value < on.value and m_off.status != "pass"
+    assert m_ink.status == "fail" and m_ink.details["outline_fraction"] == 1.0

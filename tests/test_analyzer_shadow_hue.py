@@ -213,3 +213,34 @@ def test_property_gooch_cools_any_warm_paint(base, d, g_frac):
     assert m.details["criteria"]["lit_warmer"]["value"] > 0
     s = run1(frame(gooch(kd=kd, swap=True), kd=kd))
     assert s.details["criteria"]["lit_warmer"]["value"] < 0
+
+
+# ---------------------------------------------------------------- the same through the reference shader
+
+def _rendered(material, ambient):
+    from reference_shading.plan import Needs
+    from reference_shading.primitives import primitive_geometry
+    from reference_shading.render import render
+    from reference_shading.scene import Camera, Light, Scene
+
+    sc = Scene(geometry=primitive_geometry("sphere", 4), materials=[material],
+               lights=[Light(direction=tuple(L), shadows=False)], ambient=ambient,
+               camera=Camera(projection="orthographic", position=(0, 0, 5), ortho_height=2.2, width=W, height=W))
+    r = render(sc, Needs(aovs=frozenset({"ndotl", "albedo"})))
+    return Frame(rgb=r.linear, alpha=r.coverage, aovs={"ndotl": r.aovs["ndotl"], "albedo": r.aovs["albedo"]})
+
+
+def test_reference_shader_lambert_fails_gooch_and_tf2_warp_pass():
+    from reference_shading.scene import AmbientCube, Material
+
+    kd = tuple(KD)
+    lam = run1(_rendered(Material(model="lambert", albedo=kd), AmbientCube()))
+    goo = run1(_rendered(Material(model="gooch", albedo=kd), AmbientCube()))
+    tf2 = run1(_rendered(Material(model="tf2", albedo=kd, warp=RAMP, phong=False, rim=False),
+                         AmbientCube.uniform((0.03, 0.04, 0.08))))
+    assert lam.status == "fail" and lam.details["criteria"]["not_black"]["pass"] is False
+    assert goo.status == "pass" and tf2.status == "pass"
+    # the renderer's images are the analytic ones of this file, so the numbers agree closely
+    assert goo.value == pytest.approx(run1(frame(gooch())).value, abs=0.02)
+    assert tf2.value == pytest.approx(run1(frame(tf2_warp())).value, abs=0.02)
+    assert tf2.details["criteria"]["chroma_peak_at_terminator"]["pass"]

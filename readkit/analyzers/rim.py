@@ -10,8 +10,11 @@ places the bands; pixels with non-finite colour are then left out of them (no ed
 Per rim-band pixel: its J' (Inputs.colour_space) minus the mean J' of the interior-band pixels in the
 (6w + 3)² window around it ("the interior beside it"). A pixel is *rim* when it is more than 2 J'
 brighter, *outline* when more than 2 J' darker.
-Main value: rim fraction − outline fraction, in [−1, 1] (+1 every boundary pixel lit up, −1 a dark
-outline all round). Chosen over the rim fraction alone so a dark outline scores below no edge at all.
+Main value: the rim fraction, in [0, 1] (the share of the edge that is lit up). The outline fraction
+and rim − outline are in details. The rim fraction is graded rather than rim − outline because the
+style's rim is strongest on top (n·u) while the lower edge of a lit form darkens naturally (n·l falls
+off toward the limb): a TF2 render with its rim term has ~30-40 % rim and ~45 % darker edge on a
+sphere lit from the front; with the rim off or a dark ink line the rim fraction drops to 0.
 
 Where the rim comes from: the outward direction of each boundary pixel, "up" component u in [−1, 1]
 (from the AOV "normal" when present — world space, taking +Y as up on screen — otherwise from the
@@ -119,7 +122,7 @@ def analyse(frame, space):
     edges = np.linspace(0.0, 360.0, N_ANGLE_BINS + 1)
     idx = np.clip(np.digitize(a, edges) - 1, 0, N_ANGLE_BINS - 1)
     prof = [float(dv[idx == i].mean()) if np.any(idx == i) else None for i in range(N_ANGLE_BINS)]
-    return {"value": rim - outline, "rim_fraction": rim, "outline_fraction": outline, "width_px": w,
+    return {"value": rim, "rim_minus_outline": rim - outline, "rim_fraction": rim, "outline_fraction": outline, "width_px": w,
             "band_px": int(judged.sum()), "band_J": float(J[rim_band].mean()), "interior_J": float(J[interior].mean()),
             "band_delta_J": float(J[rim_band].mean() - J[interior].mean()), "mean_delta_J": float(dv.mean()),
             "weighted_up": weighted_up, "top_minus_bottom": tmb,
@@ -139,7 +142,7 @@ def estimate_accuracy(frame, space, value) -> float | None:
 
 def measure_frame(frame, space, threshold, key) -> Measurement:
     cls, team, view = key
-    unit = f"rim − outline fraction (ΔJ' {SPACE_LABEL[space]} > {DELTA:g})"
+    unit = f"fraction of edge brighter by ΔJ' {SPACE_LABEL[space]} > {DELTA:g}"
     a, why = analyse(frame, space)
     if a is None:
         return incomplete(ID, cls, team, view, unit, why, threshold)
@@ -152,7 +155,7 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                          "ylabel": f"edge minus interior J' {SPACE_LABEL[space]}"}}
     value = a["value"]
     reason = (f"{a['rim_fraction']:.0%} of the edge is brighter than the interior beside it and "
-              f"{a['outline_fraction']:.0%} darker (value {value:+.2f}, expected ≥ {threshold.good:g}); "
+              f"{a['outline_fraction']:.0%} darker (expected at least {threshold.good:.0%} brighter); "
               f"{'a dark outline' if a['outline_fraction'] > a['rim_fraction'] else 'a weak rim'} — see the "
               "edge-minus-interior map")
     return measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
@@ -162,11 +165,11 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
 
 
 def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    th = thresholds.get("rim_minus_outline", THRESHOLDS["rim_minus_outline"])
+    th = thresholds.get("rim_fraction", THRESHOLDS["rim_fraction"])
     return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
 
 
-THRESHOLDS = {"rim_minus_outline": Threshold(good=0.2, poor=0.0)}
+THRESHOLDS = {"rim_fraction": Threshold(good=0.25, poor=0.05)}
 
 ANALYZER = Analyzer(
     id=ID,
@@ -175,9 +178,9 @@ ANALYZER = Analyzer(
     explanation=("The style separates a character from the background with rim highlights — a thin bright "
                  "edge, strongest on top, lit from above — instead of dark outlines. This check compares a "
                  "thin band just inside the silhouette with the interior right next to it and reports the "
-                 "share of the edge that is brighter (rim) minus the share that is darker (outline), and "
-                 "whether the rim light comes from above. A negative value means the edge reads as a dark "
-                 "outline."),
+                 "share of the edge that is brighter (rim), the share that is darker (outline), and whether "
+                 "the rim light comes from above. A low rim share means the figure relies on its outline or "
+                 "its fill to separate from the background."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
     thresholds=THRESHOLDS,
     run=run,
