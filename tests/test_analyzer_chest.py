@@ -1,4 +1,5 @@
 """chest_contrast: a known contrast band gives the expected ratio, ordering and weapon contrast."""
+import json
 import math
 
 import colour
@@ -145,6 +146,7 @@ def test_hard_inputs(name):
     m = run1(HARD[name]())
     assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
     assert _no_nan(m.details)
+    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
     assert m.accuracy is None or math.isfinite(m.accuracy)
     if name in ("black", "white", "zero_chroma"):
         assert m.value == pytest.approx(1.0)

@@ -3,6 +3,7 @@
 The frames are built analytically here: an orthographic unit sphere, n = (x, y, sqrt(1 - x² - y²)),
 key light l, and the shading formulas of SHADING.md §2 and §4 written out in the test.
 """
+import json
 import math
 
 import colour
@@ -185,6 +186,7 @@ def test_hard_inputs(name, source):
     m = run1(f)
     assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
     assert _no_nan(m.details)
+    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
     assert m.accuracy is None or math.isfinite(m.accuracy)
     if name in ("black", "one_pixel", "transparent"):
         assert m.status == "incomplete"

@@ -1,4 +1,5 @@
 """value_gradient: known gradients give the expected sign, ordering and magnitude; hard inputs stay finite."""
+import json
 import math
 
 import colour
@@ -173,6 +174,7 @@ def test_hard_inputs(name):
     assert m.status in ("pass", "warn", "fail", "incomplete")
     assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
     assert _no_nan(m.details)
+    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
     if name in ("black", "white", "zero_chroma"):
         assert m.value == pytest.approx(0.0, abs=1e-9) and m.details["spearman_rho"] is None
     if name in ("one_pixel", "transparent"):
