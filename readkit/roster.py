@@ -25,13 +25,15 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from readkit.analyzers.base import Threshold
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
-                                        material_from_dict, parse_choice, parse_colour, parse_number,
+                                        material_from_dict, parse_bool, parse_choice, parse_colour,
+                                        parse_number,
                                         read_toml)
 
 CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
@@ -49,7 +51,7 @@ _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
              "roles", "materials", "teams", "classes"}
 _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
-_RIG_KEYS = {"lights", "ambient"}
+_RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
                "thresholds", "ambient", "override"}
@@ -85,10 +87,23 @@ class Team:
 
 @dataclass
 class Rig:
-    """The light rig shared by every class: lights (key first) and one ambient cube."""
+    """The light rig shared by every class: lights (key first) and one ambient cube.
+
+    turntable (default true): the rig turns with the view, as if the character stood on a turntable
+    in front of a fixed camera and fixed lights, so every view is lit as the front view is. False:
+    the lights stay fixed in the world while the camera orbits.
+    """
 
     lights: list[Light]
     ambient: AmbientCube
+    turntable: bool = True
+
+    def lights_for_view(self, view: str) -> list[Light]:
+        """The lights for one view: rotated about +Y by the view's yaw when turntable is on."""
+        yaw = VIEW_YAW[view]
+        if not self.turntable or yaw == 0.0:
+            return list(self.lights)
+        return [_turn_light(light, yaw) for light in self.lights]
 
 
 @dataclass
@@ -214,7 +229,7 @@ class Roster:
                               height_px=int(height_px or self.quality.height_px),
                               spp=int(spp or self.quality.spp))
         ambient = spec.ambient if spec.ambient is not None else self.rig.ambient
-        return Scene(geometry=geom, materials=materials, lights=list(self.rig.lights), ambient=ambient,
+        return Scene(geometry=geom, materials=materials, lights=self.rig.lights_for_view(view), ambient=ambient,
                      camera=camera, name=f"{self.name}/{class_name}/{team}/{view}")
 
     def settings(self) -> dict:
@@ -338,7 +353,20 @@ def _rig(d, where) -> Rig:
         raise ValueError(f"{where}.lights: expected [[rig.lights]] tables, found {type(lights_doc).__name__}")
     lights = [light_from_dict(t, f"{where}.lights[{i}]") for i, t in enumerate(lights_doc)]
     ambient = ambient_from_dict(d.get("ambient", {}), f"{where}.ambient")
-    return Rig(lights=lights, ambient=ambient)
+    turntable = parse_bool(d.get("turntable", True), f"{where}.turntable")
+    return Rig(lights=lights, ambient=ambient, turntable=turntable)
+
+
+def _turn_light(light: Light, yaw_deg: float) -> Light:
+    """The light rotated about +Y by yaw (the same turn that takes the front eye to the view's eye;
+    the ambient cube is left as it is: it stands for the surroundings)."""
+    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+
+    def turn(v):
+        x, y, z = v
+        return (c * x + s * z, y, -s * x + c * z)
+
+    return dataclasses.replace(light, direction=turn(light.direction), position=turn(light.position))
 
 
 def _roles(d, where) -> dict[str, list[str]]:

@@ -147,10 +147,10 @@ def _scout(f):
     p["hat"] = [_ball(r * 1.04, (0, hy + r * 0.25, 0), (1.0, 0.6, 1.0)),      # cap crown
                 _box((r * 1.5, 0.025, r * 1.4), (0, hy + r * 0.22, r * 1.15))]  # bill
     # bat: held in both hands, raised diagonally up and out over the right shoulder
-    tip = h + np.array([0.58, 0.46, 0.30])
-    p["weapon"] = [_cyl(0.022, h + [-0.05, -0.05, 0], h, 12),
-                   _cone(0.055, tip, h + np.array([0.10, 0.10, 0.0])),
-                   _ball(0.055, tip)]
+    tip = h + np.array([0.66, 0.62, 0.34])
+    p["weapon"] = [_cyl(0.025, h + [-0.05, -0.05, 0], h, 12),
+                   _cone(0.075, tip, h + np.array([0.10, 0.10, 0.0])),
+                   _ball(0.075, tip)]
     p["bag"] = [_box((0.16, 0.14, 0.08), (-0.16, f["hip_y"] - 0.02, -0.10))]
 
 
@@ -286,12 +286,12 @@ def _spy(f):
     tw, th, td = f["torso"]
     p["hat"] = [_ball(r * 1.03, (0, hy + r * 0.1, -0.005), (1.0, 1.02, 1.0))]               # balaclava
     # suit: narrow lapels and jacket tails
-    p["chest"].append(_box((tw * 1.04, th * 0.95, td * 1.05), (0, f["waist_top"] + th * 0.5, 0)))  # jacket
+    p["chest"].append(_ball(tw * 0.56, (0, f["waist_top"] + th * 0.55, 0), (1.0, 0.95, 0.62)))  # jacket
     p["suit"] = [_box((tw * 0.95, 0.30, td * 0.9), (0, f["waist_top"] - 0.12, -0.01)),
                  _box((tw * 0.70, 0.34, 0.05), (0, f["waist_top"] - 0.16, -td * 0.5 - 0.03))]   # tails
     # knife: a short blade pointing up from the right hand
     k = h + np.array([0.05, 0.0, 0.02])
-    p["weapon"] = [_box((0.03, 0.09, 0.03), k), _box((0.012, 0.20, 0.045), k + [0, 0.14, 0])]
+    p["weapon"] = [_box((0.035, 0.10, 0.035), k), _box((0.016, 0.28, 0.06), k + [0, 0.18, 0])]
     p["cigarette"] = [_cyl(0.01, (0.02, hy - r * 0.45, r * 0.85), (0.08, hy - r * 0.45, r * 1.05), 8)]
 
 
