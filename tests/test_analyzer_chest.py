@@ -55,6 +55,7 @@ def test_chest_stripes_strongest_known_ratio():
     expect = (J(0.5) - J(0.05)) / (J(0.15) - J(0.10))
     assert m.value == pytest.approx(expect, rel=1e-6)
     assert m.status == "pass" and m.details["strongest_band"] == "chest" and m.details["next_band"] == "legs"
+    assert m.details["chest_strongest"] is True
     assert m.details["bands"]["chest"]["rms"] == pytest.approx((J(0.5) - J(0.05)) / 2, abs=1e-6)
     assert m.details["bands"]["head"]["rms"] == pytest.approx(0.0, abs=1e-9)
     assert m.details["edge_ratio"] > 1

@@ -176,3 +176,22 @@ def test_reference_shader_rim_term_passes_dark_outline_fails():
     m_ink = run1(off)
     assert m_off.value < on.value and m_off.status != "pass"
     assert m_ink.status == "fail" and m_ink.details["outline_fraction"] == 1.0
+
+
+@pytest.mark.parametrize("height, w", [(30, 1), (89, 1), (90, 2), (149, 2), (150, 3), (400, 3)])
+def test_band_width_scales_with_figure_height(height, w):
+    m = np.zeros((height + 4, 10), bool)
+    m[2:2 + height, 3:7] = True
+    assert rim.band_width(m) == w                     # floor(h / 60 + 0.5), clipped to 1..3 (by hand)
+
+
+def test_large_figure_uses_a_wider_band():
+    n = 200
+    r, c = np.mgrid[0:n, 0:n]
+    rho = np.hypot(r - 100.0, c - 100.0)
+    disk = rho < 90
+    rgb = np.zeros((n, n, 3))
+    rgb[disk] = 0.2
+    rgb[disk & (rho >= 87)] = 0.8                      # a 3-px bright ring
+    m = run1(Frame(rgb=rgb, alpha=disk.astype(float)))
+    assert m.details["width_px"] == 3 and m.value > 0.95 and m.status == "pass"

@@ -39,12 +39,12 @@ def figure(rows_grey, H=96, W=96, x0=38, x1=58):
 FEET, LEGS, WAIST, CHEST, HEAD = range(78, 88), range(52, 78), range(44, 52), range(24, 44), range(8, 24)
 
 
-def banded(feet, legs, waist, chest, head):
+def banded(feet, legs, waist, chest, head, x1=58):
     d = {}
     for rows, g in ((FEET, feet), (LEGS, legs), (WAIST, waist), (CHEST, chest), (HEAD, head)):
         for r in rows:
             d[r] = g
-    return figure(d)
+    return figure(d, x1=x1)
 
 
 def run1(frame, space="cam16ucs"):
@@ -184,8 +184,8 @@ def test_hard_inputs(name):
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), st.floats(0.05, 1.0))
-def test_property_scaling_order_and_sign(greys, scale):
+@given(st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), st.integers(40, 90))
+def test_property_scaling_order_and_sign(greys, x1):
     """Sign of chest minus feet follows the grey order; ρ in [-1,1]; the value does not depend on width."""
     f = banded(*greys)
     m = run1(f)
@@ -197,3 +197,36 @@ def test_property_scaling_order_and_sign(greys, scale):
     rho = m.details["spearman_rho"]
     assert rho is None or -1.0 - 1e-9 <= rho <= 1.0 + 1e-9
     assert body_bands(f).method == "height"
+    assert run1(banded(*greys, x1=x1)).value == pytest.approx(m.value, abs=1e-9)
+
+
+def test_half_resolution_box_means_by_hand():
+    from readkit.analyzers.bands import half_resolution
+
+    rgb = np.arange(5 * 4 * 3, dtype=float).reshape(5, 4, 3)        # odd height: last row dropped
+    labels = np.arange(20).reshape(5, 4)
+    f = Frame(rgb=rgb, alpha=np.ones((5, 4)), labels=labels, label_names=[str(i) for i in range(20)],
+              aovs={"ndotl": np.ones((5, 4, 1)) * 0.5})
+    h = half_resolution(f)
+    assert h.rgb.shape == (2, 2, 3) and h.labels.shape == (2, 2)
+    # top-left block: pixels (0,0),(0,1),(1,0),(1,1) have red 0, 3, 12, 15 -> mean 7.5
+    # block (1,1): rows 2-3, cols 2-3; blue = (4r + c) * 3 + 2 -> 32, 35, 44, 47 -> mean 39.5
+    assert h.rgb[0, 0, 0] == 7.5 and h.rgb[1, 1, 2] == 39.5
+    assert h.labels.tolist() == [[0, 2], [8, 10]]                 # nearest: the top-left pixel of each block
+    assert h.aovs["ndotl"].shape == (2, 2, 1) and np.all(h.aovs["ndotl"] == 0.5)
+    assert half_resolution(Frame(rgb=np.zeros((1, 5, 3)), alpha=np.ones((1, 5)))) is None
+
+
+def test_weapon_joins_chest_when_asked():
+    f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
+    labels = np.full(f.alpha.shape, -1)
+    for i, rows in enumerate((FEET, LEGS, WAIST, CHEST, HEAD)):
+        for r in rows:
+            labels[r, 38:58] = i
+    labels[60:70, 40:44] = 5                                        # a weapon held low, at the legs
+    f.labels, f.label_names = labels, ["feet", "legs", "waist", "chest", "head", "rifle"]
+    f.roles = {"weapon": ["rifle"]}
+    plain, joined = body_bands(f), body_bands(f, chest_includes_weapon=True)
+    assert plain.method == "labels" and plain.counts["chest"] == 20 * 20
+    assert joined.counts["chest"] == 20 * 20 + 40 and joined.weapon.sum() == 40
+    assert not np.any(plain.masks["legs"] & joined.weapon)          # the weapon label is not "legs"

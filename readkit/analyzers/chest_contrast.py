@@ -125,6 +125,7 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     strongest = max((k for k in stats if stats[k]["rms"] is not None), key=lambda k: stats[k]["rms"],
                     default=None)
     details = {"method": bands.method, "bands": stats, "strongest_band": strongest,
+               "chest_strongest": strongest == "chest",
                "next_band": a["rms_next"], "edge_ratio": finite_or_none(a["edge_ratio"]),
                "edge_next_band": a["edge_next"], "chest_includes_weapon": bands.weapon is not None,
                "weapon": a["weapon"], "colour_space": space}

@@ -2,7 +2,7 @@
 
 Bands from the Euclidean distance d to the nearest background pixel (scipy.ndimage
 distance_transform_edt on the mask padded with background, so the image border counts as outside):
-  rim band       0 < d ≤ w           (w = clip(round(figure height / 60), 1, 3) px)
+  rim band       0 < d ≤ w           (w = clip(floor(figure height / 60 + 0.5), 1, 3) px)
   interior band  w < d ≤ 3w          (the next 2w px inside)
 For d ≤ 1 this is the mask minus its erosion by the 4-neighbour cross. The coverage (alpha ≥ 0.5)
 places the bands; pixels with non-finite colour are then left out of them (no edges around holes).
@@ -41,10 +41,10 @@ N_ANGLE_BINS = 12
 
 
 def band_width(mask: np.ndarray) -> int:
-    """Rim band width w in px: clip(round(figure height / 60), 1, 3)."""
+    """Rim band width w in px: clip(floor(figure height / 60 + 0.5), 1, 3) (halves round up)."""
     rows = np.flatnonzero(mask.any(axis=1))
     h = rows[-1] - rows[0] + 1 if rows.size else 0
-    return int(np.clip(round(h / 60.0), 1, 3))
+    return int(np.clip(np.floor(h / 60.0 + 0.5), 1, 3))
 
 
 def boundary_distance(mask: np.ndarray) -> np.ndarray:
