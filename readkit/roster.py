@@ -19,7 +19,8 @@ Layout (top level):
     [materials.<name>]   shared material library (Material field names)
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
-                         thresholds, ambient, override (Material keys applied to all its materials)
+                         thresholds, ambient, lights, override (Material keys applied to all its
+                         materials)
 """
 from __future__ import annotations
 
@@ -54,7 +55,7 @@ _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient", "override"}
+               "thresholds", "ambient", "override", "lights"}
 _CLASS_TEAM_KEYS = {"parts"}
 
 
@@ -98,12 +99,14 @@ class Rig:
     ambient: AmbientCube
     turntable: bool = True
 
-    def lights_for_view(self, view: str) -> list[Light]:
-        """The lights for one view: rotated about +Y by the view's yaw when turntable is on."""
+    def lights_for_view(self, view: str, lights: list[Light] | None = None) -> list[Light]:
+        """The lights (the rig's, or `lights`) for one view: rotated about +Y by the view's yaw when
+        turntable is on."""
+        lights = list(self.lights if lights is None else lights)
         yaw = VIEW_YAW[view]
         if not self.turntable or yaw == 0.0:
-            return list(self.lights)
-        return [_turn_light(light, yaw) for light in self.lights]
+            return lights
+        return [_turn_light(light, yaw) for light in lights]
 
 
 @dataclass
@@ -125,6 +128,7 @@ class ClassSpec:
     thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
     ambient: AmbientCube | None = None
     override: dict = field(default_factory=dict)       # Material keys applied to all the class's materials
+    lights: list[Light] | None = None                  # replaces the rig's lights for this class
     materials: dict[str, dict[str, Material]] = field(default_factory=dict)  # team -> library, when overridden
 
     def parts_for(self, team: str) -> dict[str, str]:
@@ -229,7 +233,7 @@ class Roster:
                               height_px=int(height_px or self.quality.height_px),
                               spp=int(spp or self.quality.spp))
         ambient = spec.ambient if spec.ambient is not None else self.rig.ambient
-        return Scene(geometry=geom, materials=materials, lights=self.rig.lights_for_view(view), ambient=ambient,
+        return Scene(geometry=geom, materials=materials, lights=self.rig.lights_for_view(view, spec.lights), ambient=ambient,
                      camera=camera, name=f"{self.name}/{class_name}/{team}/{view}")
 
     def settings(self) -> dict:
@@ -445,6 +449,11 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
         team_parts[tname] = part_map(tdoc.get("parts", {}), f"{at}.teams.{tname}.parts")
     thresholds = _thresholds(d.get("thresholds", {}), f"{at}.thresholds")
     ambient = ambient_from_dict(d["ambient"], f"{at}.ambient") if "ambient" in d else None
+    lights = None
+    if "lights" in d:
+        if not isinstance(d["lights"], list) or not all(isinstance(x, dict) for x in d["lights"]):
+            raise ValueError(f"{at}.lights: expected [[classes.{cname}.lights]] tables")
+        lights = [light_from_dict(t, f"{at}.lights[{i}]") for i, t in enumerate(d["lights"])]
     override = dict(_table(d.get("override", {}), f"{at}.override"))
     materials = {}
     if override:
@@ -454,7 +463,8 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
                                 for m, t in team.material_tables.items()}
     return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
-                     thresholds=thresholds, ambient=ambient, override=override, materials=materials)
+                     thresholds=thresholds, ambient=ambient, override=override, materials=materials,
+                     lights=lights)
 
 
 def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
