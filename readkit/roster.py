@@ -41,7 +41,7 @@ CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", 
              "shadow_hue_shift", "rim_highlight")
 COLOUR_SPACES = ("cam16ucs", "oklab", "cielab")
 LABEL_SOURCES = ("auto", "node", "material", "sidecar")
-UP_AXES = ("+Y", "+Z")
+UP_AXES = ("+Y", "+Z", "-Y", "-Z", "+X", "-X")
 DEFAULT_VIEWS = ("front", "three_quarter", "side", "back")
 DEFAULT_SILHOUETTE_SIZES = (256, 64, 32)
 DEFAULT_ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"],
@@ -418,7 +418,8 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
         if not sidecar.is_file():
             raise ValueError(f"{at}.sidecar: file not found: {sidecar}")
     if labels == "sidecar" and sidecar is None:
-        raise ValueError(f"{at}.sidecar: missing; labels = \"sidecar\" needs a sidecar file path")
+        default = mesh.parent / (mesh.name + ".parts.json")
+        sidecar = default if default.is_file() else None   # meshio then looks for <mesh>.parts.json
     up = parse_choice(d.get("up", "+Y"), f"{at}.up", UP_AXES)
     scale = parse_number(d.get("scale", 1.0), f"{at}.scale", 0.0, lo_open=True)
     roles = _roles(d["roles"], f"{at}.roles") if "roles" in d else {k: list(v) for k, v in default_roles.items()}

@@ -1,0 +1,286 @@
+"""The roster file: loading gives the structure written in the file; each wrong file a clear error."""
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from readkit.analyzers.base import Threshold
+from readkit.roster import CHECK_IDS, load_roster
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def srgb_hex(h: str) -> tuple[float, float, float]:
+    """Independent sRGB decode (IEC 61966-2-1) of '#RRGGBB'."""
+    out = []
+    for i in (1, 3, 5):
+        c = int(h[i:i + 2], 16) / 255.0
+        out.append(c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4)
+    return tuple(out)
+
+
+def box_glb(path: Path) -> Path:
+    """A tiny two-node GLB (feet box under a chest box) written by the test itself."""
+    scene = trimesh.Scene()
+    feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
+    feet.apply_translation((0, 0.1, 0))
+    chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
+    chest.apply_translation((0, 0.5, 0))
+    scene.add_geometry(feet, node_name="feet", geom_name="feet")
+    scene.add_geometry(chest, node_name="chest", geom_name="chest")
+    path.write_bytes(scene.export(file_type="glb"))
+    return path
+
+
+MINIMAL = """\
+name = "mini"
+views = ["front", "side"]
+silhouette_sizes = [64, 32]
+
+[quality]
+height_px = 96
+spp = 2
+
+[thresholds.team_separation.delta_e]
+good = 30
+poor = 10
+
+[rig]
+ambient = { uniform = "#404040" }
+[[rig.lights]]
+name = "key"
+direction = [0.0, 0.0, 1.0]
+
+[materials.cloth]
+albedo = "#808080"
+[materials.boots]
+albedo = "#202020"
+
+[teams.red]
+colour = "#B8383B"
+[teams.red.materials]
+cloth = { albedo = "#B8383B" }
+[teams.blu]
+colour = "#5885A2"
+[teams.blu.materials]
+cloth = { albedo = "#5885A2" }
+
+[classes.box]
+mesh = "box.glb"
+labels = "node"
+material = "cloth"
+parts = { feet = "boots" }
+"""
+
+
+@pytest.fixture
+def mini(tmp_path):
+    box_glb(tmp_path / "box.glb")
+    path = tmp_path / "roster.toml"
+    path.write_text(MINIMAL)
+    return path
+
+
+def write(tmp_path, text) -> Path:
+    if not (tmp_path / "box.glb").exists():
+        box_glb(tmp_path / "box.glb")
+    p = tmp_path / "roster.toml"
+    p.write_text(text)
+    return p
+
+
+# ------------------------------------------------------------------------------ structure
+
+
+def test_minimal_roster_structure(mini):
+    r = load_roster(mini)
+    assert r.name == "mini"
+    assert r.views == ["front", "side"]
+    assert r.silhouette_sizes == [64, 32]
+    assert (r.quality.height_px, r.quality.spp, r.quality.thumbnail_px) == (96, 2, 48)
+    assert r.quality.colour_space == "cam16ucs"
+    assert r.checks == list(CHECK_IDS)
+    assert r.team_names == ["red", "blu"]
+    assert r.teams["red"].colour == pytest.approx(srgb_hex("#B8383B"), abs=1e-12)
+    assert r.teams["blu"].materials["cloth"].albedo == pytest.approx(srgb_hex("#5885A2"), abs=1e-12)
+    assert r.teams["blu"].materials["boots"].albedo == pytest.approx(srgb_hex("#202020"), abs=1e-12)
+    assert r.thresholds == {"team_separation": {"delta_e": Threshold(30.0, 10.0)}}
+    assert r.rig.ambient.colours == pytest.approx(np.tile(srgb_hex("#404040"), (6, 1)))
+    spec = r.classes["box"]
+    assert spec.mesh == mini.parent / "box.glb" and spec.mesh_ref == "box.glb"
+    assert spec.parts_for("red") == {"feet": "boots"} and spec.default_material == "cloth"
+    assert r.part_roles("box")["feet"] == ["feet"]
+
+
+def test_thresholds_merge_defaults_roster_class(tmp_path):
+    text = MINIMAL + """
+[classes.box.thresholds.team_separation.delta_e]
+good = 40
+poor = 20
+[thresholds.value_gradient]
+good = 5
+poor = 1
+"""
+    r = load_roster(write(tmp_path, text))
+    defaults = {"delta_e": Threshold(25, 12), "delta_e_cvd": Threshold(12, 6)}
+    assert r.thresholds_for(None, "team_separation", defaults) == {
+        "delta_e": Threshold(30, 10), "delta_e_cvd": Threshold(12, 6)}
+    assert r.thresholds_for("box", "team_separation", defaults)["delta_e"] == Threshold(40, 20)
+    # a flat good/poor applies to an analyzer's single threshold whatever its key
+    assert r.thresholds_for("box", "value_gradient", {"chest_minus_feet": Threshold(8, 0)}) == {
+        "chest_minus_feet": Threshold(5, 1)}
+
+
+def test_example_roster_structure(tmp_path):
+    shutil.copy(EXAMPLES / "tf2_roster" / "roster.toml", tmp_path / "roster.toml")
+    r = load_roster(tmp_path / "roster.toml")        # generates the nine meshes into tmp/_build
+    assert r.name == "tf2_example"
+    assert r.class_names == ["scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic",
+                             "sniper", "spy"]
+    assert all((tmp_path / "_build" / f"{c}.glb").is_file() for c in r.class_names)
+    assert r.views == ["front", "three_quarter", "side", "back"]
+    assert r.silhouette_sizes == [256, 64, 32]
+    assert [l.name for l in r.rig.lights] == ["key", "fill", "kicker"]
+    red, blu = r.teams["red"], r.teams["blu"]
+    assert red.colour_hex == "#B8383B" and blu.colour_hex == "#5885A2"
+    assert red.materials["sleeves"].albedo == pytest.approx(srgb_hex("#B8383B"))
+    # value design: shoes darker than trousers darker than the shirt, for both teams
+    lum = lambda c: 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    for team in (red, blu):
+        m = team.materials
+        assert lum(m["shoes"].albedo) < lum(m["trousers"].albedo) < lum(m["shirt"].albedo)
+        assert m["shirt"].warp is not None and m["shirt"].rim and m["shirt"].model == "tf2"
+    assert r.classes["medic"].roles["legs"] == ["legs", "coat"]
+    assert r.thresholds_for("spy", "chest_contrast", {"chest_ratio": Threshold(1.15, 0.9)}) == {
+        "chest_ratio": Threshold(0.85, 0.6)}
+
+
+def test_flawed_roster_loads_with_its_flaws(tmp_path):
+    shutil.copy(EXAMPLES / "tf2_roster_flawed" / "roster.toml", tmp_path / "roster.toml")
+    r = load_roster(tmp_path / "roster.toml")
+    assert r.classes["spy"].mesh == r.classes["sniper"].mesh
+    assert r.classes["demoman"].materials["red"]["shirt"].model == "lambert"
+    assert r.classes["demoman"].ambient.colours.max() == 0.0
+    assert r.classes["medic"].materials["blu"]["shirt"].rim is False
+    assert r.classes["pyro"].parts_for("blu")["chest"] == "red_shirt"
+
+
+# ------------------------------------------------------------------------------ errors
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace('name = "mini"', 'name = "mini'), r"roster.toml: invalid TOML .*line 1"),
+    (lambda t: "colour_sapce = 1\n" + t, r"roster.toml: colour_sapce: unknown key"),
+    (lambda t: t.replace("spp = 2", "spp = 2\nfast = true"), r"roster.toml: quality.fast: unknown key"),
+    (lambda t: t.replace('material = "cloth"\n', 'material = "cloth"\nmesh_scale = 2\n'),
+     r"classes.box.mesh_scale: unknown key"),
+    (lambda t: t.replace('mesh = "box.glb"', 'mesh = "nothere.glb"'),
+     r"roster.toml: classes.box.mesh: file not found: .*nothere.glb"),
+    (lambda t: t.replace("spp = 2", 'spp = "2"'), r"quality.spp: expected an integer, found '2'"),
+    (lambda t: t.replace("spp = 2", "spp = 0"), r"quality.spp: expected a value >= 1, found 0"),
+    (lambda t: t.replace("[64, 32]", "[64, 1]"), r"silhouette_sizes\[1\]: expected a value >= 2, found 1"),
+    (lambda t: t.replace("poor = 10", "poor = 30"),
+     r"thresholds.team_separation.delta_e: expected good != poor, found good = poor = 30"),
+    (lambda t: t.replace("poor = 10", 'poor = "low"'),
+     r"thresholds.team_separation.delta_e.poor: expected a number, found 'low'"),
+    (lambda t: t.replace("[thresholds.team_separation.delta_e]", "[thresholds.team_spread.delta_e]"),
+     r"thresholds.team_spread: unknown check id"),
+    (lambda t: t.replace('views = ["front", "side"]', 'views = ["front", "top"]'),
+     r"views\[1\]: expected one of .*found 'top'"),
+    (lambda t: t.replace('views = ["front", "side"]', 'views = "front"'),
+     r"views: expected a list of strings, found 'front'"),
+    (lambda t: t.replace('name = "mini"', 'name = "mini"\nchecks = ["rim"]'),
+     r"checks\[0\]: expected one of"),
+    (lambda t: t.replace('parts = { feet = "boots" }', 'parts = { feet = "gold" }'),
+     r"classes.box.parts.feet: no material 'gold'"),
+    (lambda t: t.replace('albedo = "#202020"', 'albedo = "#2020"'),
+     r"materials.boots.albedo: expected a colour"),
+    (lambda t: t.replace('name = "mini"', 'name = "mini"\ngenerate = "os.path"'),
+     r"generate: expected a module under readkit.examples."),
+    (lambda t: t.replace("[classes.box]", "[classes.box.teams.green]\nparts = {}\n[classes.box]"),
+     r"classes.box.teams.green: no such team"),
+    (lambda t: t.replace('direction = [0.0, 0.0, 1.0]', 'direction = [0.0, 1.0]'),
+     r"rig.lights\[0\].direction: expected a list of 3 numbers"),
+])
+def test_bad_roster_names_file_and_key(tmp_path, edit, message):
+    path = write(tmp_path, edit(MINIMAL))
+    with pytest.raises(ValueError, match=message) as info:
+        load_roster(path)
+    text = str(info.value)
+    assert text.startswith(str(path)) and "\n" not in text
+
+
+def test_missing_file_and_missing_classes(tmp_path):
+    with pytest.raises(ValueError, match="nope.toml: file not found"):
+        load_roster(tmp_path / "nope.toml")
+    with pytest.raises(ValueError, match=r"roster.toml: classes: missing"):
+        load_roster(write(tmp_path, MINIMAL.split("[classes.box]")[0]))
+
+
+def test_generate_runs_when_a_mesh_is_missing(tmp_path):
+    text = MINIMAL.replace('mesh = "box.glb"', 'mesh = "_build/heavy.glb"').replace(
+        'name = "mini"', 'name = "mini"\ngenerate = "readkit.examples.tf2_characters"')
+    r = load_roster(write(tmp_path, text))
+    assert (tmp_path / "_build" / "heavy.glb").is_file() and r.classes["box"].mesh.is_file()
+
+
+# ------------------------------------------------------------------------------ scenes
+
+
+def test_scene_materials_lights_camera(mini):
+    r = load_roster(mini)
+    scene = r.scene("box", "blu", "front", height_px=64, spp=1)
+    g = scene.geometry
+    assert sorted(g.part_names) == ["chest", "feet"]
+    names = [m.name for m in scene.materials]
+    for part, expected in (("feet", "boots"), ("chest", "cloth")):
+        faces = g.face_part == g.part_names.index(part)
+        assert faces.any() and {names[i] for i in g.face_material[faces]} == {expected}
+    cloth = scene.materials[names.index("cloth")]
+    assert cloth.albedo == pytest.approx(srgb_hex("#5885A2"))
+    assert scene.camera.projection == "orthographic" and scene.camera.height == 64 and scene.camera.spp == 1
+    assert scene.lights[0].direction == pytest.approx((0.0, 0.0, 1.0))
+    # the geometry is loaded once and cached on the roster
+    assert r.geometry("box") is r.geometry("box")
+    # turntable: the key turns with the view: front (0,0,1) seen from the side is (1,0,0)
+    side = r.scene("box", "red", "side", height_px=32, spp=1)
+    assert side.lights[0].direction == pytest.approx((1.0, 0.0, 0.0), abs=1e-12)
+    assert side.materials[[m.name for m in side.materials].index("cloth")].albedo == pytest.approx(srgb_hex("#B8383B"))
+
+
+def test_scene_turntable_off_keeps_lights_fixed(tmp_path):
+    r = load_roster(write(tmp_path, MINIMAL.replace('[[rig.lights]]', 'turntable = false\n[[rig.lights]]')))
+    d = r.scene("box", "red", "back", height_px=32, spp=1).lights[0].direction
+    assert d == pytest.approx((0.0, 0.0, 1.0))
+
+
+def test_scene_errors_name_class_team_view(mini):
+    r = load_roster(mini)
+    with pytest.raises(ValueError, match=r"classes.bob: no such class"):
+        r.scene("bob", "red")
+    with pytest.raises(ValueError, match=r"teams.green: no such team"):
+        r.scene("box", "green")
+    with pytest.raises(ValueError, match=r"views: unknown view 'top'"):
+        r.scene("box", "red", "top")
+
+
+def test_scene_part_not_in_mesh_is_named(tmp_path):
+    r = load_roster(write(tmp_path, MINIMAL.replace('parts = { feet = "boots" }', 'parts = { boots = "boots" }')))
+    with pytest.raises(ValueError, match=r"classes.box.parts.boots: no such part in the mesh"):
+        r.scene("box", "red")
+
+
+def test_turn_is_a_rotation_about_up():
+    from readkit.roster import _turn_light
+    from reference_shading.scene import Light
+
+    d = (-0.45, 0.75, 0.5)
+    turned = _turn_light(Light(direction=d), 45.0).direction
+    c = s = math.sqrt(0.5)
+    assert turned == pytest.approx((c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]))
+    assert np.linalg.norm(turned) == pytest.approx(np.linalg.norm(d))
