@@ -63,7 +63,9 @@ def gooch(kd=KD, b=0.4, y=0.4, alpha=0.2, beta=0.6, swap=False):
     return t * (np.array([y, y, 0]) + beta * kd) + (1 - t) * (np.array([0, 0, b]) + alpha * kd)
 
 
-RAMP = np.array([[0.12, 0.14, 0.24], [0.45, 0.20, 0.16], [0.5, 0.5, 0.5]])  # cool shadow, red terminator, x1
+# warp ramp, texels at h = 0, 1/8 .. 1: cool blue-grey shadow up to h = 3/8, red terminator at h = 1/2, x1 at h = 1
+RAMP = np.array([[0.10, 0.13, 0.22], [0.11, 0.14, 0.23], [0.12, 0.15, 0.24], [0.14, 0.17, 0.26], [0.40, 0.17, 0.13],
+                 [0.42, 0.30, 0.24], [0.46, 0.40, 0.36], [0.48, 0.46, 0.44], [0.5, 0.5, 0.5]])
 
 
 def tf2_warp(kd=KD, ambient=(0.03, 0.04, 0.08)):
@@ -85,9 +87,9 @@ def test_lambert_fails_shadows_black():
     assert m.status == "fail"
     c = m.details["criteria"]
     assert c["not_black"]["pass"] is False and c["not_black"]["value"] == pytest.approx(0.0, abs=1e-9)
-    assert m.value == 0.0 and c["shadows_cool"]["hue_defined"] is False
+    assert m.value == pytest.approx(0.0, abs=1e-6)        # white light: shading is plain darkening
     assert "black" in m.reason
-    assert m.unit == "warmth shift (CAM16-UCS hue)"
+    assert m.unit == "Δa'b' toward blue CAM16-UCS"
 
 
 def test_gooch_passes_and_shadows_move_toward_blue():
@@ -128,18 +130,30 @@ def test_tf2_warp_passes_with_chroma_peak_and_red_terminator():
     assert np.sign(m.details["shadow"]["hue_shift"]) == np.sign(signed(hue(shadow_colour), hue(KD)))
 
 
+def test_two_tone_known_cool_shift():
+    """Shadow side one flat colour A over a flat paint: cool shift = (a'b'(A) − a'b'(k_d Y(A)/Y(k_d))) · e_cool,
+    e_cool the unit a'b' vector at the hue of linear (0, 0.2, 1), all by direct colour-science calls."""
+    A, B = np.array([0.10, 0.12, 0.30]), np.array([0.7, 0.5, 0.35])
+    rgb = np.where((NDL < 0)[..., None], A, B)
+    m = run1(frame(rgb))
+    y = lambda c: float(M[1] @ c)
+    r = cam16(A)[1:] - cam16(KD * y(A) / y(KD))[1:]
+    e = cam16([0.0, 0.2, 1.0])[1:]
+    assert m.value == pytest.approx(float(r @ (e / np.linalg.norm(e))), abs=1e-6)
+    assert m.status == "pass"
+
+
 def test_lambert_with_grey_ambient_keeps_light_but_not_cool():
     m = run1(frame(KD * (np.clip(NDL, 0, 1) + 0.2)[..., None]))
     assert m.details["criteria"]["not_black"]["pass"] is True
     assert m.details["criteria"]["shadows_cool"]["pass"] is False
-    assert m.status == "fail" and abs(m.value) < 0.02
+    assert m.status == "fail" and m.value == pytest.approx(0.0, abs=1e-6)   # grey light: plain darkening
 
 
 def test_grey_paint_gooch_is_cool():
     grey = np.array([0.5, 0.5, 0.5])
     m = run1(frame(gooch(kd=grey), kd=grey))
-    assert m.status == "pass"
-    assert m.details["shadow"]["albedo_warmth"] == 0.0           # neutral paint: warmth 0
+    assert m.status == "pass" and m.value > 5                  # blue added to a grey paint
 
 
 def test_image_estimate_is_marked():
@@ -191,7 +205,7 @@ def test_hard_inputs(name, source):
     if name in ("black", "one_pixel", "transparent"):
         assert m.status == "incomplete"
     if name in ("white", "zero_chroma"):
-        assert m.status == "fail" and m.value == 0.0               # no hue shift on grey
+        assert m.status == "fail" and m.value == pytest.approx(0.0, abs=1e-6)   # grey on grey: no shift
     if name == "nan" and source == "render":
         assert m.status == "pass"
 
@@ -243,6 +257,6 @@ def test_reference_shader_lambert_fails_gooch_and_tf2_warp_pass():
     assert lam.status == "fail" and lam.details["criteria"]["not_black"]["pass"] is False
     assert goo.status == "pass" and tf2.status == "pass"
     # the renderer's images are the analytic ones of this file, so the numbers agree closely
-    assert goo.value == pytest.approx(run1(frame(gooch())).value, abs=0.02)
-    assert tf2.value == pytest.approx(run1(frame(tf2_warp())).value, abs=0.02)
+    assert goo.value == pytest.approx(run1(frame(gooch())).value, rel=0.03)   # icosphere facets
+    assert tf2.value == pytest.approx(run1(frame(tf2_warp())).value, rel=0.03)
     assert tf2.details["criteria"]["chroma_peak_at_terminator"]["pass"]

@@ -169,7 +169,9 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
     return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
 
 
-THRESHOLDS = {"rim_fraction": Threshold(good=0.25, poor=0.05)}
+# The example roster (rim term on, rim lights) measures 0.40-0.65; with the rim term off and the key light
+# only, 0.06-0.10 (and ~85 % darker edge).
+THRESHOLDS = {"rim_fraction": Threshold(good=0.3, poor=0.15)}
 
 ANALYZER = Analyzer(
     id=ID,

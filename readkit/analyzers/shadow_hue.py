@@ -1,37 +1,41 @@
 """shadow_hue_shift: shadows go cool, not black (ANALYZERS.md §5; SHADING.md §1-4).
 
 From a render (AOVs "ndotl" (H,W,L) unclamped and "albedo" (H,W,3) linear), covered pixels are binned
-by the key light's n·l into 8 bins over [-1, 1] (width 0.25). Per bin, in Inputs.colour_space
-(default CAM16-UCS): mean lightness J', mean chroma C' of the shaded colour, the chroma-weighted
-circular mean hue of the shaded colour and of the albedo (readkit.colour.circular_mean_hue, chroma
-floor 2), their signed difference (hue_difference) and the warmth shift
-warmth(shaded hue) − warmth(albedo hue) (readkit.colour.warmth: +1 orange-red, −1 blue).
+by the key light's n·l into 8 bins over [-1, 1] (width 0.25). All colour in Inputs.colour_space
+(default CAM16-UCS).
 
-Three pools of pixels decide the sub-criteria:
-  shadow      n·l < −0.25 (n·l < 0 when fewer than MIN_POOL pixels face that far away),
-  terminator  |n·l| < 0.25,
-  lit         n·l ≥ 0.5 (n·l ≥ 0.25 as fallback).
-Sub-criteria (each in details with pass/fail):
-  not_black      J'(shadow) / J'(lit) ≥ 0.25                     ("cool, not black")
-  shadows_cool   warmth(albedo) − warmth(shaded) > 0.02 in the shadow pool
-  lit_warmer     warmth(lit shaded) − warmth(shadow shaded) > 0.02
+The shift is measured against **plain darkening**: for each pixel, the albedo scaled in linear RGB to
+the shaded pixel's luminance, d = k_d · Y(shaded) / Y(k_d), is what a white-light Lambert (or any
+grey light) would give; its a'b' is subtracted from the shaded pixel's a'b'. The residual r (a'b'
+units) is the colour the lighting added; its mean over a pool, projected on unit a'b' vectors:
+    cool shift = r · e_cool   (e_cool at the hue of readkit.colour.warmth's cool pole, linear (0, .2, 1))
+    warm shift = r · e_w      (e_w: warmth's axis, from the blue pole toward the orange-red pole)
+    red shift  = r · e_red    (e_red at the hue of linear (1, 0, 0))
+This works for any paint (a blue paint's shadow can still turn bluer than its darkening, while its
+hue angle cannot get any "cooler"), is exactly 0 for Lambert under white light, and 0 for black.
+
+Per bin: n, mean J', mean chroma, chroma-weighted circular mean hue of shaded and albedo
+(circular_mean_hue, chroma floor 2) and their difference, mean cool and red shift.
+Pools: shadow  n·l < −0.25 (n·l < 0 when fewer than MIN_POOL pixels face that far away),
+       terminator |n·l| < 0.25,   lit  n·l ≥ 0.5 (n·l ≥ 0.25 as fallback).
+Sub-criteria (each in details with value and pass):
+  not_black      J'(shadow) / J'(lit) ≥ 0.25                        ("cool, not black")
+  shadows_cool   cool shift of the shadow pool > 1 (a'b' units)
+  lit_warmer     warm shift(lit) − warm shift(shadow) > 1           (warm light, cool shadow)
   chroma_peak_at_terminator   the bin of highest mean chroma has |centre| < 0.25
-  terminator_red the terminator's shaded hue is ≥ 2° closer to red (hue of linear (1,0,0)) than its albedo's
-An achromatic albedo (grey paint) has warmth 0 (neutral); an achromatic shaded pool has no hue.
+  terminator_red red shift of the terminator pool ≥ 1
 
-Main value: the **cool shift** of the shadows, warmth(albedo hue) − warmth(shaded hue) over the shadow
-pool (warmth units, −2..2; > 0 = shadows cooler than the paint). An achromatic shadow has no hue;
-its cool shift counts as 0 (no shift toward cool measured). The finding fails whatever the value when the
-shadows go to black (not_black fails) or do not cool (shadows_cool fails): Lambert without ambient fails, Gooch and a TF2 cool-shadow
-warp pass. For a paint already at the cool pole (blue), the shift cannot be positive: read
-lit_warmer and not_black in details.
+Main value: the cool shift of the shadow pool (unit "Δa'b' toward blue, CAM16-UCS"). The finding fails
+whatever the value when the shadows go to black (not_black) or do not cool (shadows_cool): Lambert
+without ambient fails, Gooch and a TF2 cool-shadow warp pass.
 
 On a plain image (no AOVs, or Frame.source "image") the value is an **estimate**: pixels are grouped
 into regions of similar albedo (part labels when present; otherwise k-means, k ≤ 3, fixed seed, on
 a'b' of the brighter half of the chromatic pixels, merging centres closer than 8, every other pixel
 joining the region of its nearest clustered neighbour); inside each region the darkest 20 % of
-pixels (by J') stand for the shadow and the brightest 20 % for the lit paint; pools are pooled over
-regions. Reason and details say "estimate".
+pixels (by J') stand for the shadow, the brightest 20 % for the lit side, and the mean linear colour
+of the brightest 20 % stands in for the albedo. It cannot tell which side faces the light, so a
+render whose lit side is cooler and darker reads as "cool shadows". Reason and details say "estimate".
 
 Accuracy: change of the value at half resolution (2x2 box mean of image and AOVs).
 """
@@ -43,7 +47,7 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
 from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
-                            to_perceptual, warmth)
+                            luminance, to_perceptual, warmth)
 
 ID = "shadow_hue_shift"
 N_BINS = 8
@@ -52,28 +56,59 @@ MIN_BIN = 3
 NOT_BLACK_FLOOR = 0.25
 TERMINATOR = 0.25
 QUANTILE = 0.2
-MARGIN = 0.02         # warmth units: smaller shifts are numerical (CAM16 hue drifts slightly with J')
-RED_MARGIN = 2.0      # degrees: the terminator must be this much closer to red than the albedo
+MARGIN = 1.0          # a'b' units: smaller residual shifts do not count as cool / warm / red
 
 
-def _pool_stats(jab_s, jab_a, space):
-    """Lightness, chroma, hues and warmths of one pool of pixels (shaded jab_s, albedo jab_a or None)."""
+def warm_axis(space: str) -> np.ndarray:
+    """Unit a'b' vector e_w of readkit.colour.warmth (warmth(h) = (cos h, sin h) · e_w)."""
+    return np.array([float(warmth(0.0, space)), float(warmth(90.0, space))])
+
+
+def hue_axis(rgb, space: str) -> np.ndarray:
+    """Unit a'b' vector at the hue of a linear RGB colour."""
+    h = np.radians(float(hue_angle(to_perceptual(np.asarray(rgb, float), space))))
+    return np.array([np.cos(h), np.sin(h)])
+
+
+COOL_POLE = (0.0, 0.2, 1.0)      # the cool pole of readkit.colour.warmth (a saturated blue)
+RED = (1.0, 0.0, 0.0)
+
+
+def darkened(albedo: np.ndarray, shaded: np.ndarray) -> np.ndarray:
+    """Plain darkening: albedo (N,3) scaled to each shaded pixel's luminance (0 where Y(albedo) = 0)."""
+    ya, ys = luminance(albedo), luminance(shaded)
+    s = np.where(ya > 1e-12, ys / np.maximum(ya, 1e-12), 0.0)
+    return np.clip(np.nan_to_num(albedo), 0.0, None) * s[:, None]
+
+
+def residual(jab_s: np.ndarray, jab_d: np.ndarray) -> np.ndarray:
+    """(N,2) a'b' of the shaded colour minus a'b' of its plain darkening."""
+    return jab_s[:, 1:] - jab_d[:, 1:]
+
+
+def _along(res, axis) -> float:
+    """Mean projection of (N,2) vectors on a unit axis (elementwise); 0 for no pixels."""
+    return float(np.mean(res[:, 0] * axis[0] + res[:, 1] * axis[1])) if len(res) else 0.0
+
+
+def _pool_stats(jab_s, jab_a, res, space):
+    """Lightness, chroma, hues and cool / red shifts of one pool (jab_a may be None: no hue of albedo)."""
     hs, spread, n_chrom = circular_mean_hue(jab_s)
     out = {"n": int(len(jab_s)), "J": float(jab_s[:, 0].mean()), "chroma": float(chroma(jab_s).mean()),
            "hue": finite_or_none(hs), "hue_spread": finite_or_none(spread), "n_chromatic": n_chrom,
-           "warmth": finite_or_none(warmth(hs, space)) if np.isfinite(hs) else None}
+           "cool_shift": _along(res, hue_axis(COOL_POLE, space)), "red_shift": _along(res, hue_axis(RED, space)),
+           "warm_shift": _along(res, warm_axis(space))}
     if jab_a is not None:
         ha, _, _ = circular_mean_hue(jab_a)
         out["albedo_J"] = float(jab_a[:, 0].mean())
         out["albedo_hue"] = finite_or_none(ha)
-        out["albedo_warmth"] = finite_or_none(warmth(ha, space)) if np.isfinite(ha) else 0.0   # grey: neutral
         out["hue_shift"] = (finite_or_none(hue_difference(hs, ha))
                             if np.isfinite(hs) and np.isfinite(ha) else None)
     return out
 
 
-def bin_stats(jab_s, jab_a, ndotl, space) -> list[dict]:
-    """Per n·l bin (8 over [-1,1]): centre, n and the pool statistics (None fields for bins < MIN_BIN px)."""
+def bin_stats(jab_s, jab_a, res, ndotl, space) -> list[dict]:
+    """Per n·l bin (8 over [-1,1]): centre, n and the pool statistics (only centre and n below MIN_BIN px)."""
     edges = np.linspace(-1.0, 1.0, N_BINS + 1)
     idx = np.clip(np.digitize(ndotl, edges) - 1, 0, N_BINS - 1)
     out = []
@@ -81,47 +116,32 @@ def bin_stats(jab_s, jab_a, ndotl, space) -> list[dict]:
         sel = idx == b
         row = {"center": float(0.5 * (edges[b] + edges[b + 1])), "n": int(sel.sum())}
         if sel.sum() >= MIN_BIN:
-            row.update(_pool_stats(jab_s[sel], jab_a[sel], space))
-            row["warmth_shift"] = (row["warmth"] - row["albedo_warmth"]
-                                   if row["warmth"] is not None and row["albedo_warmth"] is not None else None)
+            row.update(_pool_stats(jab_s[sel], jab_a[sel], res[sel], space))
         out.append(row)
     return out
 
 
-def _red_hue(space):
-    return float(hue_angle(to_perceptual(np.array([1.0, 0.0, 0.0]), space)))
-
-
-def criteria(shadow, lit, term, bins, space) -> dict:
+def criteria(shadow, lit, term, bins) -> dict:
     """The sub-criteria of the module doc, each {"value", "pass"} (pass False when not measurable)."""
     c = {}
     ratio = shadow["J"] / lit["J"] if lit["J"] > 1e-9 else None
     c["not_black"] = {"value": ratio, "floor": NOT_BLACK_FLOOR,
                       "pass": ratio is not None and ratio >= NOT_BLACK_FLOOR}
-    cool = cool_shift(shadow)
-    c["shadows_cool"] = {"value": cool, "pass": cool > MARGIN,
-                         "hue_defined": shadow["warmth"] is not None}
-    lw = (lit["warmth"] - shadow["warmth"]) if lit["warmth"] is not None and shadow["warmth"] is not None else None
-    c["lit_warmer"] = {"value": lw, "pass": lw is not None and lw > MARGIN}
-    chromas = [(b["chroma"], b["center"]) for b in bins if "chroma" in b]
-    peak = max(chromas)[1] if chromas else None
-    c["chroma_peak_at_terminator"] = {"value": peak, "pass": peak is not None and abs(peak) < TERMINATOR}
-    if term is not None and term.get("hue") is not None and term.get("albedo_hue") is not None:
-        red = _red_hue(space)
-        d_s = abs(float(hue_difference(term["hue"], red)))
-        d_a = abs(float(hue_difference(term["albedo_hue"], red)))
-        c["terminator_red"] = {"value": d_a - d_s, "pass": d_a - d_s >= RED_MARGIN,
-                               "note": "degrees closer to red than the albedo"}
-    else:
-        c["terminator_red"] = {"value": None, "pass": False, "note": "terminator hue not measurable"}
+    c["shadows_cool"] = {"value": shadow["cool_shift"], "pass": shadow["cool_shift"] > MARGIN}
+    lw = lit["warm_shift"] - shadow["warm_shift"]
+    c["lit_warmer"] = {"value": lw, "pass": lw > MARGIN}
+    if bins:
+        chromas = [(b["chroma"], b["center"]) for b in bins if "chroma" in b]
+        peak = max(chromas)[1] if chromas else None
+        c["chroma_peak_at_terminator"] = {"value": peak, "pass": peak is not None and abs(peak) < TERMINATOR}
+        red = term["red_shift"] if term is not None else None
+        c["terminator_red"] = {"value": red, "pass": red is not None and red >= MARGIN}
     return c
 
 
-def cool_shift(shadow) -> float:
-    """warmth(albedo) − warmth(shaded) of a pool; 0 when the shaded pool is achromatic (no hue)."""
-    if shadow.get("warmth") is None or shadow.get("albedo_warmth") is None:
-        return 0.0
-    return float(shadow["albedo_warmth"] - shadow["warmth"])
+def cool_shift(result) -> float:
+    """The main value: cool shift of the shadow pool (a'b' units)."""
+    return float(result["shadow"]["cool_shift"])
 
 
 def _pick(ndotl, first, fallback):
@@ -145,21 +165,24 @@ def analyse_render(frame, space):
     if mask.sum() < 2 * MIN_POOL:
         return None, f"only {int(mask.sum())} covered pixels with n·l and albedo"
     n = np.clip(nk[mask], -1.0, 1.0)
-    jab_s = to_perceptual(np.asarray(frame.rgb, float)[mask], space)
+    rgb = np.asarray(frame.rgb, float)[mask]
+    jab_s = to_perceptual(rgb, space)
     jab_a = to_perceptual(alb[mask], space)
+    res = residual(jab_s, to_perceptual(darkened(alb[mask], rgb), space))
     shadow = _pick(n, lambda x: x < -0.25, lambda x: x < 0.0)
     lit = _pick(n, lambda x: x >= 0.5, lambda x: x >= 0.25)
     term = np.abs(n) < TERMINATOR
     if shadow.sum() < MIN_POOL or lit.sum() < MIN_POOL:
         return None, (f"too few pixels face away from ({int(shadow.sum())}) or toward ({int(lit.sum())}) the "
                       "key light; use a view where the key light leaves a shadow side")
-    ps, pl = _pool_stats(jab_s[shadow], jab_a[shadow], space), _pool_stats(jab_s[lit], jab_a[lit], space)
-    pt = _pool_stats(jab_s[term], jab_a[term], space) if term.sum() >= MIN_BIN else None
+    ps = _pool_stats(jab_s[shadow], jab_a[shadow], res[shadow], space)
+    pl = _pool_stats(jab_s[lit], jab_a[lit], res[lit], space)
+    pt = _pool_stats(jab_s[term], jab_a[term], res[term], space) if term.sum() >= MIN_BIN else None
     if pl["J"] <= 1e-6:
         return None, "the lit side is black too: nothing to compare the shadows with"
-    bins = bin_stats(jab_s, jab_a, n, space)
+    bins = bin_stats(jab_s, jab_a, res, n, space)
     return {"method": "aovs", "shadow": ps, "lit": pl, "terminator": pt, "bins": bins,
-            "criteria": criteria(ps, pl, pt, bins, space),
+            "criteria": criteria(ps, pl, pt, bins),
             "pools": {"shadow": "n·l < -0.25" if np.all(n[shadow] < -0.25) else "n·l < 0 (fallback)",
                       "lit": "n·l >= 0.5" if np.all(n[lit] >= 0.5) else "n·l >= 0.25 (fallback)"}}, None
 
@@ -203,16 +226,18 @@ def analyse_image(frame, space):
     mask = figure_mask(frame)
     if mask.sum() < 2 * MIN_POOL:
         return None, f"only {int(mask.sum())} covered pixels"
+    rgb = np.asarray(frame.rgb, float)
     jab = np.zeros(mask.shape + (3,))
-    jab[mask] = to_perceptual(np.asarray(frame.rgb, float)[mask], space)
+    jab[mask] = to_perceptual(rgb[mask], space)
+    J = jab[..., 0]
     region = albedo_regions(jab, mask, frame.labels)
     dark, bright = np.zeros_like(mask), np.zeros_like(mask)
+    stand_in = np.zeros(mask.shape + (3,))           # per pixel: its region's stand-in albedo
     used = []
     for r in np.unique(region[mask]):
         sel = mask & (region == r)
         if sel.sum() < 2 * MIN_BIN / QUANTILE:
             continue
-        J = jab[..., 0]
         lo, hi = np.quantile(J[sel], [QUANTILE, 1.0 - QUANTILE])
         if hi - lo < 1e-6:          # flat region: no shading to read; its pixels are both pools
             d, b = sel, sel
@@ -220,25 +245,23 @@ def analyse_image(frame, space):
             d, b = sel & (J <= lo), sel & (J >= hi)
         dark |= d
         bright |= b
+        stand_in[sel] = np.clip(rgb[b], 0.0, None).mean(axis=0)
         used.append({"region": int(r), "n": int(sel.sum()), "J_dark": float(J[d].mean()),
                      "J_bright": float(J[b].mean())})
     if dark.sum() < MIN_BIN or bright.sum() < MIN_BIN:
         return None, "no region of similar colour large enough to compare its dark and bright pixels"
-    # the bright pixels of each region stand for its albedo
-    ps = _pool_stats(jab[dark], None, space)
-    pl = _pool_stats(jab[bright], None, space)
+    pools = dark | bright
+    res = np.zeros(mask.shape + (2,))
+    res[pools] = residual(jab[pools], to_perceptual(darkened(stand_in[pools], rgb[pools]), space))
+    ps = _pool_stats(jab[dark], None, res[dark], space)
+    pl = _pool_stats(jab[bright], None, res[bright], space)
     if pl["J"] <= 1e-6:
         return None, "the image is black: nothing to compare"
     ps["albedo_hue"] = pl["hue"]
-    ps["albedo_warmth"] = pl["warmth"] if pl["warmth"] is not None else 0.0     # grey paint: neutral
     ps["hue_shift"] = (finite_or_none(hue_difference(ps["hue"], pl["hue"]))
                        if ps["hue"] is not None and pl["hue"] is not None else None)
-    c = {"not_black": None, "shadows_cool": None, "lit_warmer": None}
-    crit = criteria(ps, pl, None, [], space)
-    for k in c:
-        c[k] = crit[k]
     return {"method": "estimate", "shadow": ps, "lit": pl, "terminator": None, "bins": [],
-            "criteria": c, "regions": used,
+            "criteria": criteria(ps, pl, None, []), "regions": used,
             "pools": {"shadow": f"darkest {QUANTILE:.0%} per region", "lit": f"brightest {QUANTILE:.0%} per region"}}, None
 
 
@@ -254,7 +277,7 @@ def estimate_accuracy(frame, space, value) -> float | None:
     if half is None:
         return None
     a, _ = analyse(half, space)
-    return None if a is None else abs(value - cool_shift(a["shadow"]))
+    return None if a is None else abs(value - cool_shift(a))
 
 
 def _evidence(a, space):
@@ -264,8 +287,8 @@ def _evidence(a, space):
         return {"plot": {"x": ["shadow", "lit"], "y": [s["J"], l["J"]], "xlabel": "pool (estimate)",
                          "ylabel": f"J' {SPACE_LABEL[space]}"}}
     x = [b["center"] for b in bins]
-    return {"plot": {"x": x, "y": [b["warmth_shift"] for b in bins], "xlabel": "key-light n·l (bin centre)",
-                     "ylabel": "warmth(shaded) − warmth(albedo)"},
+    return {"plot": {"x": x, "y": [b["cool_shift"] for b in bins], "xlabel": "key-light n·l (bin centre)",
+                     "ylabel": f"cool shift (Δa'b' toward blue vs plain darkening, {SPACE_LABEL[space]})"},
             "plots": [{"x": x, "y": [b["J"] for b in bins], "xlabel": "key-light n·l",
                        "ylabel": f"J' {SPACE_LABEL[space]}"},
                       {"x": x, "y": [b["chroma"] for b in bins], "xlabel": "key-light n·l",
@@ -274,11 +297,11 @@ def _evidence(a, space):
 
 def measure_frame(frame, space, threshold, key) -> Measurement:
     cls, team, view = key
-    unit = f"warmth shift ({SPACE_LABEL[space]} hue)"
+    unit = f"Δa'b' toward blue {SPACE_LABEL[space]}"
     a, why = analyse(frame, space)
     if a is None:
         return incomplete(ID, cls, team, view, unit, why, threshold)
-    value = cool_shift(a["shadow"])
+    value = cool_shift(a)
     crit = a["criteria"]
     est = a["method"] == "estimate"
     details = {"method": a["method"], "pools": a["pools"], "criteria": crit, "shadow": a["shadow"],
@@ -293,8 +316,8 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                   f"expected ≥ {NOT_BLACK_FLOOR}); add cool ambient or a warp ramp that keeps the shadow side "
                   "coloured — see the lightness by n·l plot")
     else:
-        reason = (f"{pre}shadow cool shift {value:+.2f} (warmth of paint minus warmth of shadow; expected ≥ "
-                  f"{threshold.good:g}); failed sub-criteria: {', '.join(failed) or 'none'} — see the warmth "
+        reason = (f"{pre}shadows shift {value:+.1f} a'b' toward blue beyond plain darkening (expected ≥ "
+                  f"{threshold.good:g}); failed sub-criteria: {', '.join(failed) or 'none'} — see the cool "
                   "shift by n·l plot")
     m = measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
                 accuracy=finite_or_none(estimate_accuracy(frame, space, value)),
@@ -312,7 +335,8 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
     return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
 
 
-THRESHOLDS = {"cool_shift": Threshold(good=0.1, poor=0.02)}
+# a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
+THRESHOLDS = {"cool_shift": Threshold(good=5.0, poor=1.0)}
 
 ANALYZER = Analyzer(
     id=ID,
@@ -323,7 +347,7 @@ ANALYZER = Analyzer(
                  "the terminator. Using the render's per-pixel n·l and albedo, this check bins the character "
                  "by how much it faces the key light and measures, per bin, the hue of the shaded colour "
                  "against the paint's own hue, its chroma and its lightness. The headline number is how far "
-                 "the shadows move toward blue; it fails when shadows go to black whatever their hue. On a "
+                 "the shadows move toward blue beyond what plain darkening of the paint would give; it fails when shadows go to black whatever their hue. On a "
                  "plain image it compares the dark and bright pixels of each same-coloured region and says "
                  "the result is an estimate."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "ndotl", "albedo"})),
