@@ -305,6 +305,8 @@ def run_analyzer(analyzer, inputs: Inputs, roster) -> list[Measurement]:
 
 def previews(frames: dict) -> dict[str, dict]:
     """"cvd:<kind>" (full severity) and "grayscale" RGBA8 previews per (class, team, view)."""
+    import warnings
+
     from .colour import grayscale, simulate_cvd
 
     out: dict[str, dict] = {f"cvd:{k}": {} for k in PREVIEW_CVD}
@@ -312,7 +314,9 @@ def previews(frames: dict) -> dict[str, dict]:
     for key, fr in frames.items():
         rgb = np.clip(np.nan_to_num(np.asarray(fr.rgb, np.float64)), 0.0, 1.0)
         for k in PREVIEW_CVD:
-            out[f"cvd:{k}"][key] = rgba8(simulate_cvd(rgb, k, 1.0), fr.alpha)
+            with warnings.catch_warnings():     # colour-science notes that tritan is an approximation
+                warnings.simplefilter("ignore")
+                out[f"cvd:{k}"][key] = rgba8(simulate_cvd(rgb, k, 1.0), fr.alpha)
         out["grayscale"][key] = rgba8(np.clip(grayscale(rgb), 0, 1), fr.alpha)
     return out
 

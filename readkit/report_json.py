@@ -246,6 +246,7 @@ def write_atomic(path, text: str) -> Path:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _file_mode(path))
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -254,6 +255,16 @@ def write_atomic(path, text: str) -> Path:
             pass
         raise
     return path
+
+
+def _file_mode(path: Path) -> int:
+    """The mode to give the new file: the old file's, else 0o666 minus the process umask."""
+    try:
+        return path.stat().st_mode & 0o777
+    except OSError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
 
 def write_report(report: dict, out_dir) -> Path:

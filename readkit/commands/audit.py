@@ -1,0 +1,86 @@
+"""readkit audit ROSTER.toml: render what the checks need, measure, write DIR/report.json and DIR/index.html.
+
+Exit codes (ARCHITECTURE.md): 0 nothing fails (warnings allowed), 1 a check fails (with
+--fail-on new: a failure that is new against --baseline), 2 bad input or usage — an unreadable
+class still leaves a report of everything else, with the unreadable parts as error findings.
+"""
+from __future__ import annotations
+
+import html
+import sys
+from pathlib import Path
+
+HELP = "audit a roster: does it read? writes DIR/report.json and DIR/index.html; exit 0 pass, 1 fail, 2 bad input"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("roster", type=Path, help="roster TOML file (or an image manifest)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: reports/<roster name>/)")
+    p.add_argument("--json", action="store_true", help="print report.json to stdout instead of the verdict table")
+    p.add_argument("--baseline", type=Path, default=None, metavar="OLD/report.json",
+                   help="mark findings new / fixed / unchanged against an earlier report")
+    p.add_argument("--only", default=None, metavar="IDS", help="comma-separated check ids to run")
+    p.add_argument("--fail-on", choices=("new", "any"), default="any", dest="fail_on",
+                   help="exit 1 on any failing check (default) or only on failures new against --baseline")
+
+
+def placeholder_html(report: dict) -> str:
+    """A minimal page when the HTML report module is not available: verdict and a pointer to report.json."""
+    rows = "".join(f"<li>{html.escape(c['key'])}: {html.escape(c['status'])}</li>"
+                   for c in report["checks"] if c["status"] != "pass")
+    return ("<!doctype html><html><head><meta charset=\"utf-8\"><title>readkit report: "
+            f"{html.escape(str(report.get('roster', '')))}</title></head><body>"
+            f"<h1>{html.escape(str(report.get('roster', '')))}: {html.escape(report['status'])}</h1>"
+            "<p>The full HTML report is not available in this build; report.json has every finding.</p>"
+            f"<ul>{rows}</ul></body></html>\n")
+
+
+def page_html(result) -> str:
+    """render_html(result) from readkit.report_html when it is importable, else the placeholder page.
+    An error inside the HTML writer is reported on stderr and the placeholder is written instead."""
+    try:
+        from readkit.report_html import render_html
+    except ImportError:
+        return placeholder_html(result.report)
+    try:
+        return render_html(result)
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as exc:  # the JSON report must not be lost to an HTML problem
+        print(f"readkit: warning: HTML report failed ({type(exc).__name__}: {exc}); wrote a placeholder page",
+              file=sys.stderr)
+        return placeholder_html(result.report)
+
+
+def run(args) -> int:
+    from readkit.audit import run_audit
+    from readkit.report_json import dumps_report, write_atomic
+    from readkit.terminal import Progress, verdict_table
+
+    if args.fail_on == "new" and args.baseline is None:
+        raise ValueError("--fail-on new: needs --baseline OLD/report.json to know which failures are new")
+    if not args.roster.is_file():
+        raise ValueError(f"{args.roster}: roster file not found")
+    progress = Progress()
+    try:
+        result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress)
+    finally:
+        progress.close()
+    report = result.report
+    out = args.out if args.out is not None else Path("reports") / _safe_dir_name(report["roster"])
+    text = dumps_report(report)
+    write_atomic(out / "report.json", text)
+    write_atomic(out / "index.html", page_html(result))
+    if args.json:
+        sys.stdout.write(text)
+    else:
+        sys.stdout.write(verdict_table(report, out))
+    for reason in dict.fromkeys(c["reason"] for c in report["checks"] if c["status"] == "error"):
+        print(f"readkit: error: {reason}", file=sys.stderr)
+    return result.exit_code(args.fail_on)
+
+
+def _safe_dir_name(name: str) -> str:
+    """The roster name as one folder name (path separators and leading dots replaced)."""
+    s = "".join("_" if ch in '/\\:*?"<>|' or ord(ch) < 32 else ch for ch in str(name)).strip().lstrip(".")
+    return s or "roster"
