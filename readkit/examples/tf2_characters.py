@@ -129,7 +129,7 @@ def _body(b: dict) -> dict:
     arms, hands = [], []
     for s in (-1, 1):
         sh, el = shoulder * [s, 1, 1], elbow * [s, 1, 1]
-        hand = np.array([s * 0.10, hand_y, hand_z])
+        hand = np.array([s * 0.06, hand_y, hand_z])          # hands touch: the grip is at x = 0
         arms += _limb(arm_r, [sh, el, hand])
         hands.append(_ball(arm_r * 1.35, hand))
     head = [_cyl(b["head_r"] * 0.45, (0, chest_top - 0.02, 0), (0, head_y, 0)),
@@ -145,11 +145,11 @@ def _scout(f):
     p, h, r = f["parts"], f["hand"], f["head_r"]
     hy = f["head_y"]
     p["hat"] = [_ball(r * 1.04, (0, hy + r * 0.25, 0), (1.0, 0.6, 1.0)),      # cap crown
-                _box((r * 1.5, 0.025, r * 1.4), (0, hy + r * 0.22, r * 1.15))]  # bill
+                _box((r * 1.5, 0.04, r * 1.4), (0, hy + r * 0.22, r * 1.15))]   # bill
     # bat: held in both hands, raised diagonally up and out over the right shoulder
     tip = h + np.array([0.66, 0.62, 0.34])
-    p["weapon"] = [_cyl(0.025, h + [-0.05, -0.05, 0], h, 12),
-                   _cone(0.075, tip, h + np.array([0.10, 0.10, 0.0])),
+    p["weapon"] = [_cyl(0.025, h + [-0.05, -0.05, 0], h + [0.11, 0.11, 0.06], 12),
+                   _cone(0.075, tip, h + np.array([0.10, 0.10, 0.055])),
                    _ball(0.075, tip)]
     p["bag"] = [_box((0.16, 0.14, 0.08), (-0.16, f["hip_y"] - 0.02, -0.10))]
 
@@ -204,9 +204,9 @@ def _demoman(f):
     tw, th, td = f["torso"]
     p["bandolier"] = [_box((tw * 1.02, 0.07, td * 1.05), (0, f["waist_top"] + th * 0.7, 0))]
     # claymore on the back: blade from behind the left hip to a hilt above the right shoulder
-    z = -td / 2 - 0.04
+    z = -td / 2 - 0.015                                   # the blade lies against the back
     lo, hi = np.array([-0.42, f["hip_y"] - 0.30, z]), np.array([0.45, f["chest_top"] + 0.22, z])
-    p["sword"] = [_box_between(0.07, 0.02, lo, hi), _box_between(0.22, 0.05, hi - (hi - lo) * 0.12, hi - (hi - lo) * 0.10),
+    p["sword"] = [_box_between(0.07, 0.045, lo, hi), _box_between(0.22, 0.05, hi - (hi - lo) * 0.12, hi - (hi - lo) * 0.10),
                   _cyl(0.025, hi - (hi - lo) * 0.1, hi + (hi - lo) * 0.05, 12)]
 
 
@@ -270,7 +270,7 @@ def _sniper(f):
                 _cyl(r * 0.92, (0, hy + r * 0.38, 0), (0, hy + r * 1.25, 0))]                 # crown
     # long rifle: held across the chest, tilted up to the right, scope on top
     d = np.array([1.0, 0.20, 0.50]); d /= np.linalg.norm(d)
-    a, b = h - d * 0.15, h + d * 1.10
+    a, b = h - d * 0.15, h + d * 1.35
     up = np.array([0.0, 1.0, 0.0])
     p["weapon"] = [_cyl(0.025, a + d * 0.2, b, 12), _box((0.09, 0.09, 0.09), a + d * 0.05),
                    _cyl(0.045, a, a + d * 0.3),
