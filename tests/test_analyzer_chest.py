@@ -87,6 +87,13 @@ def test_flat_figure_is_a_tie():
     assert m.value == pytest.approx(1.0) and m.status == "warn"
 
 
+def test_narrow_lead_says_so():
+    # chest step a little larger than the legs' step: chest strongest, ratio between 1 and 1.15
+    m = run1(striped({"chest": (0.20, 0.30), "legs": (0.20, 0.29)}))
+    assert 1.0 < m.value < 1.15 and m.status == "warn" and m.details["chest_strongest"] is True
+    assert "only narrowly" in m.reason
+
+
 def test_weapon_contrast_with_labels():
     f = striped({})
     shirt, gun = (0.3, 0.05, 0.05), (0.05, 0.3, 0.6)

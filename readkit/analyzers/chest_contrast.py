@@ -143,9 +143,10 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                           details=clean(details), evidence=evidence)
     if value >= RATIO_CAP:
         details["note_ratio"] = f"every other band is flat: ratio unbounded, capped at {RATIO_CAP:g}"
+    look = (f"the chest leads the {a['rms_next']} band only narrowly" if strongest == "chest" else
+            f"look at the {strongest} band, which draws the eye first")
     reason = (f"chest{'+weapon' if bands.weapon is not None else ''} RMS lightness contrast is {value:.2f}x "
-              f"the strongest other band ({a['rms_next']}; {where}); expected at least {threshold.good:g}x — "
-              f"look at the {strongest} band, which draws the eye first")
+              f"the strongest other band ({a['rms_next']}; {where}); expected at least {threshold.good:g}x — {look}")
     return measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
                    accuracy=finite_or_none(estimate_accuracy(frame, space, value)),
                    accuracy_method="change at half resolution (2x2 box mean)",

@@ -140,6 +140,14 @@ def estimate_accuracy(frame, space, value) -> float | None:
     return None if a is None else abs(value - a["value"])
 
 
+def _verdict(rim: float, outline: float) -> str:
+    if outline >= 0.6:
+        return "the edge reads as a dark outline"
+    if outline > rim:
+        return "more of the edge darkens than lights up"
+    return "the rim is weak"
+
+
 def measure_frame(frame, space, threshold, key) -> Measurement:
     cls, team, view = key
     unit = f"fraction of edge brighter by ΔJ' {SPACE_LABEL[space]} > {DELTA:g}"
@@ -156,8 +164,7 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     value = a["value"]
     reason = (f"{a['rim_fraction']:.0%} of the edge is brighter than the interior beside it and "
               f"{a['outline_fraction']:.0%} darker (expected at least {threshold.good:.0%} brighter); "
-              f"{'a dark outline' if a['outline_fraction'] > a['rim_fraction'] else 'a weak rim'} — see the "
-              "edge-minus-interior map")
+              f"{_verdict(a['rim_fraction'], a['outline_fraction'])} — see the edge-minus-interior map")
     return measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
                    accuracy=finite_or_none(estimate_accuracy(frame, space, value)),
                    accuracy_method="change at half resolution (2x2 box mean)",
