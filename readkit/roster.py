@@ -20,7 +20,7 @@ Layout (top level):
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
                          thresholds, ambient, lights, override (Material keys applied to all its
-                         materials)
+                         materials), file_albedo; teams.<team>.mesh
 """
 from __future__ import annotations
 
@@ -29,6 +29,8 @@ import importlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from readkit.analyzers.base import Threshold
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
@@ -55,8 +57,8 @@ _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient", "override", "lights"}
-_CLASS_TEAM_KEYS = {"parts"}
+               "thresholds", "ambient", "override", "lights", "file_albedo"}
+_CLASS_TEAM_KEYS = {"parts", "mesh"}
 
 
 @dataclass(frozen=True)
@@ -129,7 +131,13 @@ class ClassSpec:
     ambient: AmbientCube | None = None
     override: dict = field(default_factory=dict)       # Material keys applied to all the class's materials
     lights: list[Light] | None = None                  # replaces the rig's lights for this class
+    team_meshes: dict[str, Path] = field(default_factory=dict)   # team -> its own mesh (e.g. texture variants)
+    file_albedo: bool = False                          # albedo colour/texture per part from the mesh file
     materials: dict[str, dict[str, Material]] = field(default_factory=dict)  # team -> library, when overridden
+
+    def mesh_for(self, team: str | None) -> Path:
+        """The mesh file for `team`: the team's own mesh when given, else the class mesh."""
+        return self.team_meshes.get(team, self.mesh) if team is not None else self.mesh
 
     def parts_for(self, team: str) -> dict[str, str]:
         """part label -> material name for `team` (class parts, then the team's overrides)."""
@@ -188,20 +196,23 @@ class Roster:
                 out[key] = thr
         return out
 
-    def geometry(self, class_name: str):
-        """The class's Geometry, loaded once and cached on the roster (do not modify it)."""
+    def geometry(self, class_name: str, team: str | None = None):
+        """The class's Geometry (the team's own mesh when the class gives one), loaded once and
+        cached on the roster (do not modify it)."""
         spec = self._class(class_name)
-        if class_name not in self._geometry:
+        mesh = spec.mesh_for(team)
+        if mesh not in self._geometry:
             from reference_shading.meshio import load_geometry
 
-            where = f"{self.path}: classes.{class_name}.mesh"
+            key = f"teams.{team}.mesh" if mesh != spec.mesh else "mesh"
+            where = f"{self.path}: classes.{class_name}.{key}"
             try:
-                geom = load_geometry(spec.mesh, labels=spec.labels, sidecar=spec.sidecar, up=spec.up,
-                                     scale=spec.scale)
+                geom = load_geometry(mesh, labels=spec.labels, sidecar=spec.sidecar if mesh == spec.mesh else None,
+                                     up=spec.up, scale=spec.scale)
             except ValueError as exc:
                 raise ValueError(f"{where}: {exc}") from None
-            self._geometry[class_name] = geom
-        return self._geometry[class_name]
+            self._geometry[mesh] = geom
+        return self._geometry[mesh]
 
     def materials_for(self, class_name: str, team: str):
         """(Geometry copy with face_material set per part, Scene.materials) for class × team."""
@@ -210,13 +221,15 @@ class Roster:
         spec = self._class(class_name)
         if team not in self.teams:
             raise ValueError(f"{self.path}: teams.{team}: no such team (teams: {', '.join(self.teams)})")
-        geom = self.geometry(class_name)
-        geom = dataclasses.replace(geom, face_material=geom.face_material.copy(),
-                                   material_names=list(geom.material_names))
+        source = self.geometry(class_name, team)
+        geom = dataclasses.replace(source, face_material=source.face_material.copy(),
+                                   material_names=list(source.material_names))
         where = f"{self.path}: classes.{class_name}"
         library = spec.materials.get(team) or self.teams[team].materials
         materials = assign_materials(geom, library, spec.default_material,
                                      spec.parts_for(team), where)
+        if spec.file_albedo:
+            materials = _with_file_albedo(source, geom, library, spec, team, where)
         return geom, materials
 
     def scene(self, class_name: str, team: str, view: str = "front", height_px: int | None = None,
@@ -442,12 +455,15 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     if not parts and default_material is None and not all_materials:
         raise ValueError(f"{at}.parts: expected part = material entries (or a class material), "
                          f"and the roster has no [materials]")
-    team_parts = {}
+    team_parts, team_meshes = {}, {}
     for tname, tdoc in _table(d.get("teams", {}), f"{at}.teams").items():
         if tname not in teams:
             raise ValueError(f"{at}.teams.{tname}: no such team (teams: {', '.join(teams)})")
         check_keys(tdoc, _CLASS_TEAM_KEYS, f"{at}.teams.{tname}")
         team_parts[tname] = part_map(tdoc.get("parts", {}), f"{at}.teams.{tname}.parts")
+        if "mesh" in tdoc:
+            team_meshes[tname] = base / _string(tdoc["mesh"], f"{at}.teams.{tname}.mesh")
+    file_albedo = parse_bool(d.get("file_albedo", False), f"{at}.file_albedo")
     thresholds = _thresholds(d.get("thresholds", {}), f"{at}.thresholds")
     ambient = ambient_from_dict(d["ambient"], f"{at}.ambient") if "ambient" in d else None
     lights = None
@@ -465,7 +481,31 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
                      thresholds=thresholds, ambient=ambient, override=override, materials=materials,
-                     lights=lights)
+                     lights=lights, team_meshes=team_meshes, file_albedo=file_albedo)
+
+
+def _with_file_albedo(source, geom, library, spec: ClassSpec, team: str, where: str) -> list[Material]:
+    """One material slot per part: the part's roster material with its albedo colour and texture
+    taken from the mesh file's material that most of the part's faces use (MTL Kd/map_Kd, glTF
+    baseColor). Rewrites geom.face_material/material_names in place."""
+    parts = spec.parts_for(team)
+    out = []
+    for i, part in enumerate(geom.part_names):
+        name = parts.get(part, spec.default_material)
+        template = library.get(name) if name else (next(iter(library.values())) if library else Material())
+        faces = source.face_material[source.face_part == i]
+        kw = {"name": part}
+        if len(faces) and source.material_names:
+            file_name = source.material_names[int(np.bincount(faces).argmax())]
+            fm = source.file_materials.get(file_name, {})
+            if fm.get("albedo") is not None:
+                kw["albedo"] = tuple(float(x) for x in fm["albedo"])
+            if fm.get("albedo_texture") is not None:
+                kw["albedo_texture"] = fm["albedo_texture"]
+        out.append(dataclasses.replace(template, **kw))
+    geom.face_material = geom.face_part.astype(np.int32).copy()
+    geom.material_names = list(geom.part_names)
+    return out
 
 
 def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
@@ -478,6 +518,10 @@ def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
 def _ensure_meshes(classes: dict[str, ClassSpec], generate: str | None, f: str) -> None:
     """Run the roster's generator when a mesh is missing, then require every mesh to exist."""
     missing = [c for c in classes.values() if not c.mesh.is_file()]
+    for c in classes.values():
+        for tname, mesh in c.team_meshes.items():
+            if not mesh.is_file():
+                raise ValueError(f"{f}: classes.{c.name}.teams.{tname}.mesh: file not found: {mesh}")
     if missing and generate:
         try:
             module = importlib.import_module(generate)

@@ -284,3 +284,156 @@ def test_turn_is_a_rotation_about_up():
     c = s = math.sqrt(0.5)
     assert turned == pytest.approx((c * d[0] + s * d[2], d[1], -s * d[0] + c * d[2]))
     assert np.linalg.norm(turned) == pytest.approx(np.linalg.norm(d))
+
+
+# ------------------------------------------------------------------------------ artists' assets
+
+
+def _box_obj_lines(centre, extents, vofs):
+    b = trimesh.creation.box(extents=extents)
+    b.apply_translation(centre)
+    v = ["v %.5f %.5f %.5f" % tuple(p) for p in b.vertices]
+    vt = ["vt %.4f %.4f" % ((p[0] + 1) / 2, (p[1] + 1) / 2) for p in b.vertices]
+    f = ["f " + " ".join(f"{i + 1 + vofs}/{i + 1 + vofs}" for i in tri) for tri in b.faces]
+    return v, vt, f
+
+
+def obj_asset(dirpath: Path) -> Path:
+    """An OBJ with an MTL and a texture: group 'feet' with material 'boots' (Kd), group 'chest' with
+    material 'shirt' (map_Kd: a 4x4 sRGB (200, 40, 40) PNG)."""
+    from PIL import Image
+
+    v1, t1, f1 = _box_obj_lines((0, 0.1, 0), (0.4, 0.2, 0.4), 0)
+    v2, t2, f2 = _box_obj_lines((0, 0.5, 0), (0.4, 0.6, 0.3), 8)
+    Image.fromarray(np.full((4, 4, 3), [200, 40, 40], np.uint8)).save(dirpath / "cloth.png")
+    (dirpath / "fig.mtl").write_text("newmtl boots\nKd 0.2 0.2 0.2\nnewmtl shirt\nKd 1 1 1\nmap_Kd cloth.png\n")
+    (dirpath / "fig.obj").write_text("mtllib fig.mtl\n" + "\n".join(v1 + v2 + t1 + t2)
+                                     + "\ng feet\nusemtl boots\n" + "\n".join(f1)
+                                     + "\ng chest\nusemtl shirt\n" + "\n".join(f2) + "\n")
+    return dirpath / "fig.obj"
+
+
+def one_node_glb(path: Path, material_names=None) -> Path:
+    """One GLB node holding both boxes (feet faces 0-11, chest faces 12-23); with material_names,
+    two nodes named 'n0', 'n1' whose materials carry those names instead."""
+    feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
+    feet.apply_translation((0, 0.1, 0))
+    chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
+    chest.apply_translation((0, 0.5, 0))
+    scene = trimesh.Scene()
+    if material_names is None:
+        scene.add_geometry(trimesh.util.concatenate([feet, chest]), node_name="figure", geom_name="figure")
+    else:
+        for i, (m, mat) in enumerate(zip((feet, chest), material_names)):
+            m.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(name=mat))
+            scene.add_geometry(m, node_name=f"n{i}", geom_name=f"g{i}")
+    path.write_bytes(scene.export(file_type="glb"))
+    return path
+
+
+ASSET_ROSTER = """\
+name = "assets"
+[materials.cloth]
+albedo = "#808080"
+[materials.dark]
+albedo = "#101010"
+[teams.red]
+[teams.red.materials]
+cloth = {{ albedo = "#B8383B" }}
+[teams.blu]
+[teams.blu.materials]
+cloth = {{ albedo = "#5885A2" }}
+[classes.fig]
+mesh = "{mesh}"
+labels = "{labels}"
+material = "cloth"
+parts = {{ {feet} = "dark" }}
+{extra}
+"""
+
+
+def _faces_of(scene, part):
+    g = scene.geometry
+    names = [m.name for m in scene.materials]
+    faces = g.face_part == g.part_names.index(part)
+    return {names[i] for i in g.face_material[faces]}, int(faces.sum())
+
+
+@pytest.mark.parametrize("labels, feet, chest", [("node", "feet", "chest"), ("material", "boots", "shirt")])
+def test_obj_with_mtl_through_the_roster(tmp_path, labels, feet, chest):
+    obj_asset(tmp_path)
+    path = tmp_path / "roster.toml"
+    path.write_text(ASSET_ROSTER.format(mesh="fig.obj", labels=labels, feet=feet, extra=""))
+    scene = load_roster(path).scene("fig", "red", "front", height_px=32, spp=1)
+    assert sorted(scene.geometry.part_names) == sorted([feet, chest])
+    assert _faces_of(scene, feet) == ({"dark"}, 12)
+    assert _faces_of(scene, chest) == ({"cloth"}, 12)
+
+
+def test_obj_file_albedo_uses_the_mtl_texture(tmp_path):
+    obj_asset(tmp_path)
+    path = tmp_path / "roster.toml"
+    path.write_text(ASSET_ROSTER.format(mesh="fig.obj", labels="node", feet="feet", extra="file_albedo = true"))
+    scene = load_roster(path).scene("fig", "blu", "front", height_px=32, spp=1)
+    mats = {m.name: m for m in scene.materials}
+    assert set(mats) == {"feet", "chest"}
+    # Kd 0.2 is sRGB-decoded: ((0.2 + 0.055) / 1.055) ** 2.4
+    assert mats["feet"].albedo == pytest.approx((((0.2 + 0.055) / 1.055) ** 2.4,) * 3, abs=1e-6)
+    tex = mats["chest"].albedo_texture
+    assert tex is not None and tex.shape[:2] == (4, 4)
+    assert tex[0, 0, :3] == pytest.approx(srgb_hex("#C82828"), abs=2e-3)   # (200, 40, 40) decoded
+    assert mats["chest"].model == "tf2"                                     # the rest from the roster
+
+
+def test_glb_parts_by_material_name(tmp_path):
+    one_node_glb(tmp_path / "fig.glb", material_names=["boots", "shirt"])
+    path = tmp_path / "roster.toml"
+    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="material", feet="boots", extra=""))
+    scene = load_roster(path).scene("fig", "blu", "side", height_px=32, spp=1)
+    assert sorted(scene.geometry.part_names) == ["boots", "shirt"]
+    assert _faces_of(scene, "boots") == ({"dark"}, 12) and _faces_of(scene, "shirt") == ({"cloth"}, 12)
+
+
+def test_glb_parts_by_sidecar(tmp_path):
+    import json
+
+    one_node_glb(tmp_path / "fig.glb")
+    (tmp_path / "fig.parts.json").write_text(json.dumps({"ranges": [["feet", 0, 12], ["chest", 12, 24]]}))
+    path = tmp_path / "roster.toml"
+    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="sidecar", feet="feet",
+                                        extra='sidecar = "fig.parts.json"'))
+    r = load_roster(path)
+    scene = r.scene("fig", "red", "front", height_px=32, spp=1)
+    assert sorted(scene.geometry.part_names) == ["chest", "feet"]
+    assert _faces_of(scene, "feet") == ({"dark"}, 12) and _faces_of(scene, "chest") == ({"cloth"}, 12)
+    # the feet faces are the low ones: every feet vertex below y = 0.2
+    g = scene.geometry
+    feet_faces = g.faces[g.face_part == g.part_names.index("feet")]
+    assert g.vertices[feet_faces][..., 1].max() <= 0.2 + 1e-6      # float32 in the GLB
+    # without the sidecar key, <mesh>.parts.json next to the mesh is found
+    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="sidecar", feet="feet", extra=""))
+    assert sorted(load_roster(path).scene("fig", "red").geometry.part_names) == ["chest", "feet"]
+
+
+def test_team_mesh_and_missing_team_mesh(tmp_path):
+    box_glb(tmp_path / "red.glb")
+    box_glb(tmp_path / "blu.glb")
+    path = tmp_path / "roster.toml"
+    extra = '[classes.fig.teams.blu]\nmesh = "blu.glb"\n'
+    path.write_text(ASSET_ROSTER.format(mesh="red.glb", labels="node", feet="feet", extra=extra))
+    r = load_roster(path)
+    assert r.classes["fig"].mesh_for("blu") == tmp_path / "blu.glb"
+    assert r.geometry("fig", "blu") is not r.geometry("fig", "red")
+    path.write_text(ASSET_ROSTER.format(mesh="red.glb", labels="node", feet="feet",
+                                        extra=extra.replace("blu.glb", "gone.glb")))
+    with pytest.raises(ValueError, match=r"classes.fig.teams.blu.mesh: file not found"):
+        load_roster(path)
+
+
+def test_corrupt_mesh_error_names_the_class(tmp_path):
+    (tmp_path / "fig.glb").write_bytes(b"glTF garbage")
+    path = tmp_path / "roster.toml"
+    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="node", feet="feet", extra=""))
+    r = load_roster(path)                     # the file exists: reading it is deferred to the scene
+    with pytest.raises(ValueError, match=r"roster.toml: classes.fig.mesh: .*fig.glb"):
+        r.scene("fig", "red")
