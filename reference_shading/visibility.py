@@ -26,7 +26,8 @@ from embreex.mesh_construction import TriangleMesh
 from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
-_CHUNK = 1 << 16          # rays per work item: keeps the per-chunk numpy temporaries in cache
+_CHUNK = 1 << 15          # rays per work item: keeps the per-chunk numpy temporaries in cache
+_COMPACT_BELOW = 0.7      # hit fraction of a chunk below which attributes are computed on hits only
 
 
 @dataclass
@@ -58,6 +59,29 @@ def _writable_f32(a: np.ndarray) -> np.ndarray:
     """C-contiguous float32, copied only when needed (embreex rejects read-only buffers)."""
     a = np.ascontiguousarray(a, dtype=np.float32)
     return a if a.flags.writeable else a.copy()
+
+
+def _interpolate(g: np.ndarray, col: int, k: int, u: np.ndarray, v: np.ndarray,
+                 normalize: bool = False) -> list[np.ndarray]:
+    """Components j < k of g[:, col+j] + u g[:, col+k+j] + v g[:, col+2k+j] (base, edge 1, edge 2
+    columns of a gathered row table), as k contiguous 1-D arrays; normalize=True scales each row
+    to unit length (zero rows stay 0). Elementwise numpy, no matmul."""
+    comps = []
+    for j in range(k):
+        x = g[:, col + k + j] * u
+        x += g[:, col + 2 * k + j] * v
+        x += g[:, col + j]
+        comps.append(x)
+    if normalize:
+        inv = comps[0] * comps[0]
+        for x in comps[1:]:
+            inv += x * x
+        np.sqrt(inv, out=inv)
+        np.maximum(inv, inv.dtype.type(1e-30), out=inv)
+        np.divide(inv.dtype.type(1), inv, out=inv)
+        for x in comps:
+            x *= inv
+    return comps
 
 
 def _with_zero_row(a: np.ndarray) -> np.ndarray:
@@ -269,87 +293,105 @@ class Visibility:
         names = tuple(k for k, w in (("n", want_n), ("uv", want_uv)) if w)
         attr = self._table(names) if names else None
         col_uv = 9 if want_n else 0
-        ngtab = self._table(("ng",)) if (want_n or want_ng) else None
+        ngtab = self._table(("ng",)) if (want_n or want_ng) else None   # normals fall back to it
         risky = self._risky_normals() if want_n else None
         postab = self._table(("pos",), np.float64) if "position" in want else None
         labels = {k: self._labels(k) for k in ("part", "material") if k in want}
+        computed = [k for k, w in (("position", postab is not None), ("geometric_normal", want_ng),
+                                   ("normal", want_n), ("uv", want_uv)) if w]
         alloc = {"hit": ((n,), bool), "t": ((n,), np.float32), "face_id": ((n,), np.int32),
                  "position": ((n, 3), np.float64), "geometric_normal": ((n, 3), np.float32),
                  "normal": ((n, 3), np.float32), "uv": ((n, 2), np.float32),
                  "part": ((n,), np.int32), "material": ((n,), np.int32)}
-        out = {k: np.zeros(*alloc[k]) for k in want}
+        whole = None
+        if self.threads == 1 and n:
+            # one thread: cast every ray in one call and keep Embree's own primID / tfar arrays
+            # as face_id / t (no copies); the attributes are still built chunk by chunk
+            whole = self._scene.run(o, d, output=1)
+            if "face_id" in want:
+                alloc.pop("face_id")
+                want_face = whole["primID"]
+            if "t" in want:
+                alloc.pop("t")
+                want_t = whole["tfar"]
+                want_t[whole["primID"] < 0] = np.float32(np.inf)
+        out = {k: np.zeros(*alloc[k]) for k in want if k in alloc}
+        if whole is not None:
+            if "face_id" in want:
+                out["face_id"] = want_face
+            if "t" in want:
+                out["t"] = want_t
 
         def work(a, b):
-            r = self._scene.run(o[a:b], d[a:b], output=1)
+            if whole is None:
+                r = self._scene.run(o[a:b], d[a:b], output=1)
+            else:
+                r = {"primID": whole["primID"][a:b], "u": whole["u"][a:b], "v": whole["v"][a:b]}
             f = r["primID"]                       # -1 on a miss
             h = f >= 0
             if "hit" in out:
                 out["hit"][a:b] = h
-            if "face_id" in out:
+            if whole is None and "face_id" in out:
                 out["face_id"][a:b] = f
-            if "t" in out:
+            if whole is None and "t" in out:
                 out["t"][a:b] = np.where(h, r["tfar"], np.float32(np.inf))
             for k, lab in labels.items():
                 out[k][a:b] = lab.take(f)         # index -1 gathers the appended -1
             if attr is None and postab is None and ngtab is None:
                 return
             u, v = r["u"], r["v"]
-            # Mostly-empty chunks: work on the hits only. Otherwise on every ray: a miss gathers
-            # the tables' zero row, so its attributes come out 0 without masking.
+            # Mostly-covered chunks: every ray, written straight into the output (a miss gathers
+            # the tables' zero row, so its attributes come out 0). Otherwise: the hits only,
+            # computed compactly and scattered (the outputs start zeroed).
             sel = None
-            if np.count_nonzero(h) < 0.5 * (b - a):
+            m = int(np.count_nonzero(h))
+            if m == 0:
+                return
+            if m < _COMPACT_BELOW * (b - a):
                 sel = np.flatnonzero(h)
-                if len(sel) == 0:
-                    return
                 f, u, v = f[sel], u[sel], v[sel]
 
-            def put(key, rows_by_component):       # (k, M) component-major -> out[key][a:b] (M, k)
+            def put(key, comps):                   # column by column: cheaper than row scatters
                 dst = out[key][a:b]
-                if sel is None:
-                    dst[...] = rows_by_component.T
-                else:
-                    dst[sel] = rows_by_component.T
+                for j, x in enumerate(comps):
+                    if sel is None:
+                        dst[:, j] = x
+                    else:
+                        dst[:, j][sel] = x
 
-            if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-                g = np.ascontiguousarray(postab.take(f, axis=0).T)
-                p = g[3:6] * u
-                p += g[6:9] * v
-                p += g[0:3]
-                put("position", p)
-            ng = None
-            if ngtab is not None:                 # unit face normal, flipped to face the ray
-                ng = np.ascontiguousarray(ngtab.take(f, axis=0).T)
+            def facing_normals(rows):              # unit face normal, flipped to face the ray
                 dd = d[a:b] if sel is None else d[a:b][sel]
-                s = ng[0] * dd[:, 0]
-                s += ng[1] * dd[:, 1]
-                s += ng[2] * dd[:, 2]
-                ng *= np.where(s > 0, np.float32(-1), np.float32(1))
-                if want_ng:
-                    put("geometric_normal", ng)
-            if attr is None:
-                return
-            g = np.ascontiguousarray(attr.take(f, axis=0).T)
-            if want_n:                            # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
-                nn = g[3:6] * u
-                nn += g[6:9] * v
-                nn += g[0:3]
-                ln2 = nn[0] * nn[0]
-                ln2 += nn[1] * nn[1]
-                ln2 += nn[2] * nn[2]
-                inv = np.sqrt(ln2)
-                np.maximum(inv, np.float32(1e-30), out=inv)
-                np.divide(np.float32(1), inv, out=inv)
-                nn *= inv
-                if risky is not None:             # zero-length or NaN -> geometric normal
-                    bad = risky.take(f) & ~(ln2 > np.float32(1e-24))
-                    if bad.any():
-                        nn[:, bad] = ng[:, bad]
-                put("normal", nn)
-            if want_uv:                           # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
-                w = g[col_uv + 2:col_uv + 4] * u
-                w += g[col_uv + 4:col_uv + 6] * v
-                w += g[col_uv:col_uv + 2]
-                put("uv", w)
+                if rows is not None:
+                    dd = dd[rows]
+                gn = ngtab.take(f if rows is None else f[rows], axis=0)
+                s = gn[:, 0] * dd[:, 0]
+                s += gn[:, 1] * dd[:, 1]
+                s += gn[:, 2] * dd[:, 2]
+                gn *= np.where(s > 0, np.float32(-1), np.float32(1))[:, None]
+                return gn
+
+            ng = None
+            if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+                put("position", _interpolate(postab.take(f, axis=0), 0, 3, u, v))
+            if want_ng:
+                ng = facing_normals(None)
+                put("geometric_normal", ng.T)
+            if attr is not None:
+                g = attr.take(f, axis=0)
+                if want_n:                        # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+                    nn = _interpolate(g, 0, 3, u, v, normalize=True)
+                    if risky is not None:         # zero-length or NaN -> geometric normal
+                        rows = np.flatnonzero(risky.take(f))
+                        if len(rows):
+                            ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
+                            rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
+                            if len(rows):
+                                fb = ng[rows] if ng is not None else facing_normals(rows)
+                                for j in range(3):
+                                    nn[j][rows] = fb[:, j]
+                    put("normal", nn)
+                if want_uv:                       # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
+                    put("uv", _interpolate(g, col_uv, 2, u, v))
 
         self._map(work, n)
         return out
