@@ -50,9 +50,9 @@ def _is_numeric(xs) -> bool:
     return all(isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) for x in xs)
 
 
-def _new_axes(right: float = 0.97):
+def _new_axes(right: float = 0.97, bottom: float = 0.2):
     fig = Figure(figsize=FIGSIZE_IN, dpi=DPI)
-    fig.subplots_adjust(left=0.17, right=right, bottom=0.22, top=0.88)   # fixed margins: fast, stable
+    fig.subplots_adjust(left=0.17, right=right, bottom=bottom, top=0.88)   # fixed margins: fast, stable
     ax = fig.add_subplot()
     ax.tick_params(labelsize=7)
     ax.grid(True, color="#dddddd", linewidth=0.6)
@@ -74,8 +74,8 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     if n == 0 or not any(math.isfinite(v) for v in ys):
         return None
     y2 = [_finite_or_nan(v) for v in (plot.get("y2") or [])][:n]
-    fig, ax = _new_axes(right=0.83 if y2 else 0.97)
     bar = plot.get("kind") == "bar" or not _is_numeric(xs)
+    fig, ax = _new_axes(right=0.83 if y2 else 0.97, bottom=0.32 if bar and n > 4 else 0.2)
     if bar:
         pos = np.arange(n, dtype=float)
         width = 0.4 if y2 else 0.7
@@ -100,35 +100,40 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     return _figure_uri(fig)
 
 
-def series_plot_uri(series: list[tuple[str, list, list]], xlabel: str, ylabel: str, title: str = "",
+def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
                     hline: float | None = None) -> str | None:
-    """Several labelled (label, x, y) lines on one axis; None when no series has a finite point.
+    """Several labelled (label, x, y[, style]) lines on one axis; None when no series has a finite point.
+
+    style (optional dict): "color", "linestyle", "marker" for that line; without it lines take
+    LINE_COLOURS in turn.
 
     Numeric x is plotted as numbers; when any series has categorical x (strings), every category is
     placed in first-seen order at 0, 1, 2 ... and labelled. hline: an optional dashed horizontal
     reference (e.g. 0). Missing y values (None, NaN) are gaps.
     """
     usable = []
-    for label, xs, ys in series:
+    for i, item in enumerate(series):
+        label, xs, ys = item[:3]
+        style = {"color": LINE_COLOURS[i % len(LINE_COLOURS)], "linestyle": "-", "marker": "o",
+                 **(item[3] if len(item) > 3 and item[3] else {})}
         xs = list(xs or [])
         y = [_finite_or_nan(v) for v in (ys or [])]
         m = min(len(xs), len(y))
         if m and any(math.isfinite(v) for v in y[:m]):
-            usable.append((str(label), xs[:m], y[:m]))
+            usable.append((str(label), xs[:m], y[:m], style))
     if not usable:
         return None
-    numeric = all(_is_numeric(xs) for _, xs, _ in usable)
+    numeric = all(_is_numeric(xs) for _, xs, _, _ in usable)
     cats: list[str] = []
     if not numeric:
-        for _, xs, _ in usable:
+        for _, xs, _, _ in usable:
             for x in xs:
                 if str(x) not in cats:
                     cats.append(str(x))
-    fig, ax = _new_axes()
-    for i, (label, xs, y) in enumerate(usable):
+    fig, ax = _new_axes(bottom=0.32 if len(cats) > 4 else 0.2)
+    for label, xs, y, style in usable:
         pos = [float(x) for x in xs] if numeric else [float(cats.index(str(x))) for x in xs]
-        ax.plot(pos, y, marker="o", markersize=2.5, linewidth=1.2,
-                color=LINE_COLOURS[i % len(LINE_COLOURS)], label=label)
+        ax.plot(pos, y, markersize=2.5, linewidth=1.2, label=label, **style)
     if not numeric:
         ax.set_xticks(np.arange(len(cats), dtype=float))
         ax.set_xticklabels(cats, rotation=30 if len(cats) > 4 else 0, ha="right" if len(cats) > 4 else "center")
@@ -163,6 +168,19 @@ def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
     rgb = cmap(np.clip(np.where(finite, t, 0.0), 0.0, 1.0))[..., :3]
     out[finite] = np.round(rgb[finite] * 255.0).astype(np.uint8)
     return out
+
+
+def scalar_map_legend(values: np.ndarray) -> str:
+    """How `scalar_map_rgb` coloured this map, for the caption: its colour scale and value range."""
+    v = np.asarray(values, dtype=np.float64)
+    fin = v[np.isfinite(v)]
+    if fin.size == 0:
+        return "no finite value"
+    lo, hi = float(fin.min()), float(fin.max())
+    if lo < 0.0:
+        m = max(abs(lo), abs(hi))
+        return f"blue −{m:.3g} … white 0 … red +{m:.3g}"
+    return f"black 0 … light yellow {hi:.3g}"
 
 
 def to_uint8_image(img: np.ndarray) -> np.ndarray:

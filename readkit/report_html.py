@@ -31,8 +31,11 @@ CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 STATUS_RANK = {"pass": 0, "incomplete": 1, "warn": 2, "fail": 3, "error": 4}   # worst wins
 RENDER_PX = 160        # longest side of a render thumbnail in the grids
+RENDER_MIN_PX = 96     # renders smaller than this are enlarged (whole factor) in the grids
+THUMB_ZOOM = 3         # gameplay thumbnails: true size, and beside it this many times larger
 PREVIEW_PX = 112
 EVIDENCE_PX = 256
+EVIDENCE_MIN_PX = 120  # small evidence images are enlarged (whole factor, pixelated) to about this
 SILHOUETTE_PX = 96
 
 # captions for evidence images an analyzer leaves uncaptioned, by (check id, evidence key)
@@ -47,7 +50,8 @@ DEFAULT_CAPTIONS = {
 # --------------------------------------------------------------------------------------------------
 
 def format_number(v) -> str:
-    """A value for people: 3 significant digits below 10, one decimal below 100, integers above."""
+    """A value for people: 3 significant digits below 10, one decimal below 100 (none when it is 0),
+    integers above; "–" for None and non-finite values."""
     if v is None:
         return "–"
     try:
@@ -60,7 +64,7 @@ def format_number(v) -> str:
     if a >= 100:
         return f"{f:.0f}"
     if a >= 10:
-        return f"{f:.1f}"
+        return f"{f:.1f}".removesuffix(".0")
     return f"{f:.3g}"
 
 
@@ -216,6 +220,20 @@ def _class_rows(result, ids, by_id, classes) -> list[dict]:
 # evidence
 # --------------------------------------------------------------------------------------------------
 
+def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "") -> dict:
+    """{uri, w, h, pixelated, alt}: the PNG shrunk to fit max_px; when smaller than min_px it is
+    shown enlarged by the largest whole factor (at most 8, pixelated) that still fits max_px, so a
+    12-px swatch or a 24-px mask can be read."""
+    a = np.asarray(img)
+    h, w = a.shape[:2]
+    if max_px is not None and max(h, w) > max_px:
+        k = max_px / max(h, w)
+        h, w = max(1, round(h * k)), max(1, round(w * k))
+    f = min(8, max(1, (max_px or min_px) // max(h, w))) if min_px and max(h, w) < min_px else 1
+    return {"uri": plots.image_uri(a, max_px=max_px), "w": int(w * f), "h": int(h * f),
+            "pixelated": f > 1, "alt": alt}
+
+
 def _evidence_images(check_id: str, evidence: dict) -> list[dict]:
     """Every array in a Measurement's evidence as {uri, caption, alt}, in evidence order."""
     captions = evidence.get("captions") or {}
@@ -223,12 +241,14 @@ def _evidence_images(check_id: str, evidence: dict) -> list[dict]:
     for key, val in evidence.items():
         if key in ("captions", "plot", "plots") or not isinstance(val, np.ndarray):
             continue
+        cap = str(captions.get(key) or DEFAULT_CAPTIONS.get((check_id, key)) or key.replace("_", " "))
+        if val.ndim == 2 and val.dtype != np.bool_ and val.dtype != np.uint8:
+            cap = f"{cap} (colour scale: {plots.scalar_map_legend(val)})"
         try:
-            uri = plots.image_uri(val, max_px=EVIDENCE_PX)
+            pic = picture(val, EVIDENCE_PX, min_px=EVIDENCE_MIN_PX, alt=cap)
         except ValueError:
             continue
-        cap = captions.get(key) or DEFAULT_CAPTIONS.get((check_id, key)) or key.replace("_", " ")
-        out.append({"uri": uri, "caption": str(cap), "pixelated": max(np.asarray(val).shape[:2]) < 128})
+        out.append({**pic, "caption": cap})
     return out
 
 
@@ -244,20 +264,44 @@ def _has_negative(ys) -> bool:
     return any(isinstance(y, (int, float)) and math.isfinite(y) and y < 0 for y in ys)
 
 
+TEAM_LINE_COLOURS = {"red": "#d62728", "blu": "#1f77b4", "blue": "#1f77b4"}
+VIEW_LINE_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))
+
+
+def _line_styles(findings: list[dict]) -> dict:
+    """(team, view) -> matplotlib style: RED red and BLU blue (other teams take the remaining
+    colours in turn), one dash pattern and marker per view, the same on every plot of the page."""
+    teams = _ordered(f["team"] for f in findings)
+    views = _ordered(f["view"] for f in findings)
+    spare = [c for c in plots.LINE_COLOURS if c not in TEAM_LINE_COLOURS.values()]
+    colour, k = {}, 0
+    for t in teams:
+        first = str(t or "").split("|")[0].split(":")[0].lower()
+        if first in TEAM_LINE_COLOURS and "|" not in str(t or ""):
+            colour[t] = TEAM_LINE_COLOURS[first]
+        else:
+            colour[t] = spare[k % len(spare)]
+            k += 1
+    return {(t, v): {"color": colour[t], "linestyle": VIEW_LINE_STYLES[i % 4][0], "marker": VIEW_LINE_STYLES[i % 4][1]}
+            for t in teams for i, v in enumerate(views)}
+
+
 def _class_plots(check_id: str, findings: list[dict]) -> list[dict]:
-    """One figure per subject and plot slot, overlaying that subject's findings (label: team view)."""
+    """One figure per subject and plot slot, overlaying that subject's findings (label: team view),
+    subjects in report order."""
+    styles = _line_styles(findings)
     groups: dict = {}
     for f in findings:
         if f["subject"] == "roster":
             continue
         for i, p in enumerate(f["plot_slots"]):
             label = " ".join(str(x) for x in (f["team"], f["view"]) if x) or f["subject"]
-            groups.setdefault((f["subject"], i), []).append((label, p))
+            groups.setdefault((f["subject"], i), []).append((label, p, styles[(f["team"], f["view"])]))
     out = []
     for (subject, i), items in groups.items():
         first = items[0][1]
-        ys = [y for _, p in items for y in (p.get("y") or [])]
-        uri = plots.series_plot_uri([(lab, p.get("x"), p.get("y")) for lab, p in items],
+        ys = [y for _, p, _ in items for y in (p.get("y") or [])]
+        uri = plots.series_plot_uri([(lab, p.get("x"), p.get("y"), st) for lab, p, st in items],
                                     str(first.get("xlabel", "")), str(first.get("ylabel", "")),
                                     title=str(subject), hline=0.0 if _has_negative(ys) else None)
         if uri:
@@ -286,7 +330,8 @@ def _finding(check: dict, m, check_id: str) -> dict:
         "score_band": score_band(score), "reason": str(check.get("reason") or ""),
         "baseline": check.get("baseline"), "details_json": _json(details),
         "images": _evidence_images(check_id, evidence) if show_images else [],
-        "roster_plots": ([u for u in (plots.plot_uri(p) for p in _plot_slots(evidence)) if u]
+        "roster_plots": ([{"uri": u, "caption": f"roster: {p.get('ylabel', '')} by {p.get('xlabel', '')}"}
+                          for p in _plot_slots(evidence) for u in [plots.plot_uri(p)] if u]
                          if roster_level else []),
         "plot_slots": _plot_slots(evidence),
         "needs_action": status in ("fail", "warn", "error", "incomplete"),
@@ -313,7 +358,7 @@ def _matrix_table(classes, values, row_label, col_label, lo=None, hi=None, highe
         for j in range(len(classes)):
             v = arr[i, j]
             if not np.isfinite(v):
-                cells.append({"text": "–", "style": ""})
+                cells.append({"text": "–", "style": "", "diag": i == j})
                 continue
             t = (v - lo) / span
             t = t if higher_is_worse else 1.0 - t
@@ -322,6 +367,12 @@ def _matrix_table(classes, values, row_label, col_label, lo=None, hi=None, highe
                           "style": f"background: rgba(214, 39, 40, {alpha})", "diag": i == j})
         rows.append({"name": str(c), "cells": cells})
     return {"classes": [str(c) for c in classes], "rows": rows, "row_label": row_label, "col_label": col_label}
+
+
+def _span(analyzer, name: str):
+    """(poor, good) of an analyzer's named threshold, or (None, None): the shading range of a matrix."""
+    th = analyzer.thresholds.get(name) if analyzer is not None else None
+    return (float(th.poor), float(th.good)) if th is not None else (None, None)
 
 
 def _silhouette_extras(result, findings) -> dict:
@@ -351,8 +402,10 @@ def _silhouette_extras(result, findings) -> dict:
             out["confusion"] = tab
         dm = d.get("distance_matrix") or {}
         if dm.get("values"):
-            out["distance"] = _matrix_table(dm.get("classes", []), dm["values"], "class", "class",
-                                            lo=0.0, hi=None)
+            poor, good = _span(result.analyzers.get("silhouette_distinctiveness"), "margin")
+            vals = [[(None if i == j else v) for j, v in enumerate(row)] for i, row in enumerate(dm["values"])]
+            out["distance"] = _matrix_table(dm.get("classes", []), vals, "class", "class",
+                                            lo=poor if poor is not None else 0.0, hi=good)
             if out["distance"]:
                 out["distance"]["size_px"] = dm.get("size_px")
     # the sheet: every class × view, the largest size shown big, smaller ones at their true size
@@ -383,20 +436,23 @@ def _team_extras(result, findings) -> dict:
     if roster is not None and roster["_m"] is not None:
         d = roster["_m"].details
         if d.get("matrix") and d.get("classes"):
+            poor, good = _span(result.analyzers.get("team_separation"), "delta_e")
             tab = _matrix_table(d["classes"], d["matrix"], f"{d.get('rows', 'warm')} class",
-                                f"{d.get('cols', 'cool')} class", lo=0.0, hi=None)
+                                f"{d.get('cols', 'cool')} class", lo=poor if poor is not None else 0.0, hi=good)
             if tab:
-                tab["closest"] = d.get("closest_pair")
+                tab["closest"] = ", ".join(f"{k} {format_number(v) if k == 'delta_e' else v}"
+                                           for k, v in (d.get("closest_pair") or {}).items())
             out["closest"] = tab
     for name, imgs in result.previews.items():
-        out["previews"].append({"name": str(name), "grid": _image_grid(imgs, PREVIEW_PX)})
+        out["previews"].append({"name": str(name), "grid": _image_grid(imgs, PREVIEW_PX, RENDER_MIN_PX)})
     if result.thumbnails:
         out["thumbnails"] = _image_grid(result.thumbnails, None)
         out["thumbnails"]["height_px"] = max(int(np.asarray(v).shape[0]) for v in result.thumbnails.values())
+        out["thumbnails"]["zoom"] = THUMB_ZOOM
     return out
 
 
-def _image_grid(images: dict, max_px) -> dict:
+def _image_grid(images: dict, max_px, min_px: int = 0) -> dict:
     """(class, team, view) -> image as rows per class, columns per (team, view)."""
     classes = _ordered(k[0] for k in images)
     cols = _ordered((k[1], k[2]) for k in images)
@@ -405,9 +461,7 @@ def _image_grid(images: dict, max_px) -> dict:
         cells = []
         for t, v in cols:
             img = images.get((c, t, v))
-            cells.append(None if img is None else {"uri": plots.image_uri(img, max_px=max_px),
-                                                   "alt": f"{c} {t} {v}",
-                                                   "h": int(np.asarray(img).shape[0])})
+            cells.append(None if img is None else picture(img, max_px, min_px, alt=f"{c} {t} {v}"))
         rows.append({"name": str(c), "cells": cells})
     return {"cols": [{"team": str(t), "view": str(v)} for t, v in cols], "rows": rows}
 
@@ -423,6 +477,7 @@ def _sections(result, ids, by_id) -> list[dict]:
             f = _finding(c, m, cid)
             f["_m"] = m
             findings.append(f)
+        class_plots = _class_plots(cid, findings)                          # in report order
         findings.sort(key=lambda f: -STATUS_RANK.get(f["status"], 1))      # stable: report order within a status
         sec = {"id": cid, "anchor": "check-" + anchor(cid),
                "title": _title(a, cid, any(f["status"] in ("fail", "error") for f in findings)),
@@ -430,7 +485,7 @@ def _sections(result, ids, by_id) -> list[dict]:
                "thresholds": [{"name": k, "expected": expected_text(t)} for k, t in (a.thresholds.items() if a else [])],
                "findings": findings, "acting": [f for f in findings if f["needs_action"]],
                "passing": [f for f in findings if not f["needs_action"]],
-               "class_plots": _class_plots(cid, findings),
+               "class_plots": class_plots,
                "roster_findings": [f for f in findings if f["subject"] == "roster"],
                "silhouette": _silhouette_extras(result, findings) if cid == "silhouette_distinctiveness" else None,
                "team": _team_extras(result, findings) if cid == "team_separation" else None}
@@ -458,7 +513,7 @@ def build_context(result: AuditResult) -> dict:
         "overall_counts": [(s, n) for s, n in _counts(checks).items() if n],
         "check_rows": _verdict_rows(result, ids, by_id), "check_ids": ids,
         "class_rows": _class_rows(result, ids, by_id, classes),
-        "renders": _image_grid(result.renders, RENDER_PX) if result.renders else None,
+        "renders": _image_grid(result.renders, RENDER_PX, RENDER_MIN_PX) if result.renders else None,
         "sections": _sections(result, ids, by_id),
         "timings": [(str(k), format_number(v)) for k, v in timings.items()] if isinstance(timings, dict) else [],
         "settings_json": _json(report.get("settings", {})) if report.get("settings") else "",
