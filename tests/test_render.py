@@ -19,6 +19,14 @@ def sphere_geometry():
     return primitive_geometry("sphere", subdivisions=7)
 
 
+@pytest.fixture(scope="module")
+def sphere_vis(sphere_geometry):
+    """One committed Embree scene for the sphere, shared by the renders below (as the audit does)."""
+    from reference_shading.visibility import Visibility
+
+    return Visibility(sphere_geometry)
+
+
 def _camera(spp=1):
     return Camera(projection="orthographic", position=(0, 0, 5), target=(0, 0, 0), up=(0, 1, 0),
                   ortho_height=SPAN, width=W, height=H, spp=spp)
@@ -84,8 +92,8 @@ def _pixel_normal(row, col):
 PIXELS = [(20, 20), (8, 14), (12, 30), (28, 8), (26, 27), (5, 20), (20, 34), (34, 20), (16, 9)]
 
 
-def test_sphere_matches_the_engine_equation_per_pixel(sphere_geometry):
-    result = render(_scene(sphere_geometry), Needs(aovs=frozenset({"normal", "ndotl"})))
+def test_sphere_matches_the_engine_equation_per_pixel(sphere_geometry, sphere_vis):
+    result = render(_scene(sphere_geometry), Needs(aovs=frozenset({"normal", "ndotl"})), visibility=sphere_vis)
     for row, col in PIXELS:
         n = _pixel_normal(row, col)
         assert np.allclose(result.aovs["normal"][row, col], n, atol=1e-4)
@@ -93,11 +101,12 @@ def test_sphere_matches_the_engine_equation_per_pixel(sphere_geometry):
         assert np.allclose(result.linear[row, col], _expected_engine(n), atol=1e-4), (row, col)
 
 
-def test_paper_variant_differs_from_engine_on_the_sphere(sphere_geometry):
+def test_paper_variant_differs_from_engine_on_the_sphere(sphere_geometry, sphere_vis):
     """Paper: no sat(n·l) mask on spec/rim and the max per light: the back-lit rim differs."""
-    engine = render(_scene(sphere_geometry)).linear
-    paper = render(_scene(sphere_geometry, material=Material(**{**MATERIAL.__dict__, "variant": "paper"}))).linear
-    inside = render(_scene(sphere_geometry), COVERAGE_ONLY).coverage > 0.99
+    engine = render(_scene(sphere_geometry), visibility=sphere_vis).linear
+    paper = render(_scene(sphere_geometry, material=Material(**{**MATERIAL.__dict__, "variant": "paper"})),
+                   visibility=sphere_vis).linear
+    inside = render(_scene(sphere_geometry), COVERAGE_ONLY, visibility=sphere_vis).coverage > 0.99
     assert np.abs(engine - paper)[inside].max() > 0.01
 
 
@@ -129,16 +138,16 @@ def test_coverage_only_runs_no_shading(sphere_geometry, monkeypatch):
     assert result.coverage.sum() > 0
 
 
-def test_absent_specular_is_never_evaluated_and_changes_no_pixel(sphere_geometry, monkeypatch):
+def test_absent_specular_is_never_evaluated_and_changes_no_pixel(sphere_geometry, sphere_vis, monkeypatch):
     no_spec = Material(**{**MATERIAL.__dict__, "specular_mask": 0.0})
     plan = make_plan(_scene(sphere_geometry, material=no_spec))
     assert "specular" not in plan.terms["m"] and "rim" in plan.terms["m"]
-    evaluated_at_zero = render(_scene(sphere_geometry, material=no_spec)).linear   # baseline, before patching
+    baseline = render(_scene(sphere_geometry, material=no_spec), visibility=sphere_vis).linear
 
     # the same material with the term forced into the plan: evaluated at zero weight (k_s = 0)
     real_terms_needed = tf2.terms_needed
     monkeypatch.setattr(tf2, "terms_needed", lambda m, l: real_terms_needed(m, l) | {"specular"})
-    forced = render(_scene(sphere_geometry, material=no_spec))
+    forced = render(_scene(sphere_geometry, material=no_spec), visibility=sphere_vis)
     assert "specular" in forced.plan.terms["m"]
     monkeypatch.setattr(tf2, "terms_needed", real_terms_needed)
 
@@ -146,8 +155,8 @@ def test_absent_specular_is_never_evaluated_and_changes_no_pixel(sphere_geometry
         raise AssertionError("specular evaluated although the plan left it out")
 
     monkeypatch.setattr(tf2, "specular_engine", boom)
-    left_out = render(_scene(sphere_geometry, material=no_spec)).linear
-    assert np.array_equal(left_out, evaluated_at_zero)
+    left_out = render(_scene(sphere_geometry, material=no_spec), visibility=sphere_vis).linear
+    assert np.array_equal(left_out, baseline)
     assert np.array_equal(left_out, forced.linear)
 
 
