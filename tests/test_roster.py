@@ -157,7 +157,7 @@ def test_example_roster_structure(tmp_path):
         assert m["shirt"].warp is not None and m["shirt"].rim and m["shirt"].model == "tf2"
     assert r.classes["medic"].roles["legs"] == ["legs", "coat"]
     assert r.thresholds_for("spy", "chest_contrast", {"chest_ratio": Threshold(1.15, 0.9)}) == {
-        "chest_ratio": Threshold(0.85, 0.6)}
+        "chest_ratio": Threshold(0.75, 0.5)}
 
 
 def test_flawed_roster_loads_with_its_flaws(tmp_path):
