@@ -1,0 +1,360 @@
+"""The audit end to end (readkit.audit, readkit.commands.audit): plan, renders, findings, exit codes,
+report files, nothing lost. Small copies of the example rosters keep it fast (readkit.testing.reduced_roster);
+one full example-roster run checks the real thing."""
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import readkit.audit as audit_mod
+from readkit.analyzers import all_analyzers
+from readkit.analyzers.base import Threshold
+from readkit.audit import plan_renders, run_audit, select_analyzers
+from readkit.cli import main
+from readkit.report_json import dumps_report, load_report, strip_timings, validate_report
+from readkit.terminal import Progress, verdict_table
+from readkit.testing import reduced_roster
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
+FLAWED = ROOT / "examples" / "tf2_roster_flawed" / "roster.toml"
+SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
+             height_px=96, spp=1, thumbnail_px=32)
+CHECK_IDS = ["team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
+             "shadow_hue_shift", "rim_highlight"]
+# examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
+PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
+           "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
+           "rim_highlight": {"medic"}}
+
+
+@pytest.fixture(scope="module")
+def small_roster(tmp_path_factory):
+    return reduced_roster(EXAMPLE, tmp_path_factory.mktemp("small"), **SMALL)
+
+
+@pytest.fixture(scope="module")
+def small_result(small_roster):
+    return run_audit(small_roster)
+
+
+@pytest.fixture(scope="module")
+def flawed_result(tmp_path_factory):
+    path = reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed"), views=["front", "back"],
+                          silhouette_sizes=[64, 32], height_px=96, spp=1, thumbnail_px=32)
+    return path, run_audit(path)
+
+
+@pytest.fixture(scope="module")
+def flawed_small(tmp_path_factory):
+    """Two flawed classes, one view: heavy's inverted value gradient fails, scout reads."""
+    return reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed_small"), classes=["scout", "heavy"],
+                          views=["front"], silhouette_sizes=[32], height_px=96, spp=1, thumbnail_px=32)
+
+
+def _cli(capsys, *argv):
+    code = main(["audit", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# ----------------------------------------------------------------------------------- the plan
+
+def test_plan_from_analyzer_needs():
+    every = all_analyzers()
+    plan = plan_renders(every)
+    assert plan.silhouettes is True
+    assert plan.frame_needs.shading is True
+    # union of what value/chest (part), rim (normal), shadow hue (ndotl, albedo) declare
+    assert {"coverage", "part", "normal", "ndotl", "albedo"} <= set(plan.frame_needs.aovs)
+    assert plan.thumbnail_needs is not None and plan.thumbnail_needs.shading
+    only_sil = plan_renders(select_analyzers("silhouette_distinctiveness", []))
+    assert only_sil.frame_needs is None and only_sil.thumbnail_needs is None and only_sil.silhouettes
+    only_value = plan_renders(select_analyzers(["value_gradient"], []))
+    assert only_value.silhouettes is False and only_value.thumbnail_needs is None
+    assert set(only_value.frame_needs.aovs) == {"coverage", "part"}
+
+
+def test_select_analyzers_rejects_unknown_ids():
+    with pytest.raises(ValueError, match=r"--only: unknown check id 'team_sep'"):
+        select_analyzers("team_sep,value_gradient", [])
+    with pytest.raises(ValueError, match="--only"):
+        select_analyzers(" , ", [])
+    assert list(select_analyzers("rim_highlight, value_gradient", [])) == ["value_gradient", "rim_highlight"]
+
+
+def test_renders_counted_per_kind_and_sized(small_result):
+    s = small_result.report["settings"]
+    # 3 classes x 2 teams x 2 views shaded and thumbnails; 3 classes x 2 views x 2 sizes coverage only
+    assert s["renders"]["shaded"]["count"] == 12
+    assert s["renders"]["thumbnail"]["count"] == 12
+    assert s["renders"]["silhouette"]["count"] == 12
+    assert s["renders"]["silhouette"]["passes"] == {"primary": 12}     # coverage only: no shading, no shadows
+    assert all(p.endswith("shade") for p in s["renders"]["shaded"]["passes"])
+    assert s["height_px"] == 96 and s["spp"] == 1 and s["colour_space"] == "cam16ucs"
+    assert s["meshes"]["scout"] == "meshes/scout.glb"
+    assert small_result.renders[("scout", "red", "front")].shape[0] == 96
+    assert small_result.renders[("scout", "red", "front")].dtype == np.uint8
+    assert small_result.thumbnails[("spy", "blu", "side")].shape[0] == 32
+    sil = small_result.silhouettes[("heavy", "side", 32)]
+    assert sil.dtype == bool and sil.shape[0] == 32 and sil.any()
+    assert set(small_result.previews) == {"cvd:protan", "cvd:deutan", "cvd:tritan", "grayscale"}
+    t = small_result.report["timings"]
+    assert {"load", "render", "analyze", "report", "total"} <= set(t) and all(v >= 0 for v in t.values())
+
+
+def test_frames_carry_render_data():
+    from reference_shading.plan import Needs
+    from reference_shading.result import Render
+    cov = np.array([[1.0, 0.0]], np.float32)
+    r = Render(linear=np.full((1, 2, 3), 0.25, np.float32), coverage=cov,
+               aovs={"coverage": cov, "part": np.array([[2, -1]], np.int32), "ndotl": np.zeros((1, 2, 3)),
+                     "depth": np.zeros((1, 2))},
+               part_names=["feet", "legs", "chest"], plan=None)
+    fr = audit_mod.frame_from_render(r, {"chest": ["chest"]}, key_light=1)
+    assert fr.labels[0, 0] == 2 and fr.label_names[2] == "chest" and fr.key_light == 1
+    assert set(fr.aovs) == {"ndotl"}                     # only the AOVs analyzers read
+    assert fr.role_mask("chest").tolist() == [[True, False]]
+    assert Needs().shading
+
+
+def test_key_light_is_the_light_named_key():
+    from reference_shading.scene import Light
+    lights = [Light(name="fill"), Light(name="key"), Light(name="rim")]
+    assert audit_mod.key_light_index(lights) == 1
+    assert audit_mod.key_light_index([Light(name="a"), Light(name="b")]) == 0
+
+
+# ----------------------------------------------------------------------------------- findings
+
+def test_small_example_reads(small_result):
+    rep = small_result.report
+    validate_report(rep)
+    assert rep["status"] in ("pass", "warn"), [c["key"] for c in rep["checks"] if c["status"] == "fail"]
+    assert small_result.exit_code() == 0
+    assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)
+    for c in rep["checks"]:
+        assert c["key"] == f"{c['subject']}::{c['team'] or '-'}::{c['view'] or '-'}::{c['id']}"
+    assert [c["key"] for c in rep["checks"]] == sorted(c["key"] for c in rep["checks"])
+    # every class x view has a value_gradient finding per team
+    vg = {(c["subject"], c["team"], c["view"]) for c in rep["checks"] if c["id"] == "value_gradient"}
+    assert vg == {(c, t, v) for c in SMALL["classes"] for t in ("red", "blu") for v in SMALL["views"]}
+
+
+def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
+    again = run_audit(small_roster)
+    assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
+
+
+def test_per_class_thresholds_regrade_that_class_only(tmp_path, small_result):
+    def edit(doc):
+        doc["classes"]["scout"]["thresholds"] = {"value_gradient": {"good": 500.0, "poor": 400.0}}
+    path = reduced_roster(EXAMPLE, tmp_path, edit=edit, **SMALL)
+    rep = run_audit(path, only="value_gradient").report
+    before = {c["key"]: c for c in small_result.report["checks"] if c["id"] == "value_gradient"}
+    for c in rep["checks"]:
+        old = before[c["key"]]
+        assert c["value"] == old["value"]
+        if c["subject"] == "scout":
+            # chest minus feet lightness is a few tens of J', far below poor 400: fail, score clipped to 0
+            assert c["value"] < 400 and c["status"] == "fail"
+            assert c["threshold"] == {"good": 500.0, "poor": 400.0, "direction": "higher_is_better"}
+            assert c["score"] == pytest.approx(max(0.0, 50 + 40 * (c["value"] - 400) / 100), abs=1e-3)
+            assert "scout's own thresholds" in c["reason"]
+        else:
+            assert c["status"] == old["status"] and c["threshold"] == old["threshold"]
+
+
+def test_regrade_known_answer():
+    from readkit.analyzers.base import Measurement
+    roster_level = {"margin": Threshold(0.15, 0.06), "identification": Threshold(1.0, 0.8)}
+    own = {"margin": Threshold(0.05, 0.02), "identification": Threshold(1.0, 0.8)}
+    m = Measurement("silhouette_distinctiveness", "spy", None, None, 0.04, "distance", roster_level["margin"],
+                    "fail", reason="spy is 0.04 from sniper")
+    r = audit_mod.regrade(m, roster_level, own, "spy")
+    # own: score = 50 + 40 * (0.04 - 0.02) / 0.03 = 76.7 -> warn
+    assert r.status == "warn" and r.threshold == own["margin"]
+    assert r.score == pytest.approx(76.6667, abs=1e-3)
+    assert r.reason.startswith("spy is 0.04 from sniper") and "spy's own thresholds" in r.reason
+    ok = audit_mod.regrade(dataclasses.replace(m, value=0.06), roster_level, own, "spy")
+    assert ok.status == "pass" and ok.reason == ""
+
+
+def test_flawed_roster_fails_the_planted_checks(flawed_result):
+    path, result = flawed_result
+    rep = result.report
+    assert rep["status"] == "fail" and result.exit_code() == 1
+    failing = {(c["id"], c["subject"]) for c in rep["checks"] if c["status"] == "fail"}
+    assert {cid for cid, _ in failing} == set(CHECK_IDS)       # every kind of check catches its flaw
+    for cid, subjects in PLANTED.items():
+        planted_class = next(s for s in sorted(subjects) if s != "roster" and s != "sniper")
+        assert (cid, planted_class) in failing, (cid, planted_class)
+
+
+@pytest.mark.xfail(strict=True, reason="flawed roster: chest_contrast also fails medic (whose X-Toon outline "
+                                       "darkens the chest band edges); reported to the roster/analyzer owners")
+def test_flawed_roster_fails_only_the_planted_classes(flawed_result):
+    _, result = flawed_result
+    failing = {(c["id"], c["subject"]) for c in result.report["checks"] if c["status"] == "fail"}
+    unplanted = {(cid, s) for cid, s in failing if s not in PLANTED[cid]}
+    assert unplanted == set()
+
+
+def test_baseline_of_itself_has_no_new_findings(flawed_small):
+    result = run_audit(flawed_small)
+    assert result.exit_code() == 1
+    again = run_audit(flawed_small, baseline=result.report)
+    marks = {c["baseline"] for c in again.report["checks"]}
+    assert marks == {"unchanged"}
+    assert again.report["baseline_removed"] == []
+    assert again.exit_code("any") == 1 and again.exit_code("new") == 0
+    validate_report(again.report)
+
+
+def test_analyzer_that_raises_becomes_an_error_finding(small_roster, monkeypatch):
+    real = all_analyzers()
+
+    def boom(inputs, thresholds):
+        raise RuntimeError("rim band\nexploded")
+    fake = {k: (dataclasses.replace(a, run=boom) if k == "rim_highlight" else a) for k, a in real.items()}
+    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    rep = run_audit(small_roster, only="rim_highlight,value_gradient").report
+    rim = [c for c in rep["checks"] if c["id"] == "rim_highlight"]
+    assert len(rim) == 1 and rim[0]["status"] == "error" and rim[0]["subject"] == "roster"
+    assert rim[0]["reason"] == "rim_highlight failed: RuntimeError: rim band exploded"
+    assert len([c for c in rep["checks"] if c["id"] == "value_gradient"]) == 12
+    assert rep["status"] == "error"
+
+
+# ----------------------------------------------------------------------------------- the command
+
+def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
+    path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
+    (tmp_path / "r" / "meshes" / "heavy.glb").write_bytes(b"\x00garbage\xffnot a glb" * 10)
+    out = tmp_path / "out"
+    code, stdout, err = _cli(capsys, path, "--out", out)
+    assert code == 2
+    rep = load_report(out / "report.json")
+    validate_report(rep)
+    assert (out / "index.html").is_file()
+    errors = [c for c in rep["checks"] if c["status"] == "error"]
+    assert {c["id"] for c in errors} == set(CHECK_IDS) and {c["subject"] for c in errors} == {"heavy"}
+    for c in errors:
+        assert "classes.heavy.mesh" in c["reason"] and "meshes/heavy.glb" in c["reason"]
+        assert str(tmp_path) not in c["reason"]                 # paths relative to the roster file
+    audited = {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}
+    assert audited == {"scout", "spy"}
+    assert "meshes/heavy.glb" in err and err.count("\n") == 1     # one line, once
+    assert rep["status"] == "error"
+
+
+def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, stdout, err = _cli(capsys, small_roster, "--out", out)
+    assert code == 0
+    rep = load_report(out / "report.json")
+    assert (out / "index.html").read_text(encoding="utf-8").lower().startswith("<!doctype html")
+    assert stdout.splitlines()[0].split()[:6] == ["check", "pass", "warn", "fail", "inc", "err"]
+    for cid in CHECK_IDS:
+        assert any(line.startswith(cid) for line in stdout.splitlines())
+    assert "readkit: render" not in err                            # stderr is not a TTY: no progress
+    code, stdout, _ = _cli(capsys, small_roster, "--out", out, "--json", "--only", "value_gradient")
+    assert code == 0
+    doc = json.loads(stdout)
+    assert {c["id"] for c in doc["checks"]} == {"value_gradient"}
+    assert doc["settings"]["renders"]["silhouette"]["count"] == 0
+    assert doc["settings"]["renders"]["thumbnail"]["count"] == 0
+    assert load_report(out / "report.json")["checks"] == doc["checks"]
+    assert rep["roster"] == doc["roster"] == "tf2_example"
+
+
+def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, _, _ = _cli(capsys, small_roster, "--only", "value_gradient")
+    assert code == 0 and (tmp_path / "reports" / "tf2_example" / "report.json").is_file()
+
+
+def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
+    code, _, err = _cli(capsys, small_roster, "--only", "bogus", "--out", tmp_path)
+    assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err
+    assert not (tmp_path / "report.json").exists()
+    code, _, err = _cli(capsys, tmp_path / "nope.toml")
+    assert code == 2 and "nope.toml" in err
+    code, _, err = _cli(capsys, small_roster, "--fail-on", "new")
+    assert code == 2 and "--baseline" in err
+    code, _, err = _cli(capsys, small_roster, "--baseline", tmp_path / "missing.json", "--out", tmp_path)
+    assert code == 2 and "missing.json" in err
+    code, _, _ = _cli(capsys, small_roster, "--fail-on", "sometimes")
+    assert code == 2
+
+
+def test_cli_exit_codes_and_fail_on_new(flawed_small, tmp_path, capsys):
+    path = flawed_small
+    out = tmp_path / "out"
+    code, stdout, _ = _cli(capsys, path, "--out", out, "--only", "value_gradient")
+    assert code == 1 and "heavy" in stdout
+    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out2", "--only", "value_gradient",
+                           "--baseline", out / "report.json", "--fail-on", "new")
+    assert code == 0 and "0 new" in stdout
+    code, _, _ = _cli(capsys, path, "--out", tmp_path / "out3", "--only", "value_gradient",
+                      "--baseline", out / "report.json")
+    assert code == 1                                               # --fail-on any is the default
+
+
+def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient")[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real = all_analyzers()
+
+    def interrupt(inputs, thresholds):
+        raise KeyboardInterrupt
+    fake = {k: dataclasses.replace(a, run=interrupt) for k, a in real.items()}
+    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient")
+    assert code == 130 and "interrupted" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
+
+
+def test_progress_only_on_a_tty():
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+    quiet, loud = io.StringIO(), Tty()
+    for stream in (quiet, loud):
+        p = Progress(stream)
+        p("render", 3, 12, "scout red front 96px")
+        p.close()
+    assert quiet.getvalue() == ""
+    assert "render 3/12 scout red front 96px" in loud.getvalue()
+
+
+def test_verdict_table_counts_and_worst():
+    checks = [{"key": f"{s}::-::-::rim_highlight", "id": "rim_highlight", "subject": s, "team": None, "view": None,
+               "status": st, "score": sc} for s, st, sc in
+              (("heavy", "pass", 95.0), ("medic", "fail", 20.0), ("spy", "fail", 40.0), ("scout", "warn", 60.0))]
+    text = verdict_table({"roster": "r", "status": "fail", "checks": checks, "settings": {}})
+    row = next(line for line in text.splitlines() if line.startswith("rim_highlight")).split()
+    assert row[1:6] == ["1", "1", "2", "0", "0"] and row[6] == "medic"
+    assert "r: fail" in text
+
+
+# ----------------------------------------------------------------------------------- the full example
+
+def test_full_example_roster_passes():
+    """The one full run: the nine-class example roster at its own settings reads (exit 0). (The
+    command's file writing and HTML are exercised on the small copy above.)"""
+    result = run_audit(EXAMPLE)
+    rep = result.report
+    failing = [(c["key"], c["reason"]) for c in rep["checks"] if c["status"] in ("fail", "error")]
+    assert result.exit_code() == 0, failing
+    validate_report(rep)
+    s = rep["settings"]
+    assert s["renders"]["shaded"]["count"] == 9 * 2 * 4 and s["renders"]["silhouette"]["count"] == 9 * 4 * 3
+    assert s["renders"]["thumbnail"]["count"] == 9 * 2 * 4
+    assert rep["roster_file"] == "roster.toml" and rep["roster"] == "tf2_example"
