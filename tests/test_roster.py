@@ -437,3 +437,20 @@ def test_corrupt_mesh_error_names_the_class(tmp_path):
     r = load_roster(path)                     # the file exists: reading it is deferred to the scene
     with pytest.raises(ValueError, match=r"roster.toml: classes.fig.mesh: .*fig.glb"):
         r.scene("fig", "red")
+
+
+def test_documented_example_loads(tmp_path):
+    """docs/roster_format.md's annotated example is a valid roster (the docs cannot drift)."""
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "roster_format.md").read_text()
+    text = doc.split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "meshes").mkdir()
+    box_glb(tmp_path / "meshes" / "heavy.glb")
+    path = tmp_path / "roster.toml"
+    path.write_text(text.replace('generate = "readkit.examples.tf2_characters"', ""))
+    r = load_roster(path)
+    assert r.name == "my_roster" and r.class_names == ["heavy"]
+    assert r.thresholds_for("heavy", "chest_contrast", {"chest_ratio": Threshold(1.15, 0.9)}) == {
+        "chest_ratio": Threshold(1.3, 1.0)}
+    assert r.thresholds_for("heavy", "value_gradient", {"chest_minus_feet": Threshold(8, 0)}) == {
+        "chest_minus_feet": Threshold(8, 0)}
+    assert r.teams["blu"].materials["shirt"].albedo == pytest.approx(srgb_hex("#88B0CC"))
