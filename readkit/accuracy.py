@@ -1,0 +1,163 @@
+"""An accuracy figure on every numeric measurement: how far the number moves on a coarser run.
+
+ANALYZERS.md, "Accuracy and its cost"; issue 6, item 1. The audit runs the same analyzers a second
+time on a coarse variant of the roster (`coarse_settings`: half height_px, a quarter of spp) and sets
+
+    accuracy = |value − value_coarse|                       (same unit as the value)
+
+per finding (matched by its report key). This is the first-order error estimate of a convergent
+method: if the error of a run at resolution h is E(h) ≈ C h^p (p > 0), then
+|V(h) − V(h/2)| = |E(h) − E(h/2)| ≈ (2^p − 1) |E(h)|, i.e. of the order of the fine error itself —
+an over-estimate when the coarse run is much worse (the quarter spp makes it so for coverage: on
+the analytic sphere of tests/test_accuracy.py it is 5-10x the true error), never a wild under-estimate.
+
+What is held fixed, because it defines the measurand rather than its precision: the silhouette
+sizes (the smallest is the gameplay size the silhouette check is about), the thumbnail height (the
+gameplay size of team_separation), the colour space, the views.
+
+Rule when an analyzer already gives its own estimate (e.g. "change at half resolution (2x2 box
+mean)", a binomial standard error): the larger of the two is kept, and accuracy_method names both
+(see `combine`). A finding whose value or coarse value is missing keeps the analyzer's own figure.
+
+Cost: the coarse run renders ~1/16 of the shaded samples (a quarter of the pixels at a quarter of
+the spp) and a quarter of the thumbnail and silhouette samples; the analyzers read a quarter of
+the pixels. Integration (one line in readkit.audit.run_audit, after build_report):
+
+    if accuracy: timings["accuracy"] = add_accuracy(report, roster, analyzers)
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable
+
+COARSE_HEIGHT_DIVISOR = 2      # coarse height_px = height_px // 2
+COARSE_SPP_DIVISOR = 4         # coarse spp = spp // 4 (at least 1)
+MIN_COARSE_HEIGHT_PX = 8       # never coarser than this (analyzers need a few pixels per part)
+
+
+def coarse_settings(quality):
+    """The coarse variant of a readkit.roster.Quality: height_px // 2 (at least MIN_COARSE_HEIGHT_PX,
+    never above the fine height), spp // 4 (at least 1); thumbnail_px, colour_space and threads
+    unchanged (module docstring: they define the measurand or do not change the values)."""
+    h = int(quality.height_px)
+    height = min(h, max(MIN_COARSE_HEIGHT_PX, h // COARSE_HEIGHT_DIVISOR))
+    spp = max(1, int(quality.spp) // COARSE_SPP_DIVISOR)
+    return dataclasses.replace(quality, height_px=height, spp=spp)
+
+
+def coarse_method(fine, coarse) -> str:
+    """accuracy_method text of the coarse-run estimate, e.g.
+    "|Δ| vs a coarse run (128 px, 1 spp; this run 256 px, 4 spp)"."""
+    return (f"|Δ| vs a coarse run ({coarse.height_px} px, {coarse.spp} spp; "
+            f"this run {fine.height_px} px, {fine.spp} spp)")
+
+
+def first_order_error(fine: float | None, coarse: float | None) -> float | None:
+    """|fine − coarse|, or None when either is missing or not finite (same unit as the values)."""
+    if fine is None or coarse is None:
+        return None
+    try:
+        f, c = float(fine), float(coarse)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(f) and math.isfinite(c)):
+        return None
+    return abs(f - c)
+
+
+def combine(own: float | None, own_method: str, delta: float | None, delta_method: str) -> tuple[float | None, str]:
+    """(accuracy, accuracy_method) from the analyzer's own estimate and the coarse-run |Δ|.
+
+    Both finite: the larger, with a method naming both ("max of |Δ| vs ... = 0.012 and <own> =
+    0.004"). Only one finite: that one with its method. Neither: (None, own_method).
+    """
+    own_ok = own is not None and math.isfinite(float(own))
+    delta_ok = delta is not None and math.isfinite(float(delta))
+    if own_ok and delta_ok:
+        acc = max(float(own), float(delta))
+        method = f"max of {delta_method} = {float(delta):.3g} and {own_method or 'the analyzer estimate'} = {float(own):.3g}"
+        return acc, method
+    if delta_ok:
+        return float(delta), delta_method
+    if own_ok:
+        return float(own), own_method
+    return None, own_method
+
+
+def attach_accuracy(fine_checks: list[dict], coarse_checks: list[dict], method: str = "|Δ| vs a coarse run") -> None:
+    """Fill "accuracy" / "accuracy_method" of report check dicts (report["checks"]) in place.
+
+    Findings are paired by "key"; for each pair accuracy = combine(own, |value − coarse value|)
+    (module docstring). Findings without a coarse partner, or without a value on either side, keep
+    what the analyzer gave. Accuracies are rounded like the rest of the report (6 significant digits).
+    """
+    from .report_json import json_clean
+
+    coarse = {c["key"]: c.get("value") for c in coarse_checks}
+    for c in fine_checks:
+        if c["key"] not in coarse:
+            continue
+        delta = first_order_error(c.get("value"), coarse[c["key"]])
+        acc, how = combine(c.get("accuracy"), c.get("accuracy_method") or "", delta, method)
+        c["accuracy"] = json_clean(acc)
+        c["accuracy_method"] = how
+
+
+def coarse_roster(roster):
+    """The roster with coarse_settings(quality) (same classes, views, sizes, thresholds; the loaded
+    geometry cache is shared, so meshes are not read again)."""
+    return dataclasses.replace(roster, quality=coarse_settings(roster.quality))
+
+
+def audit_inputs(roster, rendered, plan):
+    """readkit.analyzers.base.Inputs for a rendered roster, exactly as readkit.audit.run_audit builds them."""
+    from .analyzers.base import Inputs
+
+    return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
+                  thumbnails=rendered.thumbnails, teams=roster.team_names,
+                  settings={**roster.quality.to_dict(), "views": list(roster.views),
+                            "silhouette_sizes": list(roster.silhouette_sizes),
+                            "colour_space": roster.quality.colour_space})
+
+
+def coarse_checks(roster, analyzers: dict) -> list[dict]:
+    """Render and analyze the coarse roster (readkit.audit's own plan/render/analyze steps) and
+    return its findings as report check dicts (readkit.report_json.finding_dict, unique keys)."""
+    from .audit import plan_renders, render_roster, run_analyzer
+    from .report_json import finding_dict, unique_keys
+
+    coarse = coarse_roster(roster)
+    plan = plan_renders(analyzers)
+    rendered = render_roster(coarse, plan)
+    inputs = audit_inputs(coarse, rendered, plan)
+    checks = []
+    for analyzer in analyzers.values():
+        checks.extend(finding_dict(m) for m in run_analyzer(analyzer, inputs, coarse))
+    checks.sort(key=lambda c: c["key"])
+    return unique_keys(checks)
+
+
+def add_accuracy(report: dict, roster, analyzers: dict) -> float:
+    """Run the coarse audit of `roster` and attach the accuracy to report["checks"]; records the
+    coarse settings in report["settings"]["accuracy"]. Returns the seconds it took."""
+    t0 = time.perf_counter()
+    coarse = coarse_settings(roster.quality)
+    method = coarse_method(roster.quality, coarse)
+    attach_accuracy(report["checks"], coarse_checks(roster, analyzers), method)
+    report.setdefault("settings", {})["accuracy"] = {"method": method, "height_px": coarse.height_px,
+                                                     "spp": coarse.spp, "rule": "max(analyzer estimate, |Δ|)"}
+    return time.perf_counter() - t0
+
+
+def estimate(measure: Callable[[object], float], quality) -> tuple[float, float | None]:
+    """(value, accuracy) of any measurement `measure(quality) -> float`: the value at `quality` and
+    |value − measure(coarse_settings(quality))|. The same estimate the audit attaches, for one number."""
+    value = float(measure(quality))
+    return value, first_order_error(value, measure(coarse_settings(quality)))
+
+
+__all__ = ["COARSE_HEIGHT_DIVISOR", "COARSE_SPP_DIVISOR", "add_accuracy", "attach_accuracy", "audit_inputs",
+           "coarse_checks", "coarse_method", "coarse_roster", "coarse_settings", "combine", "estimate",
+           "first_order_error"]
