@@ -15,7 +15,6 @@ resolution) for quick tests and CI smoke runs.
 """
 from __future__ import annotations
 
-import json
 import math
 import shutil
 from pathlib import Path
@@ -58,8 +57,9 @@ def report_of(report_or_roster) -> dict:
 
 # ----------------------------------------------------------------------------------- assertions
 
-def describe_finding(c: dict) -> str:
-    """One line naming the check, subject, team, view, value with unit, threshold, score, status, reason."""
+def describe_finding(c: dict, min_score: float | None = None) -> str:
+    """One line naming the check, subject, team, view, value with unit, threshold, score (and the
+    min_score it is below, if given and below), status and reason."""
     where = " ".join(f"{k} {c[k]}" for k in ("team", "view") if c.get(k))
     value = "no value" if c.get("value") is None else f"{c['value']:g} {c.get('unit', '')}".rstrip()
     thr = c.get("threshold")
@@ -69,6 +69,8 @@ def describe_finding(c: dict) -> str:
     else:
         threshold = "no threshold"
     score = "score -" if c.get("score") is None else f"score {c['score']:.0f}"
+    if min_score is not None and c.get("score") is not None and c["score"] < min_score:
+        score += f", below min_score {min_score:g}"
     reason = f": {c['reason']}" if c.get("reason") else ""
     return (f"{c['id']}: {c['subject']}{' ' + where if where else ''}: {value} ({threshold}; {score}) "
             f"is {c['status']}{reason}")
@@ -106,7 +108,7 @@ def assert_reads(report_or_roster, ids=None, min_score=None, statuses=PASSING) -
                 problems.append(f"{cid}: no findings in the report of {report.get('roster', '?')} "
                                 f"(was the check run? see --only / the roster's checks)")
     bad = failing_findings(report, ids_list, min_score, statuses)
-    problems += [describe_finding(c) for c in bad]
+    problems += [describe_finding(c, min_score) for c in bad]
     if problems:
         want = f"status in {tuple(statuses)}" + (f" and score ≥ {min_score:g}" if min_score is not None else "")
         n = len([c for c in report["checks"] if ids_list is None or c["id"] in ids_list])
@@ -229,10 +231,26 @@ def _absolute_textures(doc, base: Path) -> None:
 
 # ----------------------------------------------------------------------------------- a small TOML writer
 
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+
+
+def _toml_string(s: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters (U+0000-U+001F, U+007F) escaped."""
+    out = []
+    for ch in s:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _toml_key(k: str) -> str:
-    if k and all(ch.isalnum() or ch in "-_" for ch in k) and k.isascii():
+    if k and k.isascii() and all(ch.isalnum() or ch in "-_" for ch in k):
         return k
-    return json.dumps(k, ensure_ascii=False)
+    return _toml_string(k)
 
 
 def _toml_value(v) -> str:
@@ -247,7 +265,7 @@ def _toml_value(v) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return _toml_string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
