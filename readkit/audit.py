@@ -336,17 +336,27 @@ def audit_settings(roster, analyzers: dict, plan: RenderPlan, rendered: _Rendere
     return s
 
 
+def load_for_audit(roster_path):
+    """load_roster, asking it not to fail on a missing mesh when it can (keyword check_meshes=False:
+    the class then fails at geometry load time and becomes error findings, the rest is audited)."""
+    import inspect
+
+    from .roster import load_roster
+
+    if "check_meshes" in inspect.signature(load_roster).parameters:
+        return load_roster(roster_path, check_meshes=False)
+    return load_roster(roster_path)
+
+
 def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | None = None) -> AuditResult:
     """Audit one roster file (module docstring). `only`: check ids (iterable or "a,b"); `baseline`:
     an earlier report.json (path or dict) to mark findings new / fixed / unchanged; `progress`:
     called as progress(stage, done, total, label). Raises ValueError for a bad roster, an unknown
     check id or an unreadable baseline; everything after loading is reported, not raised."""
-    from .roster import load_roster
-
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     roster_path = Path(roster_path)
-    roster = load_roster(roster_path)
+    roster = load_for_audit(roster_path)
     analyzers = select_analyzers(only, roster.checks)
     base_doc = None
     if baseline is not None:

@@ -253,6 +253,23 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     assert rep["status"] == "error"
 
 
+@pytest.mark.xfail("check_meshes" not in __import__("inspect").signature(
+    __import__("readkit.roster", fromlist=["load_roster"]).load_roster).parameters, strict=True,
+    reason="needs load_roster(path, check_meshes=False) (roster.py, owned by the roster helper): today a missing "
+           "mesh stops the whole load")
+def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
+    path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
+    (tmp_path / "r" / "meshes" / "spy.glb").unlink()
+    out = tmp_path / "out"
+    code, _, err = _cli(capsys, path, "--out", out)
+    assert code == 2
+    rep = load_report(out / "report.json")
+    errors = [c for c in rep["checks"] if c["status"] == "error"]
+    assert {c["subject"] for c in errors} == {"spy"} and {c["id"] for c in errors} == set(CHECK_IDS)
+    assert all("meshes/spy.glb" in c["reason"] and str(tmp_path) not in c["reason"] for c in errors)
+    assert {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient"} == {"scout", "heavy", "spy"}
+
+
 def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, capsys):
     out = tmp_path / "out"
     code, stdout, err = _cli(capsys, small_roster, "--out", out)
