@@ -440,9 +440,9 @@ def test_corrupt_mesh_error_names_the_class(tmp_path):
 
 
 def test_documented_example_loads(tmp_path):
-    """docs/roster_format.md's annotated example is a valid roster (the docs cannot drift)."""
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "roster_format.md").read_text()
-    text = doc.split("```toml\n", 1)[1].split("```", 1)[0]
+    """README.md's annotated roster example is a valid roster (the docs cannot drift)."""
+    doc = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = doc.split("## The roster file", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "meshes").mkdir()
     box_glb(tmp_path / "meshes" / "heavy.glb")
     path = tmp_path / "roster.toml"
