@@ -282,10 +282,14 @@ def regrade(m: Measurement, roster_level: dict[str, Threshold], own: dict[str, T
     return dataclasses.replace(m, threshold=new, status=status, reason=reason)
 
 
-def run_analyzer(analyzer, inputs: Inputs, roster) -> list[Measurement]:
-    """Run one analyzer with roster-level thresholds, re-grade per-class overrides; an exception
-    becomes one error finding for the check (subject "roster", reason = the exception's one line)."""
-    roster_level = roster.thresholds_for(None, analyzer.id, analyzer.thresholds)
+def run_analyzer(analyzer, inputs: Inputs, roster=None) -> list[Measurement]:
+    """Run one analyzer with roster-level thresholds (the analyzer's defaults when `roster` is None),
+    re-grade per-class overrides; an exception becomes one error finding for the check (subject
+    "roster", reason = the exception's one line)."""
+    if roster is None:
+        roster_level = dict(analyzer.thresholds)
+    else:
+        roster_level = roster.thresholds_for(None, analyzer.id, analyzer.thresholds)
     try:
         found = list(analyzer.run(inputs, roster_level))
     except (KeyboardInterrupt, SystemExit, MemoryError):
@@ -293,6 +297,8 @@ def run_analyzer(analyzer, inputs: Inputs, roster) -> list[Measurement]:
     except Exception as exc:
         return [error_finding(analyzer.id, "roster",
                               f"{analyzer.id} failed: {type(exc).__name__}: {one_line(exc)}")]
+    if roster is None:
+        return found
     out = []
     for m in found:
         if m.subject in roster.classes:
@@ -348,11 +354,16 @@ def load_for_audit(roster_path):
     return load_roster(roster_path)
 
 
-def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | None = None) -> AuditResult:
-    """Audit one roster file (module docstring). `only`: check ids (iterable or "a,b"); `baseline`:
-    an earlier report.json (path or dict) to mark findings new / fixed / unchanged; `progress`:
-    called as progress(stage, done, total, label). Raises ValueError for a bad roster, an unknown
-    check id or an unreadable baseline; everything after loading is reported, not raised."""
+def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | None = None,
+              accuracy: bool = True) -> AuditResult:
+    """Audit one roster file (module docstring), or an image manifest (is_image_manifest: then
+    run_image_audit). `only`: check ids (iterable or "a,b"); `baseline`: an earlier report.json
+    (path or dict) to mark findings new / fixed / unchanged; `progress`: called as
+    progress(stage, done, total, label); `accuracy`: attach readkit.accuracy's coarse-run estimate to
+    every finding. Raises ValueError for a bad roster, an unknown check id or an unreadable
+    baseline; everything after loading is reported, not raised."""
+    if is_image_manifest(roster_path):
+        return run_image_audit(roster_path, only=only, baseline=baseline, progress=progress)
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     roster_path = Path(roster_path)
@@ -396,7 +407,10 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     preview_images = previews(rendered.frames) if rendered.frames else {}
     settings = audit_settings(roster, analyzers, plan, rendered)
     report = build_report(roster.name, roster_path.name, measurements, timings, settings, base_doc)
+    report["source"] = "roster"
     timings["report"] = time.perf_counter() - t
+    if accuracy and (rendered.frames or rendered.silhouettes):
+        _add_accuracy(report, roster, analyzers, timings)
     timings["total"] = time.perf_counter() - t_start
     report["timings"] = json_clean(timings, 4)
     if progress:
@@ -406,5 +420,108 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
                        previews=preview_images, analyzers=analyzers)
 
 
-__all__ = ["RenderPlan", "THUMBNAIL_CHECKS", "frame_from_render", "key_light_index", "plan_renders",
+def _add_accuracy(report: dict, roster, analyzers: dict, timings: dict) -> None:
+    """readkit.accuracy.add_accuracy (a coarse second run); a failure there is noted in settings,
+    never loses the report."""
+    from .accuracy import add_accuracy
+
+    t = time.perf_counter()
+    try:
+        add_accuracy(report, roster, analyzers)
+    except (KeyboardInterrupt, SystemExit, MemoryError):
+        raise
+    except Exception as exc:
+        report["settings"]["accuracy"] = {"error": f"{type(exc).__name__}: {one_line(exc)}"}
+    timings["accuracy"] = time.perf_counter() - t
+
+
+# ----------------------------------------------------------------------------------------- images
+
+NOT_FOR_IMAGES = "not applicable to images (needs geometry)"
+
+
+def is_image_manifest(path) -> bool:
+    """True when the TOML file at `path` is an image manifest (top-level [[images]]), not a roster.
+    Unreadable or invalid files are left to the roster loader to report."""
+    import tomllib
+
+    try:
+        doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return False
+    return isinstance(doc.get("images"), list)
+
+
+def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progress | None = None) -> AuditResult:
+    """Audit the images of a manifest (readkit.image_manifest): Frames from the images (source
+    "image"), every analyzer with works_on_images at its default thresholds, the others one
+    "incomplete" finding each ("not applicable to images (needs geometry)"). An image that cannot
+    be read becomes error findings for its class, team and view; the rest is audited."""
+    from .image_manifest import load_image_manifest
+
+    t_start = time.perf_counter()
+    timings: dict[str, float] = {}
+    manifest_path = Path(manifest_path)
+    base = manifest_path.parent
+    name, entries = load_image_manifest(manifest_path)
+    analyzers = select_analyzers(only, list(all_analyzers()))
+    base_doc = None
+    if baseline is not None:
+        base_doc = baseline if isinstance(baseline, dict) else load_report(baseline)
+    timings["load"] = time.perf_counter() - t_start
+
+    t = time.perf_counter()
+    frames: dict = {}
+    broken: list[tuple[tuple[str, str, str], str]] = []
+    for i, e in enumerate(entries):
+        try:
+            frames[e.key] = e.frame()
+        except (KeyboardInterrupt, SystemExit, MemoryError):
+            raise
+        except Exception as exc:
+            broken.append((e.key, relative_text(f"{manifest_path}: images[{i}]: {one_line(exc)}", base)))
+        if progress:
+            progress("images", i + 1, len(entries), f"{e.class_name} {e.team} {e.view}")
+    timings["render"] = time.perf_counter() - t
+    teams = list(dict.fromkeys(e.team for e in entries))
+
+    t = time.perf_counter()
+    inputs = Inputs(frames=frames, silhouettes={}, thumbnails={}, teams=teams,
+                    settings={"colour_space": "cam16ucs", "source": "images"})
+    measurements: list[Measurement] = []
+    for i, (cid, analyzer) in enumerate(analyzers.items()):
+        ta = time.perf_counter()
+        if analyzer.works_on_images:
+            measurements.extend(run_analyzer(analyzer, inputs, None))
+            for (cls, team, view), reason in broken:
+                measurements.append(error_finding(cid, cls, reason, team, view))
+        else:
+            measurements.append(Measurement(cid, "roster", None, None, None, "", None, "incomplete",
+                                            reason=NOT_FOR_IMAGES))
+        timings[f"analyze.{cid}"] = time.perf_counter() - ta
+        if progress:
+            progress("analyze", i + 1, len(analyzers), cid)
+    timings["analyze"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    for m in measurements:
+        if m.reason:
+            m.reason = relative_text(m.reason, base)
+    settings = {"source": "images", "colour_space": "cam16ucs", "checks": list(analyzers), "teams": teams,
+                "classes": list(dict.fromkeys(e.class_name for e in entries)),
+                "images": {"::".join(e.key): relative_text(str(e.image), base) for e in entries},
+                "not_applicable": [cid for cid, a in analyzers.items() if not a.works_on_images],
+                "readkit_version": __version__}
+    report = build_report(name, manifest_path.name, measurements, timings, settings, base_doc)
+    report["source"] = "images"
+    renders = {k: rgba8(fr.rgb, fr.alpha) for k, fr in frames.items()}
+    preview_images = previews(frames) if frames else {}
+    timings["report"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t_start
+    report["timings"] = json_clean(timings, 4)
+    return AuditResult(report=report, measurements=measurements, renders=renders, silhouettes={},
+                       thumbnails={}, previews=preview_images, analyzers=analyzers)
+
+
+__all__ = ["NOT_FOR_IMAGES", "is_image_manifest", "run_image_audit", "RenderPlan", "THUMBNAIL_CHECKS", "frame_from_render", "key_light_index", "plan_renders",
            "regrade", "render_roster", "run_analyzer", "run_audit", "select_analyzers"]

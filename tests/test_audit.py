@@ -18,11 +18,12 @@ from readkit.audit import plan_renders, run_audit, select_analyzers
 from readkit.cli import main
 from readkit.report_json import dumps_report, load_report, strip_timings, validate_report
 from readkit.terminal import Progress, verdict_table
-from readkit.testing import reduced_roster
+from readkit.testing import reduced_roster, toml_dumps
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
 FLAWED = ROOT / "examples" / "tf2_roster_flawed" / "roster.toml"
+SCREENSHOTS = ROOT / "examples" / "screenshots" / "manifest.toml"
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=96, spp=1, thumbnail_px=32)
 CHECK_IDS = ["team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
@@ -47,7 +48,7 @@ def small_result(small_roster):
 def flawed_result(tmp_path_factory):
     path = reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed"), views=["front", "back"],
                           silhouette_sizes=[64, 32], height_px=96, spp=1, thumbnail_px=32)
-    return path, run_audit(path)
+    return path, run_audit(path, accuracy=False)
 
 
 @pytest.fixture(scope="module")
@@ -146,6 +147,16 @@ def test_small_example_reads(small_result):
     assert vg == {(c, t, v) for c in SMALL["classes"] for t in ("red", "blu") for v in SMALL["views"]}
 
 
+def test_accuracy_attached_from_the_coarse_run(small_result):
+    rep = small_result.report
+    acc = rep["settings"]["accuracy"]
+    assert (acc["height_px"], acc["spp"]) == (48, 1)                   # half of 96 px, spp 1 stays 1
+    numeric = [c for c in rep["checks"] if c["value"] is not None]
+    assert numeric and all(c["accuracy"] is not None and c["accuracy"] >= 0 for c in numeric)
+    assert all("coarse run" in c["accuracy_method"] for c in numeric)
+    assert "accuracy" in rep["timings"]
+
+
 def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
     again = run_audit(small_roster)
     assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
@@ -155,7 +166,7 @@ def test_per_class_thresholds_regrade_that_class_only(tmp_path, small_result):
     def edit(doc):
         doc["classes"]["scout"]["thresholds"] = {"value_gradient": {"good": 500.0, "poor": 400.0}}
     path = reduced_roster(EXAMPLE, tmp_path, edit=edit, **SMALL)
-    rep = run_audit(path, only="value_gradient").report
+    rep = run_audit(path, only="value_gradient", accuracy=False).report
     before = {c["key"]: c for c in small_result.report["checks"] if c["id"] == "value_gradient"}
     for c in rep["checks"]:
         old = before[c["key"]]
@@ -206,9 +217,9 @@ def test_flawed_roster_fails_only_the_planted_classes(flawed_result):
 
 
 def test_baseline_of_itself_has_no_new_findings(flawed_small):
-    result = run_audit(flawed_small)
+    result = run_audit(flawed_small, accuracy=False)
     assert result.exit_code() == 1
-    again = run_audit(flawed_small, baseline=result.report)
+    again = run_audit(flawed_small, baseline=result.report, accuracy=False)
     marks = {c["baseline"] for c in again.report["checks"]}
     assert marks == {"unchanged"}
     assert again.report["baseline_removed"] == []
@@ -223,12 +234,73 @@ def test_analyzer_that_raises_becomes_an_error_finding(small_roster, monkeypatch
         raise RuntimeError("rim band\nexploded")
     fake = {k: (dataclasses.replace(a, run=boom) if k == "rim_highlight" else a) for k, a in real.items()}
     monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
-    rep = run_audit(small_roster, only="rim_highlight,value_gradient").report
+    rep = run_audit(small_roster, only="rim_highlight,value_gradient", accuracy=False).report
     rim = [c for c in rep["checks"] if c["id"] == "rim_highlight"]
     assert len(rim) == 1 and rim[0]["status"] == "error" and rim[0]["subject"] == "roster"
     assert rim[0]["reason"] == "rim_highlight failed: RuntimeError: rim band exploded"
     assert len([c for c in rep["checks"] if c["id"] == "value_gradient"]) == 12
     assert rep["status"] == "error"
+
+
+# ----------------------------------------------------------------------------------- images
+
+def _small_manifest(dst: Path, classes=("scout", "heavy", "spy"), unlabelled=("heavy",)) -> Path:
+    """A copy of examples/screenshots/manifest.toml with three classes (label maps dropped for `unlabelled`)."""
+    import shutil
+    import tomllib
+    doc = tomllib.loads(SCREENSHOTS.read_text(encoding="utf-8"))
+    doc["classes"] = {c: t for c, t in doc["classes"].items() if c in classes and c not in unlabelled}
+    doc["images"] = [e for e in doc["images"] if e["class"] in classes]
+    dst.mkdir(parents=True, exist_ok=True)
+    for t in list(doc["classes"].values()) + doc["images"]:
+        for key in ("image", "labels"):
+            if key in t:
+                shutil.copyfile(SCREENSHOTS.parent / t[key], dst / t[key])
+    path = dst / "manifest.toml"
+    path.write_text(toml_dumps(doc), encoding="utf-8")
+    return path
+
+
+def test_image_manifest_audit(tmp_path, capsys):
+    path = _small_manifest(tmp_path / "shots")
+    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out")
+    rep = load_report(tmp_path / "out" / "report.json")
+    validate_report(rep)
+    assert code == 0 and rep["source"] == "images" and rep["roster"] == "tf2_screenshots"
+    assert rep["settings"]["images"] == {f"{c}::{t}::front": f"{c}_{t}.png"
+                                         for c in ("scout", "heavy", "spy") for t in ("red", "blu")}
+    assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)        # every analyzer works on images
+    vg = {(c["subject"], c["team"], c["view"]) for c in rep["checks"] if c["id"] == "value_gradient"}
+    assert vg == {(c, t, "front") for c in ("scout", "heavy", "spy") for t in ("red", "blu")}
+    assert "tf2_screenshots" in stdout
+
+
+def test_image_manifest_marks_geometry_checks_not_applicable(tmp_path, monkeypatch):
+    path = _small_manifest(tmp_path / "shots")
+    real = all_analyzers()
+    fake = {k: (dataclasses.replace(a, works_on_images=False) if k == "shadow_hue_shift" else a)
+            for k, a in real.items()}
+    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    rep = run_audit(path, only="shadow_hue_shift,rim_highlight").report
+    shadow = [c for c in rep["checks"] if c["id"] == "shadow_hue_shift"]
+    assert [(c["status"], c["reason"]) for c in shadow] == [("incomplete", "not applicable to images (needs geometry)")]
+    assert rep["settings"]["not_applicable"] == ["shadow_hue_shift"]
+    assert len([c for c in rep["checks"] if c["id"] == "rim_highlight"]) == 6
+    assert rep["status"] == "warn"                                    # incomplete counts as warn overall
+
+
+def test_unreadable_image_becomes_error_findings(tmp_path, capsys):
+    path = _small_manifest(tmp_path / "shots")
+    (tmp_path / "shots" / "heavy_red.png").write_bytes(b"\x89PNG not really")
+    code, _, err = _cli(capsys, path, "--out", tmp_path / "out", "--only", "value_gradient,team_separation")
+    assert code == 2 and "heavy_red.png" in err
+    rep = load_report(tmp_path / "out" / "report.json")
+    errors = [c for c in rep["checks"] if c["status"] == "error"]
+    assert {(c["id"], c["subject"], c["team"], c["view"]) for c in errors} == {
+        ("value_gradient", "heavy", "red", "front"), ("team_separation", "heavy", "red", "front")}
+    assert all("images[2]" in c["reason"] and str(tmp_path) not in c["reason"] for c in errors)
+    ok = {(c["subject"], c["team"]) for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}
+    assert ok == {("scout", "red"), ("scout", "blu"), ("heavy", "blu"), ("spy", "red"), ("spy", "blu")}
 
 
 # ----------------------------------------------------------------------------------- the command
@@ -366,7 +438,7 @@ def test_verdict_table_counts_and_worst():
 def test_full_example_roster_passes():
     """The one full run: the nine-class example roster at its own settings reads (exit 0). (The
     command's file writing and HTML are exercised on the small copy above.)"""
-    result = run_audit(EXAMPLE)
+    result = run_audit(EXAMPLE, accuracy=False)      # the accuracy stage is tested on the small copy
     rep = result.report
     failing = [(c["key"], c["reason"]) for c in rep["checks"] if c["status"] in ("fail", "error")]
     assert result.exit_code() == 0, failing
