@@ -21,9 +21,11 @@ mean)", a binomial standard error): the larger of the two is kept, and accuracy_
 
 Cost: the coarse run renders ~1/16 of the shaded samples (a quarter of the pixels at a quarter of
 the spp) and a quarter of the thumbnail and silhouette samples; the analyzers read a quarter of
-the pixels. Integration (one line in readkit.audit.run_audit, after build_report):
+the pixels. Integration in readkit.audit.run_audit (parameter `accuracy: bool = True`), after
+timings["report"] is taken:
 
-    if accuracy: timings["accuracy"] = add_accuracy(report, roster, analyzers)
+    if accuracy:
+        timings["accuracy"] = add_accuracy(report, roster, analyzers, progress)
 """
 from __future__ import annotations
 
@@ -122,15 +124,20 @@ def audit_inputs(roster, rendered, plan):
                             "colour_space": roster.quality.colour_space})
 
 
-def coarse_checks(roster, analyzers: dict) -> list[dict]:
+def coarse_checks(roster, analyzers: dict, progress=None) -> list[dict]:
     """Render and analyze the coarse roster (readkit.audit's own plan/render/analyze steps) and
-    return its findings as report check dicts (readkit.report_json.finding_dict, unique keys)."""
+    return its findings as report check dicts (readkit.report_json.finding_dict, unique keys).
+    `progress` (run_audit's callback) sees the coarse renders as stage "accuracy"."""
     from .audit import plan_renders, render_roster, run_analyzer
     from .report_json import finding_dict, unique_keys
 
     coarse = coarse_roster(roster)
     plan = plan_renders(analyzers)
-    rendered = render_roster(coarse, plan)
+    relabel = None
+    if progress is not None:
+        def relabel(stage, done, total, label=""):
+            progress("accuracy", done, total, f"coarse {label}")
+    rendered = render_roster(coarse, plan, relabel)
     inputs = audit_inputs(coarse, rendered, plan)
     checks = []
     for analyzer in analyzers.values():
@@ -139,13 +146,13 @@ def coarse_checks(roster, analyzers: dict) -> list[dict]:
     return unique_keys(checks)
 
 
-def add_accuracy(report: dict, roster, analyzers: dict) -> float:
+def add_accuracy(report: dict, roster, analyzers: dict, progress=None) -> float:
     """Run the coarse audit of `roster` and attach the accuracy to report["checks"]; records the
     coarse settings in report["settings"]["accuracy"]. Returns the seconds it took."""
     t0 = time.perf_counter()
     coarse = coarse_settings(roster.quality)
     method = coarse_method(roster.quality, coarse)
-    attach_accuracy(report["checks"], coarse_checks(roster, analyzers), method)
+    attach_accuracy(report["checks"], coarse_checks(roster, analyzers, progress), method)
     report.setdefault("settings", {})["accuracy"] = {"method": method, "height_px": coarse.height_px,
                                                      "spp": coarse.spp, "rule": "max(analyzer estimate, |Δ|)"}
     return time.perf_counter() - t0

@@ -180,8 +180,11 @@ def test_add_accuracy_on_a_small_roster(tmp_path):
     result = run_audit(path)
     own = {c["key"]: c["accuracy"] for c in result.report["checks"]}
     roster = load_roster(path)
-    seconds = add_accuracy(result.report, roster, select_analyzers(None, roster.checks))
+    seen = []
+    seconds = add_accuracy(result.report, roster, select_analyzers(None, roster.checks),
+                           progress=lambda stage, done, total, label="": seen.append((stage, label)))
     assert seconds > 0
+    assert seen and all(stage == "accuracy" and label.startswith("coarse ") for stage, label in seen)
     validate_report(result.report)
     assert result.report["settings"]["accuracy"]["height_px"] == 24
     assert result.report["settings"]["accuracy"]["spp"] == 1
