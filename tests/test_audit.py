@@ -352,9 +352,11 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
     for cid in CHECK_IDS:
         assert any(line.startswith(cid) for line in stdout.splitlines())
     assert "readkit: render" not in err                            # stderr is not a TTY: no progress
-    code, stdout, _ = _cli(capsys, small_roster, "--out", out, "--json", "--only", "value_gradient")
+    code, stdout, _ = _cli(capsys, small_roster, "--out", out, "--json", "--only", "value_gradient",
+                           "--no-accuracy")
     assert code == 0
     doc = json.loads(stdout)
+    assert "accuracy" not in doc["settings"] and "accuracy" in rep["settings"]
     assert {c["id"] for c in doc["checks"]} == {"value_gradient"}
     assert doc["settings"]["renders"]["silhouette"]["count"] == 0
     assert doc["settings"]["renders"]["thumbnail"]["count"] == 0

@@ -22,6 +22,8 @@ def add_arguments(p) -> None:
     p.add_argument("--only", default=None, metavar="IDS", help="comma-separated check ids to run")
     p.add_argument("--fail-on", choices=("new", "any"), default="any", dest="fail_on",
                    help="exit 1 on any failing check (default) or only on failures new against --baseline")
+    p.add_argument("--no-accuracy", action="store_false", dest="accuracy",
+                   help="skip the coarse second run that gives every finding its accuracy figure (faster)")
 
 
 def placeholder_html(report: dict) -> str:
@@ -63,7 +65,8 @@ def run(args) -> int:
         raise ValueError(f"{args.roster}: roster file not found")
     progress = Progress()
     try:
-        result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress)
+        result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress,
+                           accuracy=args.accuracy)
     finally:
         progress.close()
     report = result.report
