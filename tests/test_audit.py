@@ -449,3 +449,51 @@ def test_full_example_roster_passes():
     assert s["renders"]["shaded"]["count"] == 9 * 2 * 4 and s["renders"]["silhouette"]["count"] == 9 * 4 * 3
     assert s["renders"]["thumbnail"]["count"] == 9 * 2 * 4
     assert rep["roster_file"] == "roster.toml" and rep["roster"] == "tf2_example"
+
+
+# ----------------------------------------------------------------------------------- command helpers
+
+def _fake_result(roster="<b>tf2</b>"):
+    from readkit.audit_result import AuditResult
+    rep = {"schema": "readkit.report/1", "roster": roster, "status": "fail", "checks": [
+        {"key": "spy::-::-::rim_highlight", "id": "rim_highlight", "status": "fail"},
+        {"key": "scout::-::-::rim_highlight", "id": "rim_highlight", "status": "pass"}], "timings": {}, "settings": {}}
+    return AuditResult(report=rep, measurements=[])
+
+
+def test_placeholder_page_without_the_html_writer(monkeypatch):
+    import sys
+    from readkit.commands import audit as cmd
+    monkeypatch.setitem(sys.modules, "readkit.report_html", None)       # import fails
+    page = cmd.page_html(_fake_result())
+    assert page.startswith("<!doctype html>") and "&lt;b&gt;tf2&lt;/b&gt;" in page and "<b>" not in page
+    assert "spy::-::-::rim_highlight" in page and "scout::" not in page  # only what does not pass
+
+
+def test_html_writer_error_gives_placeholder_and_a_warning(monkeypatch, capsys):
+    import types
+    import sys
+    from readkit.commands import audit as cmd
+
+    def broken(result):
+        raise KeyError("thumbnails")
+    monkeypatch.setitem(sys.modules, "readkit.report_html", types.SimpleNamespace(render_html=broken))
+    page = cmd.page_html(_fake_result("tf2"))
+    assert "report.json has every finding" in page
+    assert "HTML report failed (KeyError" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, folder", [("tf2_example", "tf2_example"), ("a/b", "a_b"), ("..", "roster"),
+                                          ("<x>", "_x_")])
+def test_default_folder_name_is_safe(name, folder):
+    from readkit.commands.audit import _safe_dir_name
+    assert _safe_dir_name(name) == folder
+
+
+def test_bad_roster_file_exit_2_names_the_key(tmp_path, capsys):
+    bad = tmp_path / "roster.toml"
+    bad.write_text(EXAMPLE.read_text(encoding="utf-8").replace("[quality]", "[quality]\nshininess = 3"),
+                   encoding="utf-8")
+    code, _, err = _cli(capsys, bad, "--out", tmp_path / "out")
+    assert code == 2 and "quality.shininess" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
