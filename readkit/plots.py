@@ -14,6 +14,7 @@ from __future__ import annotations
 import base64
 import io
 import math
+import textwrap
 
 import matplotlib
 
@@ -23,6 +24,8 @@ from matplotlib.figure import Figure  # noqa: E402  (no pyplot: no global figure
 from PIL import Image  # noqa: E402
 
 FIGSIZE_IN = (4.0, 2.6)         # inches; at DPI 80 → 320 × 208 px
+SERIES_FIGSIZE_IN = (5.0, 2.6)  # overlays of more than two lines, legend on the right: 400 × 208 px
+MAX_MARKED_POINTS = 20          # lines with more points are drawn without markers
 DPI = 80
 LINE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 PNG_METADATA = {"Software": None}
@@ -46,12 +49,17 @@ def _figure_uri(fig) -> str:
     return png_bytes_uri(buf.getvalue())
 
 
+def _label(text) -> str:
+    """Axis labels longer than 38 characters wrap onto two lines (so they fit the fixed figure)."""
+    return "\n".join(textwrap.wrap(str(text), 38)[:2]) if len(str(text)) > 38 else str(text)
+
+
 def _is_numeric(xs) -> bool:
     return all(isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) for x in xs)
 
 
-def _new_axes(right: float = 0.97, bottom: float = 0.2):
-    fig = Figure(figsize=FIGSIZE_IN, dpi=DPI)
+def _new_axes(right: float = 0.97, bottom: float = 0.2, size=FIGSIZE_IN):
+    fig = Figure(figsize=size, dpi=DPI)
     fig.subplots_adjust(left=0.17, right=right, bottom=bottom, top=0.88)   # fixed margins: fast, stable
     ax = fig.add_subplot()
     ax.tick_params(labelsize=7)
@@ -85,8 +93,8 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     else:
         pos = np.asarray([float(x) for x in xs])
         ax.plot(pos, ys, marker="o", markersize=3, color=LINE_COLOURS[0], linewidth=1.4)
-    ax.set_xlabel(str(plot.get("xlabel", "")), fontsize=7)
-    ax.set_ylabel(str(plot.get("ylabel", "")), fontsize=7, color=LINE_COLOURS[0] if y2 else "black")
+    ax.set_xlabel(_label(plot.get("xlabel", "")), fontsize=7)
+    ax.set_ylabel(_label(plot.get("ylabel", "")), fontsize=7, color=LINE_COLOURS[0] if y2 else "black")
     if y2 and any(math.isfinite(v) for v in y2):
         ax2 = ax.twinx()
         ax2.tick_params(labelsize=7)
@@ -94,7 +102,7 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
             ax2.bar(pos + 0.2, np.nan_to_num(y2, nan=0.0), width=0.4, color=LINE_COLOURS[1])
         else:
             ax2.plot(pos, y2, marker="s", markersize=3, color=LINE_COLOURS[1], linewidth=1.2)
-        ax2.set_ylabel(str(plot.get("y2label", "")), fontsize=7, color=LINE_COLOURS[1])
+        ax2.set_ylabel(_label(plot.get("y2label", "")), fontsize=7, color=LINE_COLOURS[1])
     if title:
         ax.set_title(title, fontsize=8)
     return _figure_uri(fig)
@@ -109,7 +117,8 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
 
     Numeric x is plotted as numbers; when any series has categorical x (strings), every category is
     placed in first-seen order at 0, 1, 2 ... and labelled. hline: an optional dashed horizontal
-    reference (e.g. 0). Missing y values (None, NaN) are gaps.
+    reference (e.g. 0). Missing y values (None, NaN) are gaps. More than two lines: a wider figure
+    (SERIES_FIGSIZE_IN) with the legend to the right of the axes.
     """
     usable = []
     for i, item in enumerate(series):
@@ -130,20 +139,26 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
             for x in xs:
                 if str(x) not in cats:
                     cats.append(str(x))
-    fig, ax = _new_axes(bottom=0.32 if len(cats) > 4 else 0.2)
+    outside = len(usable) > 2                        # many lines: the legend goes to the right
+    fig, ax = _new_axes(right=0.68 if outside else 0.97, bottom=0.32 if len(cats) > 4 else 0.2,
+                        size=SERIES_FIGSIZE_IN if outside else FIGSIZE_IN)
     for label, xs, y, style in usable:
         pos = [float(x) for x in xs] if numeric else [float(cats.index(str(x))) for x in xs]
-        ax.plot(pos, y, markersize=2.5, linewidth=1.2, label=label, **style)
+        if len(pos) > MAX_MARKED_POINTS:             # dense profiles read better as plain lines
+            style = {**style, "marker": None}
+        ax.plot(pos, y, markersize=2.5, linewidth=1.1, label=label, **style)
     if not numeric:
         ax.set_xticks(np.arange(len(cats), dtype=float))
         ax.set_xticklabels(cats, rotation=30 if len(cats) > 4 else 0, ha="right" if len(cats) > 4 else "center")
     if hline is not None:
         ax.axhline(hline, color="#555555", linewidth=0.8, linestyle="--")
-    ax.set_xlabel(xlabel, fontsize=7)
-    ax.set_ylabel(ylabel, fontsize=7)
+    ax.set_xlabel(_label(xlabel), fontsize=7)
+    ax.set_ylabel(_label(ylabel), fontsize=7)
     if title:
         ax.set_title(title, fontsize=8)
-    if len(usable) > 1 or usable[0][0]:
+    if outside:
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, borderaxespad=0.0)
+    elif usable[0][0]:
         ax.legend(fontsize=6, loc="best", frameon=False)
     return _figure_uri(fig)
 

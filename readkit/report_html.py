@@ -30,11 +30,12 @@ TEMPLATE = "report.html.j2"
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
 STATUS_RANK = {"pass": 0, "incomplete": 1, "warn": 2, "fail": 3, "error": 4}   # worst wins
-RENDER_PX = 160        # longest side of a render thumbnail in the grids
+RENDER_PX = 128        # longest side of a render thumbnail in the grids
+COMPARE_PX = 80        # longest side of each team image in the previews-by-class table
+FINDING_RENDER_PX = 200 # the renders shown with a finding that needs attention
 RENDER_MIN_PX = 96     # renders smaller than this are enlarged (whole factor) in the grids
-THUMB_ZOOM = 3         # gameplay thumbnails: true size, and beside it this many times larger
-PREVIEW_PX = 112
-EVIDENCE_PX = 256
+PREVIEW_PX = 96
+EVIDENCE_PX = 200
 EVIDENCE_MIN_PX = 120  # small evidence images are enlarged (whole factor, pixelated) to about this
 SILHOUETTE_PX = 96
 
@@ -124,8 +125,18 @@ def _roster_name(report: dict) -> str:
 
 
 def _roster_path(report: dict) -> str | None:
+    """The roster file as the report gives it (relative; never resolved here)."""
     r = report.get("roster")
-    return str(r["path"]) if isinstance(r, dict) and r.get("path") else None
+    if isinstance(r, dict) and r.get("path"):
+        return str(r["path"])
+    return str(report["roster_file"]) if report.get("roster_file") else None
+
+
+def _baseline_counts(checks: list[dict]) -> list[tuple[str, int]]:
+    """(mark, count) for findings marked against a baseline (new, fixed, unchanged), in that order."""
+    marks = [c["baseline"] for c in checks if c.get("baseline")]
+    order = _ordered(["new", "fixed", "unchanged", *marks])
+    return [(m, marks.count(m)) for m in order if marks.count(m)]
 
 
 def _subject_classes(subject: str) -> list[str]:
@@ -286,9 +297,9 @@ def _line_styles(findings: list[dict]) -> dict:
             for t in teams for i, v in enumerate(views)}
 
 
-def _class_plots(check_id: str, findings: list[dict]) -> list[dict]:
+def _class_plots(check_id: str, findings: list[dict], classes: list[str]) -> list[dict]:
     """One figure per subject and plot slot, overlaying that subject's findings (label: team view),
-    subjects in report order."""
+    subjects in roster order (`classes`, then any other subject in report order)."""
     styles = _line_styles(findings)
     groups: dict = {}
     for f in findings:
@@ -297,8 +308,9 @@ def _class_plots(check_id: str, findings: list[dict]) -> list[dict]:
         for i, p in enumerate(f["plot_slots"]):
             label = " ".join(str(x) for x in (f["team"], f["view"]) if x) or f["subject"]
             groups.setdefault((f["subject"], i), []).append((label, p, styles[(f["team"], f["view"])]))
+    rank = {c: i for i, c in enumerate(classes)}
     out = []
-    for (subject, i), items in groups.items():
+    for (subject, i), items in sorted(groups.items(), key=lambda kv: (rank.get(kv[0][0], len(rank)), )):
         first = items[0][1]
         ys = [y for _, p, _ in items for y in (p.get("y") or [])]
         uri = plots.series_plot_uri([(lab, p.get("x"), p.get("y"), st) for lab, p, st in items],
@@ -307,6 +319,22 @@ def _class_plots(check_id: str, findings: list[dict]) -> list[dict]:
         if uri:
             out.append({"uri": uri, "caption": f"{subject}: {first.get('ylabel', '')} by {first.get('xlabel', '')}",
                         "subject": subject})
+    return out
+
+
+def _finding_renders(result, check: dict) -> list[dict]:
+    """The renders a finding is about (its class, each of its teams, its view) as small pictures,
+    so "where to look" comes with the picture; empty when the finding has no view or no render."""
+    view = check.get("view")
+    if not view or not result.renders:
+        return []
+    teams = [t for t in re.split(r"[|:]", str(check.get("team") or "")) if t]
+    out = []
+    for cls in _subject_classes(check.get("subject")):
+        for t in teams or _ordered(k[1] for k in result.renders):
+            img = result.renders.get((cls, t, view))
+            if img is not None:
+                out.append(picture(img, FINDING_RENDER_PX, alt=f"{cls} {t} {view}"))
     return out
 
 
@@ -444,12 +472,33 @@ def _team_extras(result, findings) -> dict:
                                            for k, v in (d.get("closest_pair") or {}).items())
             out["closest"] = tab
     for name, imgs in result.previews.items():
-        out["previews"].append({"name": str(name), "grid": _image_grid(imgs, PREVIEW_PX, RENDER_MIN_PX)})
+        if imgs:
+            out["previews"].append({"name": str(name), "grid": _image_grid(imgs, PREVIEW_PX, RENDER_MIN_PX)})
+    out["compare"] = _preview_compare(result)
     if result.thumbnails:
         out["thumbnails"] = _image_grid(result.thumbnails, None)
         out["thumbnails"]["height_px"] = max(int(np.asarray(v).shape[0]) for v in result.thumbnails.values())
-        out["thumbnails"]["zoom"] = THUMB_ZOOM
     return out
+
+
+def _preview_compare(result) -> dict | None:
+    """One row per class, one column per way of seeing (as rendered, each preview): the teams of the
+    first view side by side, so a colour-blind or value-only read is compared at a glance."""
+    sources = [("as rendered", result.renders)] + [(str(k), v) for k, v in result.previews.items() if v]
+    if len(sources) < 2 or not any(v for _, v in sources):
+        return None
+    keys = [k for _, imgs in sources for k in imgs]
+    view = keys[0][2]
+    classes = _ordered(k[0] for k in keys if k[2] == view)
+    teams = _ordered(k[1] for k in keys if k[2] == view)
+    rows = []
+    for c in classes:
+        cells = []
+        for name, imgs in sources:
+            cells.append([picture(imgs[(c, t, view)], COMPARE_PX, alt=f"{c} {t} {view}, {name}")
+                          for t in teams if (c, t, view) in imgs])
+        rows.append({"name": str(c), "cells": cells})
+    return {"view": str(view), "teams": [str(t) for t in teams], "cols": [n for n, _ in sources], "rows": rows}
 
 
 def _image_grid(images: dict, max_px, min_px: int = 0) -> dict:
@@ -466,7 +515,7 @@ def _image_grid(images: dict, max_px, min_px: int = 0) -> dict:
     return {"cols": [{"team": str(t), "view": str(v)} for t, v in cols], "rows": rows}
 
 
-def _sections(result, ids, by_id) -> list[dict]:
+def _sections(result, ids, by_id, classes) -> list[dict]:
     ms = {m.key: m for m in result.measurements}
     sections = []
     for cid in ids:
@@ -476,8 +525,9 @@ def _sections(result, ids, by_id) -> list[dict]:
             m = ms.get(finding_key(c))
             f = _finding(c, m, cid)
             f["_m"] = m
+            f["renders"] = _finding_renders(result, c) if f["needs_action"] else []
             findings.append(f)
-        class_plots = _class_plots(cid, findings)                          # in report order
+        class_plots = _class_plots(cid, findings, classes)
         findings.sort(key=lambda f: -STATUS_RANK.get(f["status"], 1))      # stable: report order within a status
         sec = {"id": cid, "anchor": "check-" + anchor(cid),
                "title": _title(a, cid, any(f["status"] in ("fail", "error") for f in findings)),
@@ -511,10 +561,12 @@ def build_context(result: AuditResult) -> dict:
         "schema": report.get("schema", ""), "status": report.get("status", "error"),
         "status_class": status_class(report.get("status", "error")),
         "overall_counts": [(s, n) for s, n in _counts(checks).items() if n],
+        "baseline_counts": _baseline_counts(checks),
+        "baseline_removed": len(report.get("baseline_removed") or []),
         "check_rows": _verdict_rows(result, ids, by_id), "check_ids": ids,
         "class_rows": _class_rows(result, ids, by_id, classes),
         "renders": _image_grid(result.renders, RENDER_PX, RENDER_MIN_PX) if result.renders else None,
-        "sections": _sections(result, ids, by_id),
+        "sections": _sections(result, ids, by_id, classes),
         "timings": [(str(k), format_number(v)) for k, v in timings.items()] if isinstance(timings, dict) else [],
         "settings_json": _json(report.get("settings", {})) if report.get("settings") else "",
     }

@@ -182,8 +182,8 @@ def test_nothing_external_no_script_and_the_csp(sample_html):
 
 def test_images_are_png_data_uris_that_decode(sample, sample_html):
     srcs = IMG_SRC.findall(sample_html)
-    # at least: every render, every gameplay thumbnail (twice: true size and enlarged), every silhouette
-    assert len(srcs) >= len(sample.renders) + 2 * len(sample.thumbnails) + len(sample.silhouettes)
+    # at least: every render, every gameplay thumbnail, every silhouette
+    assert len(srcs) >= len(sample.renders) + len(sample.thumbnails) + len(sample.silhouettes)
     for s in set(srcs):
         a = decode_png(s)
         assert a.ndim in (2, 3) and a.shape[0] > 0 and a.shape[1] > 0
@@ -427,3 +427,43 @@ def test_plots_are_fixed_size_deterministic_and_skip_empty_data():
                              ("blu front", ["a", "b"], [None, None])], "x", "y")
     assert lines is not None and series_plot_uri([("x", [0], [None])], "x", "y") is None
     assert b"Software" not in base64.b64decode(a.split(",", 1)[1])   # no tool/date metadata in the PNG
+
+
+def test_baseline_marks_and_roster_file_are_shown():
+    checks = [dict(_entry("team_separation", "scout", "fail"), baseline="new"),
+              dict(_entry("team_separation", "heavy", "pass"), baseline="fixed"),
+              dict(_entry("rim_highlight", "heavy", "pass"), baseline="unchanged"),
+              dict(_entry("rim_highlight", "scout", "pass"), baseline="unchanged")]
+    report = {"schema": SCHEMA, "roster": "tf2", "roster_file": "examples/tf2/roster.toml", "status": "fail",
+              "checks": checks, "baseline_removed": ["a::-::-::rim_highlight"]}
+    ctx = build_context(AuditResult(report=report, measurements=[]))
+    assert ctx["baseline_counts"] == [("new", 1), ("fixed", 1), ("unchanged", 2)]
+    assert ctx["baseline_removed"] == 1 and ctx["roster_path"] == "examples/tf2/roster.toml"
+    page = render_html(AuditResult(report=report, measurements=[]))
+    assert "<span>1 new</span><span>1 fixed</span><span>2 unchanged</span><span>1 gone</span>" in page
+    assert "roster <code>examples/tf2/roster.toml</code>" in page
+
+
+def test_previews_compare_teams_side_by_side_per_class(sample):
+    comp = build_context(sample)["sections"][0]["team"]["compare"]
+    assert comp["view"] == "front" and comp["teams"] == ["red", "blu"]
+    assert comp["cols"] == ["as rendered", "grayscale"]
+    assert [r["name"] for r in comp["rows"]] == ["scout", "heavy", "sniper"]
+    assert all(len(cell) == 2 for r in comp["rows"] for cell in r["cells"])
+    # the grayscale cell of heavy holds the grayscale preview itself (48 px tall: below COMPARE_PX, not resampled)
+    want = sample.previews["grayscale"][("heavy", "blu", "front")]
+    assert np.array_equal(decode_png(comp["rows"][1]["cells"][1][1]["uri"]), want)
+
+
+def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_order(sample):
+    ctx = build_context(sample)
+    rim = ctx["sections"][CHECK_IDS.index("rim_highlight")]
+    assert [p["subject"] for p in rim["class_plots"]] == ["scout", "heavy", "sniper"]
+    f = rim["acting"][0]
+    assert len(f["renders"]) == 1
+    want = sample.renders[(f["subject"], f["team"], f["view"])]
+    assert np.array_equal(decode_png(f["renders"][0]["uri"]), want)
+    team = ctx["sections"][0]
+    pair = next(f for f in team["acting"] if f["team"] == "red|blu")     # both teams' renders
+    assert [r["alt"] for r in pair["renders"]] == [f"{pair['subject']} red front", f"{pair['subject']} blu front"]
+    assert all(f["renders"] == [] for s in ctx["sections"] for f in s["passing"])
