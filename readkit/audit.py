@@ -163,86 +163,109 @@ def _count(r: _Rendered, kind: str, render, seconds: float) -> None:
         r.timings[f"render.stage.{stage}"] = r.timings.get(f"render.stage.{stage}", 0.0) + float(s)
 
 
-def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) -> _Rendered:
-    """Render what `plan` asks for, class by class; a class that fails goes to `broken` with the
-    reason (one line, paths relative to the roster) and the others carry on."""
+class _VisibilityCache:
+    """One Visibility per distinct face_material of a class's geometry (the teams usually share one),
+    closed when the class is done."""
+
+    def __init__(self, threads):
+        self.threads = threads
+        self._items: list = []
+
+    def get(self, geom):
+        from reference_shading.visibility import Visibility
+
+        for fm, v in self._items:
+            if np.array_equal(fm, geom.face_material):
+                return v
+        v = Visibility(geom, threads=self.threads)
+        self._items.append((np.asarray(geom.face_material).copy(), v))
+        return v
+
+    def close(self) -> None:
+        for _, v in self._items:
+            v.close()
+        self._items.clear()
+
+
+def _render_class(roster, cls: str, plan: RenderPlan, out: _Rendered, tick) -> dict:
+    """Every render of one class (frames, thumbnails, silhouettes) into a staging dict; raises on
+    the first failure so that a class is either complete or absent."""
     from reference_shading.render import render
-    from reference_shading.visibility import Visibility
 
     q = roster.quality
     teams = roster.team_names
-    views = list(roster.views)
-    sizes = sorted(roster.silhouette_sizes, reverse=True)
     threads = q.threads or None
-    out = _Rendered()
+    t0 = time.perf_counter()
+    roles = roster.part_roles(cls)
+    geoms = {t: roster.materials_for(cls, t)[0] for t in teams}
+    out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
+    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}, "renders": {}, "thumb_rgba": {}}
+    cache = _VisibilityCache(threads)
+    try:
+        for team in teams:
+            vis = cache.get(geoms[team])
+            for view in roster.views:
+                for kind, needs, height, rgba_kind, count_kind in (
+                        ("frames", plan.frame_needs, q.height_px, "renders", "shaded"),
+                        ("thumbnails", plan.thumbnail_needs, q.thumbnail_px, "thumb_rgba", "thumbnail")):
+                    if needs is None:
+                        continue
+                    t1 = time.perf_counter()
+                    scene = roster.scene(cls, team, view, height_px=height, spp=q.spp)
+                    rnd = render(scene, needs, visibility=vis, threads=threads)
+                    frame = frame_from_render(rnd, roles, key_light_index(scene.lights))
+                    staged[kind][(cls, team, view)] = frame
+                    staged[rgba_kind][(cls, team, view)] = rgba8(frame.rgb, rnd.coverage)
+                    _count(out, count_kind, rnd, time.perf_counter() - t1)
+                    tick(f"{cls} {team} {view} {height}px")
+        if plan.silhouettes:
+            vis = cache.get(geoms[teams[0]])        # coverage does not depend on the team's materials
+            for view in roster.views:
+                for size in sorted(roster.silhouette_sizes, reverse=True):
+                    t1 = time.perf_counter()
+                    scene = roster.scene(cls, teams[0], view, height_px=size, spp=q.spp)
+                    rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
+                    staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+                    _count(out, "silhouette", rnd, time.perf_counter() - t1)
+                    tick(f"{cls} {view} silhouette {size}px")
+    finally:
+        cache.close()
+    return staged
+
+
+def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) -> _Rendered:
+    """Render what `plan` asks for, class by class, one Visibility per class geometry reused across
+    teams, views and sizes. A class that fails goes to `broken` with the reason (one line, paths
+    relative to the roster) and the others carry on."""
+    teams, views = roster.team_names, list(roster.views)
     per_class = (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
-                 + (len(views) * len(sizes) if plan.silhouettes else 0))
+                 + (len(views) * len(roster.silhouette_sizes) if plan.silhouettes else 0))
     total = per_class * len(roster.classes)
-    done = 0
-    base = roster.path.parent
+    out = _Rendered()
+    done = [0]
+
+    def tick(label: str) -> None:
+        done[0] += 1
+        if progress:
+            progress("render", done[0], total, label)
+
     for cls in roster.class_names:
-        class_start = done
+        class_start = done[0]
         try:
-            t0 = time.perf_counter()
-            roles = roster.part_roles(cls)
-            vis_cache: list = []             # [(face_material, Visibility)] reused across teams
-
-            def vis_for(geom):
-                for fm, v in vis_cache:
-                    if np.array_equal(fm, geom.face_material):
-                        return v
-                v = Visibility(geom, threads=threads)
-                vis_cache.append((np.asarray(geom.face_material).copy(), v))
-                return v
-
-            geoms = {t: roster.materials_for(cls, t)[0] for t in teams}
-            out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
-            staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}, "renders": {}, "thumb_rgba": {}}
-            for team in teams:
-                vis = vis_for(geoms[team])
-                for view in views:
-                    for kind, needs, height in (("frames", plan.frame_needs, q.height_px),
-                                                ("thumbnails", plan.thumbnail_needs, q.thumbnail_px)):
-                        if needs is None:
-                            continue
-                        t1 = time.perf_counter()
-                        scene = roster.scene(cls, team, view, height_px=height, spp=q.spp)
-                        rnd = render(scene, needs, visibility=vis, threads=threads)
-                        staged[kind][(cls, team, view)] = frame_from_render(rnd, roles, key_light_index(scene.lights))
-                        staged["renders" if kind == "frames" else "thumb_rgba"][(cls, team, view)] = rgba8(
-                            staged[kind][(cls, team, view)].rgb, rnd.coverage)
-                        _count(out, "shaded" if kind == "frames" else "thumbnail", rnd, time.perf_counter() - t1)
-                        done += 1
-                        if progress:
-                            progress("render", done, total, f"{cls} {team} {view} {height}px")
-            if plan.silhouettes:
-                vis = vis_for(geoms[teams[0]])
-                for view in views:
-                    for size in sizes:
-                        t1 = time.perf_counter()
-                        scene = roster.scene(cls, teams[0], view, height_px=size, spp=q.spp)
-                        rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
-                        staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
-                        _count(out, "silhouette", rnd, time.perf_counter() - t1)
-                        done += 1
-                        if progress:
-                            progress("render", done, total, f"{cls} {view} silhouette {size}px")
-            for _, v in vis_cache:
-                v.close()
+            staged = _render_class(roster, cls, plan, out, tick)
         except (KeyboardInterrupt, SystemExit, MemoryError):
             raise
         except Exception as exc:         # nothing lost: the class becomes error findings
             reason = one_line(exc)
-            if not isinstance(exc, ValueError) or "classes." not in reason:
+            if not isinstance(exc, ValueError):
+                reason = f"{type(exc).__name__}: {reason}"
+            if "classes." not in reason:
                 reason = f"{roster.path}: classes.{cls}: {reason}"
-            out.broken[cls] = relative_text(reason, base)
-            done = class_start + per_class
+            out.broken[cls] = relative_text(reason, roster.path.parent)
+            done[0] = class_start + per_class
             continue
-        out.frames.update(staged["frames"])
-        out.thumbnails.update(staged["thumbnails"])
-        out.silhouettes.update(staged["silhouettes"])
-        out.renders.update(staged["renders"])
-        out.thumb_rgba.update(staged["thumb_rgba"])
+        for kind in ("frames", "thumbnails", "silhouettes", "renders", "thumb_rgba"):
+            getattr(out, kind).update(staged[kind])
     return out
 
 
@@ -410,7 +433,7 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     report["source"] = "roster"
     timings["report"] = time.perf_counter() - t
     if accuracy and (rendered.frames or rendered.silhouettes):
-        _add_accuracy(report, roster, analyzers, timings)
+        _add_accuracy(report, roster, analyzers, timings, progress)
     timings["total"] = time.perf_counter() - t_start
     report["timings"] = json_clean(timings, 4)
     if progress:
@@ -420,14 +443,14 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
                        previews=preview_images, analyzers=analyzers)
 
 
-def _add_accuracy(report: dict, roster, analyzers: dict, timings: dict) -> None:
+def _add_accuracy(report: dict, roster, analyzers: dict, timings: dict, progress: Progress | None = None) -> None:
     """readkit.accuracy.add_accuracy (a coarse second run); a failure there is noted in settings,
     never loses the report."""
     from .accuracy import add_accuracy
 
     t = time.perf_counter()
     try:
-        add_accuracy(report, roster, analyzers)
+        add_accuracy(report, roster, analyzers, progress)
     except (KeyboardInterrupt, SystemExit, MemoryError):
         raise
     except Exception as exc:

@@ -158,7 +158,11 @@ def test_accuracy_attached_from_the_coarse_run(small_result):
 
 
 def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
-    again = run_audit(small_roster)
+    seen = []
+    again = run_audit(small_roster, progress=lambda stage, done, total, label: seen.append((stage, done, total)))
+    last = {stage: (done, total) for stage, done, total in seen}
+    assert last["render"] == (36, 36) and last["analyze"] == (6, 6)     # 12 shaded + 12 thumbnails + 12 masks
+    assert [s for s, _, _ in seen if s == "render"] == ["render"] * 36
     assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
 
 
