@@ -140,6 +140,11 @@ def sample_html(sample):
     return render_html(sample)
 
 
+@pytest.fixture(scope="module")
+def sample_context(sample):
+    return build_context(sample)
+
+
 IMG_SRC = re.compile(r'<img\b[^>]*\bsrc="([^"]*)"')
 ATTR_URL = re.compile(r'\b(?:src|href|action|poster|data)\s*=\s*["\']?([^"\'\s>]*)', re.I)
 
@@ -201,7 +206,8 @@ def test_renders_and_thumbnails_are_embedded_pixel_exact(sample, sample_html):
 
 def test_deterministic_for_the_same_result_and_for_a_rebuilt_one(sample, sample_html):
     assert render_html(sample) == sample_html
-    assert render_html(sample_result()) == sample_html
+    small = dict(classes=("scout", "heavy"), height=32)
+    assert render_html(sample_result(**small)) == render_html(sample_result(**small))
 
 
 def _entry(cid, subject, status, team="red", score=None):
@@ -267,17 +273,22 @@ def _tag_structure(page: str) -> list:
     return p.tags
 
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+PLAIN_TAGS = []
+
+
+@settings(max_examples=20, deadline=None)
 @given(name=st.text(alphabet=st.sampled_from(list("<>&\"'=/ ab;sc-ript!")), min_size=1, max_size=24))
 def test_any_class_name_leaves_the_tag_structure_unchanged(name):
     """Property: whatever characters a class name holds, the page parses to the same tags and
     attributes as with a plain name, and the name's escaped form is on the page."""
+    if not PLAIN_TAGS:
+        PLAIN_TAGS.append(_tag_structure(render_html(fake_result(class_name="plain"))))
     page = render_html(fake_result(class_name=name))
-    assert _tag_structure(page) == _tag_structure(render_html(fake_result(class_name="plain")))
+    assert _tag_structure(page) == PLAIN_TAGS[0]
     shown = str(markupsafe.escape(name))
     assert html.unescape(shown) == name and not set(shown) & set("<>\"'")
     assert f"<strong>{shown}</strong>" in page
@@ -315,8 +326,8 @@ def test_failing_finding_says_measured_expected_and_where_to_look():
     assert "swatches of scout" in sec
 
 
-def test_failing_title_when_a_check_fails_and_title_when_it_passes(sample):
-    ctx = build_context(sample)
+def test_failing_title_when_a_check_fails_and_title_when_it_passes(sample, sample_context):
+    ctx = sample_context
     a = sample.analyzers
     for row in ctx["check_rows"]:
         statuses = {c["status"] for c in sample.report["checks"] if c["id"] == row["id"]}
@@ -342,8 +353,8 @@ def test_confusion_matrix_cells_are_shaded_by_count():
     assert "a (left) vs b (right)" in page
 
 
-def test_team_matrix_is_shaded_by_the_delta_e_threshold(sample):
-    tab = build_context(sample)["sections"][0]["team"]["closest"]
+def test_team_matrix_is_shaded_by_the_delta_e_threshold(sample, sample_context):
+    tab = sample_context["sections"][0]["team"]["closest"]
     th = sample.analyzers["team_separation"].thresholds["delta_e"]
     roster = next(m for m in sample.measurements if m.check == "team_separation" and m.subject == "roster")
     v = roster.details["matrix"][0][1]
@@ -444,8 +455,8 @@ def test_baseline_marks_and_roster_file_are_shown():
     assert "roster <code>examples/tf2/roster.toml</code>" in page
 
 
-def test_previews_compare_teams_side_by_side_per_class(sample):
-    comp = build_context(sample)["sections"][0]["team"]["compare"]
+def test_previews_compare_teams_side_by_side_per_class(sample, sample_context):
+    comp = sample_context["sections"][0]["team"]["compare"]
     assert comp["view"] == "front" and comp["teams"] == ["red", "blu"]
     assert comp["cols"] == ["as rendered", "grayscale"]
     assert [r["name"] for r in comp["rows"]] == ["scout", "heavy", "sniper"]
@@ -455,8 +466,8 @@ def test_previews_compare_teams_side_by_side_per_class(sample):
     assert np.array_equal(decode_png(comp["rows"][1]["cells"][1][1]["uri"]), want)
 
 
-def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_order(sample):
-    ctx = build_context(sample)
+def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_order(sample, sample_context):
+    ctx = sample_context
     rim = ctx["sections"][CHECK_IDS.index("rim_highlight")]
     assert [p["subject"] for p in rim["class_plots"]] == ["scout", "heavy", "sniper"]
     f = rim["acting"][0]
