@@ -177,7 +177,7 @@ def test_add_accuracy_on_a_small_roster(tmp_path):
     src = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
     path = reduced_roster(src, tmp_path, classes=["scout", "heavy"], views=["front"],
                           silhouette_sizes=[64, 32], height_px=48, spp=4, copy_meshes=False)
-    result = run_audit(path)
+    result = run_audit(path, accuracy=False)          # the analyzers' own estimates only
     own = {c["key"]: c["accuracy"] for c in result.report["checks"]}
     roster = load_roster(path)
     seen = []
@@ -195,3 +195,4 @@ def test_add_accuracy_on_a_small_roster(tmp_path):
         if own[c["key"]] is not None:
             assert c["accuracy"] >= own[c["key"]] * (1 - 1e-5), c["key"]
     assert any("coarse run (24 px, 1 spp; this run 48 px, 4 spp)" in c["accuracy_method"] for c in numeric)
+    assert run_audit(path).report["checks"] == result.report["checks"]   # run_audit(accuracy=True) does the same
