@@ -107,6 +107,19 @@ def finding_key(check: dict) -> str:
     return f"{check.get('subject')}::{check.get('team') or '-'}::{check.get('view') or '-'}::{check.get('id')}"
 
 
+def _measurement_for(index: dict, check: dict):
+    """The Measurement behind a report entry: same subject::team::view::id (report_json appends
+    "#2", "#3" ... to repeated keys, so among repeats the n-th with the same status), or None."""
+    key = finding_key({k: v for k, v in check.items() if k != "key"})
+    found = index.get(key, [])
+    same = [m for m in found if m.status == check.get("status")] or found
+    n = 1
+    tail = str(check.get("key") or "").rpartition("#")[2]
+    if "#" in str(check.get("key") or "") and tail.isdigit():
+        n = int(tail)
+    return same[min(n, len(same)) - 1] if same else None
+
+
 def _json(obj) -> str:
     def default(o):
         if isinstance(o, np.ndarray):
@@ -342,7 +355,7 @@ def _finding(check: dict, m, check_id: str) -> dict:
     status = check.get("status", "error")
     evidence = m.evidence if m is not None else {}
     details = {k: check[k] for k in check if k not in ("id",)}
-    if m is not None and m.details:
+    if m is not None and m.details and "details" not in details:
         details = {**details, "details": m.details}
     roster_level = check.get("subject") == "roster"
     show_images = status != "pass" or roster_level
@@ -516,13 +529,15 @@ def _image_grid(images: dict, max_px, min_px: int = 0) -> dict:
 
 
 def _sections(result, ids, by_id, classes) -> list[dict]:
-    ms = {m.key: m for m in result.measurements}
+    index: dict = {}
+    for m in result.measurements:
+        index.setdefault(m.key, []).append(m)
     sections = []
     for cid in ids:
         a = result.analyzers.get(cid)
         findings = []
         for c in by_id.get(cid, []):
-            m = ms.get(finding_key(c))
+            m = _measurement_for(index, c)
             f = _finding(c, m, cid)
             f["_m"] = m
             f["renders"] = _finding_renders(result, c) if f["needs_action"] else []

@@ -478,3 +478,18 @@ def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_o
     pair = next(f for f in team["acting"] if f["team"] == "red|blu")     # both teams' renders
     assert [r["alt"] for r in pair["renders"]] == [f"{pair['subject']} red front", f"{pair['subject']} blu front"]
     assert all(f["renders"] == [] for s in ctx["sections"] for f in s["passing"])
+
+
+def test_repeated_keys_find_their_own_measurements():
+    """report_json marks a repeated key "#2": each entry still gets its own evidence."""
+    th = Threshold(good=10.0, poor=2.0)
+    a = Measurement("rim_highlight", "pyro", "red", "front", 1.0, "f", th, "fail", reason="reason-one",
+                    evidence={"image": np.zeros((4, 4), bool), "captions": {"image": "evidence A"}})
+    b = Measurement("rim_highlight", "pyro", "red", "front", 5.0, "f", th, "warn", reason="reason-two",
+                    evidence={"image": np.ones((4, 4), bool), "captions": {"image": "evidence B"}})
+    ca, cb = check_dict(a), check_dict(b)
+    ca["key"], cb["key"] = a.key, a.key + "#2"
+    page = render_html(AuditResult(report={"schema": SCHEMA, "roster": "r", "status": "fail", "checks": [ca, cb]},
+                                   measurements=[a, b]))
+    first, second = page.index("reason-one"), page.index("reason-two")
+    assert first < page.index("evidence A") < second < page.index("evidence B")
