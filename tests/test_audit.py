@@ -313,7 +313,7 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "heavy.glb").write_bytes(b"\x00garbage\xffnot a glb" * 10)
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, path, "--out", out)
+    code, stdout, err = _cli(capsys, path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     validate_report(rep)
@@ -337,7 +337,7 @@ def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "spy.glb").unlink()
     out = tmp_path / "out"
-    code, _, err = _cli(capsys, path, "--out", out)
+    code, _, err = _cli(capsys, path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     errors = [c for c in rep["checks"] if c["status"] == "error"]
@@ -370,7 +370,7 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
 
 def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code, _, _ = _cli(capsys, small_roster, "--only", "value_gradient")
+    code, _, _ = _cli(capsys, small_roster, "--only", "value_gradient", "--no-accuracy")
     assert code == 0 and (tmp_path / "reports" / "tf2_example" / "report.json").is_file()
 
 
@@ -391,19 +391,19 @@ def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
 def test_cli_exit_codes_and_fail_on_new(flawed_small, tmp_path, capsys):
     path = flawed_small
     out = tmp_path / "out"
-    code, stdout, _ = _cli(capsys, path, "--out", out, "--only", "value_gradient")
+    code, stdout, _ = _cli(capsys, path, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 1 and "heavy" in stdout
     code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out2", "--only", "value_gradient",
-                           "--baseline", out / "report.json", "--fail-on", "new")
+                           "--baseline", out / "report.json", "--fail-on", "new", "--no-accuracy")
     assert code == 0 and "0 new" in stdout
     code, _, _ = _cli(capsys, path, "--out", tmp_path / "out3", "--only", "value_gradient",
-                      "--baseline", out / "report.json")
+                      "--baseline", out / "report.json", "--no-accuracy")
     assert code == 1                                               # --fail-on any is the default
 
 
 def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
-    assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient")[0] == 0
+    assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     real = all_analyzers()
 
@@ -411,7 +411,7 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
         raise KeyboardInterrupt
     fake = {k: dataclasses.replace(a, run=interrupt) for k, a in real.items()}
     monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
-    code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient")
+    code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 130 and "interrupted" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
 
