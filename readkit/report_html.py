@@ -219,6 +219,25 @@ def _verdict_rows(result, ids, by_id) -> list[dict]:
     return rows
 
 
+def headline(check_rows: list[dict]) -> str:
+    """One sentence under the verdict: how many checks fail, warn, are incomplete or pass."""
+    n = len(check_rows)
+    if n == 0:
+        return "No check was run."
+    by = {}
+    for r in check_rows:
+        by.setdefault(r["status"] or "no findings", []).append(r)
+    parts = []
+    for st, verb in (("error", "could not be fully audited"), ("fail", "fail"), ("warn", "warn"),
+                     ("incomplete", "are incomplete"), ("pass", "pass"), ("no findings", "have no findings")):
+        k = len(by.get(st, []))
+        if k:
+            verb = {"fail": "fails", "warn": "warns", "pass": "passes", "are incomplete": "is incomplete",
+                    "have no findings": "has no findings"}.get(verb, verb) if k == 1 else verb
+            parts.append(f"{k} {verb}")
+    return f"{n} check{'s' if n != 1 else ''}: " + ", ".join(parts) + "."
+
+
 def _classes(result) -> list[str]:
     names = [k[0] for k in result.renders] + [k[0] for k in result.silhouettes]
     for c in result.report.get("checks", []):
@@ -570,7 +589,9 @@ def build_context(result: AuditResult) -> dict:
         by_id.setdefault(c.get("id"), []).append(c)
     classes = _classes(result)
     timings = report.get("timings") or {}
+    check_rows = _verdict_rows(result, ids, by_id)
     return {
+        "check_rows": check_rows, "headline": headline(check_rows),
         "csp": CSP,
         "roster_name": _roster_name(report), "roster_path": _roster_path(report),
         "schema": report.get("schema", ""), "status": report.get("status", "error"),
@@ -578,7 +599,7 @@ def build_context(result: AuditResult) -> dict:
         "overall_counts": [(s, n) for s, n in _counts(checks).items() if n],
         "baseline_counts": _baseline_counts(checks),
         "baseline_removed": len(report.get("baseline_removed") or []),
-        "check_rows": _verdict_rows(result, ids, by_id), "check_ids": ids,
+        "check_ids": ids,
         "class_rows": _class_rows(result, ids, by_id, classes),
         "renders": _image_grid(result.renders, RENDER_PX, RENDER_MIN_PX) if result.renders else None,
         "sections": _sections(result, ids, by_id, classes),

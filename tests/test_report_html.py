@@ -493,3 +493,13 @@ def test_repeated_keys_find_their_own_measurements():
                                    measurements=[a, b]))
     first, second = page.index("reason-one"), page.index("reason-two")
     assert first < page.index("evidence A") < second < page.index("evidence B")
+
+
+def test_headline_counts_checks_by_their_worst_status():
+    from readkit.report_html import headline
+    rows = [{"status": s} for s in ("fail", "pass", "fail", "warn", "pass", "pass")]
+    assert headline(rows) == "6 checks: 2 fail, 1 warns, 3 pass."
+    assert headline([{"status": "pass"}]) == "1 check: 1 passes."
+    assert headline([{"status": "error"}, {"status": None}]) == \
+        "2 checks: 1 could not be fully audited, 1 has no findings."
+    assert headline([]) == "No check was run."
