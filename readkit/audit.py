@@ -150,6 +150,8 @@ class _Rendered:
     broken: dict = dataclasses.field(default_factory=dict)           # class -> reason
     counts: dict = dataclasses.field(default_factory=dict)           # kind -> count
     passes: dict = dataclasses.field(default_factory=dict)           # kind -> {"a > b": count}
+    terms: dict = dataclasses.field(default_factory=dict)            # kind -> {material: set of terms}
+    notes: dict = dataclasses.field(default_factory=dict)            # kind -> set of plan notes
     timings: dict = dataclasses.field(default_factory=dict)          # "render.<kind>" -> s
 
 
@@ -158,6 +160,9 @@ def _count(r: _Rendered, kind: str, render, seconds: float) -> None:
     p = " > ".join(render.plan.passes)
     r.passes.setdefault(kind, {})
     r.passes[kind][p] = r.passes[kind].get(p, 0) + 1
+    for material, terms in render.plan.terms.items():
+        r.terms.setdefault(kind, {}).setdefault(material, set()).update(terms)
+    r.notes.setdefault(kind, set()).update(render.plan.notes)
     r.timings[f"render.{kind}"] = r.timings.get(f"render.{kind}", 0.0) + seconds
     for stage, s in render.timings.items():
         r.timings[f"render.stage.{stage}"] = r.timings.get(f"render.stage.{stage}", 0.0) + float(s)
@@ -360,7 +365,9 @@ def audit_settings(roster, analyzers: dict, plan: RenderPlan, rendered: _Rendere
          "meshes": {c: spec.mesh_ref or spec.mesh.name for c, spec in roster.classes.items()},
          "readkit_version": __version__, "plan": plan.to_dict()}
     if rendered is not None:
-        s["renders"] = {kind: {"count": rendered.counts.get(kind, 0), "passes": rendered.passes.get(kind, {})}
+        s["renders"] = {kind: {"count": rendered.counts.get(kind, 0), "passes": rendered.passes.get(kind, {}),
+                               "terms": {m: sorted(t) for m, t in sorted(rendered.terms.get(kind, {}).items())},
+                               "notes": sorted(rendered.notes.get(kind, set()))}
                         for kind in ("shaded", "thumbnail", "silhouette")}
     return s
 
