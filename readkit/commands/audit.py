@@ -67,13 +67,16 @@ def run(args) -> int:
     try:
         result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress,
                            accuracy=args.accuracy)
+        report = result.report
+        out = args.out if args.out is not None else Path("reports") / _safe_dir_name(report["roster"])
+        text = dumps_report(report)
+        progress("write", 1, 2, "index.html")
+        page = page_html(result)           # both documents exist before either file is replaced
+        progress("write", 2, 2, str(out))
+        write_atomic(out / "report.json", text)
+        write_atomic(out / "index.html", page)
     finally:
         progress.close()
-    report = result.report
-    out = args.out if args.out is not None else Path("reports") / _safe_dir_name(report["roster"])
-    text = dumps_report(report)
-    write_atomic(out / "report.json", text)
-    write_atomic(out / "index.html", page_html(result))
     if args.json:
         sys.stdout.write(text)
     else:
