@@ -19,18 +19,24 @@ next to its roster copy. For each setting:
     errors[check]      over the findings present in both runs (paired by report key, numeric values):
                        mean_abs = mean |value − value_ref|, max_abs = max |value − value_ref|, n, and
                        max_over_tolerance = max |value − value_ref| / tolerance of that finding,
-                       mean_over_tolerance = the mean of those ratios
+                       mean_over_tolerance = the mean of those ratios; max_score_error /
+                       mean_score_error = |score − score_ref| in score points (0-100, the clipped
+                       threshold curve) and status_changes = findings whose status differs
     coverage           fraction of the reference's numeric findings this run also measured
 
 Tolerance of a finding: TOLERANCE_FRACTION (10 %) of |good − poor| of its threshold (a tenth of the
-distance between a passing and a failing value; a finding without a threshold has none and is not
-graded). A setting is within tolerance when every check's max_over_tolerance ≤ 1 and its coverage
-is 1 (it measured everything the reference did: fewer views are never "within tolerance").
+distance between a passing and a failing value), i.e. SCORE_TOLERANCE = 4 score points. A setting is
+within tolerance when every check's max_score_error ≤ 4 points and its coverage is 1 (it measured
+everything the reference did: fewer views are never "within tolerance"). The score error is the
+value error seen through the clipped threshold curve: a value far beyond good (or poor), whose
+verdict cannot change, only counts its move inside the graded range. The value errors (mean_abs,
+max_abs, max_over_tolerance) are reported beside it: on the example roster they show that rim and
+silhouette values are not converged at the defaults even where no verdict moves.
 
 Recommendations: CI = the fastest setting within tolerance (including a "combined" run of the
 cheapest in-tolerance value of every numeric axis, run when it differs from the one-factor rows);
-review = the most accurate (smallest worst max_over_tolerance, then time) within REVIEW_TIME_FACTOR
-(4x) the CI time. Output: DIR/bench.json, DIR/index.html (time-against-error plots per check,
+review = the most accurate (smallest worst max_over_tolerance of the values, then time) within
+REVIEW_TIME_FACTOR (4x) the CI time. Output: DIR/bench.json, DIR/index.html (time-against-error plots per check,
 Pareto front marked), the table on the terminal (readkit.commands.bench).
 """
 from __future__ import annotations
@@ -47,6 +53,7 @@ from pathlib import Path
 from typing import Callable
 
 TOLERANCE_FRACTION = 0.10
+SCORE_TOLERANCE = 40.0 * TOLERANCE_FRACTION      # score points: good -> poor spans 40 points (90 -> 50)
 REVIEW_TIME_FACTOR = 4.0
 AXES = ("height_px", "spp", "silhouette_sizes", "views", "colour_space", "threads")
 FULL_LEVELS = {"height_px": [64, 128, 256, 512], "spp": [1, 4, 16], "silhouette_sizes": [128, 256, 512],
@@ -164,36 +171,45 @@ def check_errors(report: dict, reference: dict) -> tuple[dict, float]:
     """(errors per check id, coverage) of `report` against `reference` (module docstring)."""
     ref = numeric_findings(reference)
     now = numeric_findings(report)
-    diffs: dict[str, list[tuple[float, float | None]]] = {}
+    diffs: dict[str, list[tuple[float, float | None, float | None, bool]]] = {}
     for key, r in ref.items():
         diffs.setdefault(r["id"], [])
         if key in now:
-            tol = tolerance_of(r)
-            diffs[r["id"]].append((abs(now[key]["value"] - r["value"]), tol))
+            n = now[key]
+            ds = (abs(float(n["score"]) - float(r["score"]))
+                  if n.get("score") is not None and r.get("score") is not None else None)
+            diffs[r["id"]].append((abs(n["value"] - r["value"]), tolerance_of(r), ds, n.get("status") != r.get("status")))
     errors = {}
     for cid, d in sorted(diffs.items()):
         if not d:
             errors[cid] = {"mean_abs": None, "max_abs": None, "n": 0, "max_over_tolerance": None,
-                           "mean_over_tolerance": None}
+                           "mean_over_tolerance": None, "max_score_error": None, "mean_score_error": None,
+                           "status_changes": 0}
             continue
-        ratios = [e / t for e, t in d if t]
-        errors[cid] = {"mean_abs": sum(e for e, _ in d) / len(d), "max_abs": max(e for e, _ in d), "n": len(d),
+        ratios = [e / t for e, t, _, _ in d if t]
+        scores = [s for _, _, s, _ in d if s is not None]
+        errors[cid] = {"mean_abs": sum(x[0] for x in d) / len(d), "max_abs": max(x[0] for x in d), "n": len(d),
                        "max_over_tolerance": max(ratios) if ratios else None,
-                       "mean_over_tolerance": sum(ratios) / len(ratios) if ratios else None}
+                       "mean_over_tolerance": sum(ratios) / len(ratios) if ratios else None,
+                       "max_score_error": max(scores) if scores else None,
+                       "mean_score_error": sum(scores) / len(scores) if scores else None,
+                       "status_changes": sum(1 for x in d if x[3])}
     matched = sum(1 for k in ref if k in now)
     return errors, (matched / len(ref) if ref else 1.0)
 
 
 def within_tolerance(row: dict) -> bool:
-    """Every check's max_over_tolerance ≤ 1 and coverage 1."""
+    """Coverage 1 and, for every check, max_score_error ≤ SCORE_TOLERANCE (checks without scores pass)."""
     if row["coverage"] < 1.0:
         return False
-    return all(e["max_over_tolerance"] is None or e["max_over_tolerance"] <= 1.0 for e in row["errors"].values()
-               if e["n"] > 0) and all(e["n"] > 0 for e in row["errors"].values())
+    errs = row["errors"].values()
+    return all(e["n"] > 0 for e in errs) and all(
+        e.get("max_score_error") is None or e["max_score_error"] <= SCORE_TOLERANCE for e in errs)
 
 
-def worst_ratio(row: dict) -> float:
-    vals = [e["max_over_tolerance"] for e in row["errors"].values() if e["max_over_tolerance"] is not None]
+def worst_ratio(row: dict, key: str = "max_over_tolerance") -> float:
+    """The largest per-check `key` of a row (0 when none): how far from the reference its worst check is."""
+    vals = [e.get(key) for e in row["errors"].values() if e.get(key) is not None]
     return max(vals) if vals else 0.0
 
 
@@ -202,7 +218,7 @@ def recommend(rows: list[dict]) -> dict:
     ok = [i for i, r in enumerate(rows) if within_tolerance(r)]
     if not ok:
         return {"ci": None, "review": None}
-    ci = min(ok, key=lambda i: (rows[i]["time_s"], worst_ratio(rows[i])))
+    ci = min(ok, key=lambda i: (rows[i]["time_s"], worst_ratio(rows[i], "max_score_error")))
     budget = REVIEW_TIME_FACTOR * rows[ci]["time_s"]
     cand = [i for i in ok if rows[i]["time_s"] <= budget]
     review = min(cand, key=lambda i: (worst_ratio(rows[i]), rows[i]["time_s"]))
@@ -297,7 +313,7 @@ def run_bench(roster_path, out_dir, *, quick: bool = False, levels: dict | None 
         "base": b.to_dict(),
         "reference": plan[0][2].to_dict(),
         "levels": levels,
-        "tolerance": {"fraction_of_good_minus_poor": TOLERANCE_FRACTION,
+        "tolerance": {"fraction_of_good_minus_poor": TOLERANCE_FRACTION, "score_points": SCORE_TOLERANCE,
                       "per_check": tolerances(ref_report)},
         "rows": rows,
         "recommended": {k: (None if i is None else {"row": i, "setting": rows[i]["setting"], "value": rows[i]["value"],
@@ -351,6 +367,13 @@ def _fmt_ratio(e: dict) -> str:
     return "n/a" if r is None else f"{r:.2f}"
 
 
+def _fmt_score(e: dict) -> str:
+    r = e.get("max_score_error")
+    if e.get("n", 0) == 0:
+        return "-"
+    return "n/a" if r is None else f"{r:.1f}"
+
+
 CHECK_ABBREV = {"team_separation": "team", "silhouette_distinctiveness": "silh", "value_gradient": "value",
                 "chest_contrast": "chest", "shadow_hue_shift": "shadow", "rim_highlight": "rim"}
 
@@ -368,10 +391,11 @@ def table(doc: dict) -> str:
         mark = " <- " + " & ".join(k for k, v in doc["recommended"].items() if v and v["row"] == i) if i in rec else ""
         lines.append(f"{r['setting']:<18}{str(value):>16}{r['time_s']:>8.2f}{g['visibility']:>6.1f}"
                      f"{g['shading']:>6.1f}{g['analyze']:>6.1f}  "
-                     + "".join(f"{_fmt_ratio(r['errors'].get(c, {})):>7}" for c in checks)
+                     + "".join(f"{_fmt_score(r['errors'].get(c, {})):>7}" for c in checks)
                      + f"  {r['coverage']:5.2f}  {'yes' if r['within_tolerance'] else 'no '}{mark}")
-    lines.append(f"error columns: max |value − reference| / tolerance ({doc['tolerance']['fraction_of_good_minus_poor']:.0%}"
-                 " of |good − poor|); ok = every check ≤ 1 and every finding measured")
+    lines.append(f"error columns: max |score − reference score| in points over the check's findings; tolerance "
+                 f"{doc['tolerance']['score_points']:g} points = {doc['tolerance']['fraction_of_good_minus_poor']:.0%} of "
+                 "|good − poor|; ok = every check within it and every finding measured")
     for k, v in doc["recommended"].items():
         if v:
             lines.append(f"recommended for {k}: {v['setting']} = {v['value']} -> {describe(v['config'])} ({v['time_s']:.1f} s)")
@@ -433,7 +457,7 @@ def bench_html(doc: dict) -> str:
         f"<li><b>{e(k)}</b>: " + (e(f"{v['setting']} = {v['value']}: {describe(v['config'])} ({v['time_s']:.1f} s)")
                                   if v else "none within tolerance") + "</li>"
         for k, v in doc["recommended"].items())
-    head = "".join(f"<th>{e(c)}<br><small>max|Δ| (×tol)</small></th>" for c in checks)
+    head = "".join(f"<th>{e(c)}<br><small>max|Δ| (×tol); score pts</small></th>" for c in checks)
     body = []
     for r in doc["rows"]:
         cells = []
@@ -442,7 +466,7 @@ def bench_html(doc: dict) -> str:
             if not er.get("n"):
                 cells.append("<td>-</td>")
             else:
-                cells.append(f"<td>{er['max_abs']:.3g} ({_fmt_ratio(er)})</td>")
+                cells.append(f"<td>{er['max_abs']:.3g} ({_fmt_ratio(er)}); {_fmt_score(er)}</td>")
         g = stage_groups(r["stages"])
         body.append(f"<tr class=\"{'ok' if r['within_tolerance'] else 'no'}\"><td>{e(str(r['setting']))}</td>"
                     f"<td>{e(str(r['value']))}</td><td>{r['time_s']:.2f}</td><td>{g['visibility']:.2f}</td>"
@@ -461,8 +485,9 @@ figure{{display:inline-block;margin:0.5em}}</style></head><body>
 <p>Each row is one audit with one setting changed from the roster's defaults ({e(describe(doc['base']))}),
 compared with a reference run at the highest settings ({e(describe(doc['reference']))}).
 Error = max |value − reference| over the findings of a check; in brackets that error over the finding's
-tolerance ({doc['tolerance']['fraction_of_good_minus_poor']:.0%} of |good − poor| of its threshold).
-Green rows are within tolerance for every check and measured every finding.</p>
+tolerance ({doc['tolerance']['fraction_of_good_minus_poor']:.0%} of |good − poor| of its threshold); then the
+largest score change in points (tolerance {doc['tolerance']['score_points']:g} points, the same 10 % through the
+clipped threshold curve). Green rows: every check within the score tolerance, every finding measured.</p>
 <h2>Recommended</h2><ul>{rec_items}</ul>
 <p>CI: the fastest row within tolerance. Review: the most accurate row within {doc['review_time_factor']:g}× the CI time.</p>
 <h2>Settings</h2>
@@ -473,7 +498,7 @@ Green rows are within tolerance for every check and measured every finding.</p>
 """
 
 
-__all__ = ["AXES", "Config", "FULL_LEVELS", "QUICK_LEVELS", "TOLERANCE_FRACTION", "base_config", "bench_html",
+__all__ = ["AXES", "Config", "FULL_LEVELS", "QUICK_LEVELS", "SCORE_TOLERANCE", "TOLERANCE_FRACTION", "base_config", "bench_html",
            "check_errors", "make_row", "pareto_front", "pick_views", "recommend", "reference_config",
            "run_bench", "sizes_with_largest", "stage_groups", "sweep_plan", "table", "tolerance_of",
            "within_tolerance"]

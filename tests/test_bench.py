@@ -51,15 +51,16 @@ def test_tolerance_is_a_tenth_of_good_minus_poor():
     assert tolerance_of({"threshold": None}) is None
 
 
-def _f(key, cid, value, good=1.0, poor=0.0):
-    return {"key": key, "id": cid, "value": value, "threshold": {"good": good, "poor": poor}}
+def _f(key, cid, value, good=1.0, poor=0.0, score=None, status="pass"):
+    return {"key": key, "id": cid, "value": value, "threshold": {"good": good, "poor": poor},
+            "score": score, "status": status}
 
 
 def test_check_errors_by_hand():
-    ref = {"checks": [_f("a::x", "x", 1.0), _f("b::x", "x", 2.0), _f("c::x", "x", 3.0),
-                      _f("a::y", "y", 10.0, good=20.0, poor=0.0), _f("z::y", "y", None)]}
-    now = {"checks": [_f("a::x", "x", 1.05), _f("b::x", "x", 1.8), _f("a::y", "y", 13.0, good=20.0, poor=0.0),
-                      _f("new::x", "x", 9.0)]}
+    ref = {"checks": [_f("a::x", "x", 1.0, score=90.0), _f("b::x", "x", 2.0, score=100.0), _f("c::x", "x", 3.0),
+                      _f("a::y", "y", 10.0, good=20.0, poor=0.0, score=70.0, status="warn"), _f("z::y", "y", None)]}
+    now = {"checks": [_f("a::x", "x", 1.05, score=92.0), _f("b::x", "x", 1.8, score=100.0, status="warn"),
+                      _f("a::y", "y", 13.0, good=20.0, poor=0.0, score=76.0, status="warn"), _f("new::x", "x", 9.0)]}
     errors, coverage = check_errors(now, ref)
     assert coverage == pytest.approx(3 / 4)                       # c::x was not measured
     assert errors["x"]["n"] == 2
@@ -67,13 +68,18 @@ def test_check_errors_by_hand():
     assert errors["x"]["max_abs"] == pytest.approx(0.2)
     assert errors["x"]["max_over_tolerance"] == pytest.approx(0.2 / 0.1)
     assert errors["y"]["max_over_tolerance"] == pytest.approx(3.0 / 2.0)
+    assert errors["x"]["max_score_error"] == pytest.approx(2.0)
+    assert errors["x"]["mean_score_error"] == pytest.approx(1.0)
+    assert errors["y"]["max_score_error"] == pytest.approx(6.0)
+    assert errors["x"]["status_changes"] == 1 and errors["y"]["status_changes"] == 0
     same, cov = check_errors(ref, ref)
     assert cov == 1.0 and all(e["max_abs"] == 0 for e in same.values())
 
 
 def _row(t, ratios, coverage=1.0):
+    """A row whose checks have these value ratios (error / tolerance) and 4x them in score points."""
     row = {"time_s": t, "coverage": coverage,
-           "errors": {k: {"n": 1, "max_over_tolerance": r} for k, r in ratios.items()}}
+           "errors": {k: {"n": 1, "max_over_tolerance": r, "max_score_error": 4.0 * r} for k, r in ratios.items()}}
     row["within_tolerance"] = within_tolerance(row)
     return row
 
