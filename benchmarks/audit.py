@@ -1,0 +1,224 @@
+"""The whole example-roster audit against the floor set by the rays it casts (issue 6, item 3).
+
+Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/audit.py [ROSTER.toml]   (the variable is also set below)
+
+What is measured, in one run of `readkit audit examples/tf2_roster/roster.toml` at its default
+settings (readkit.audit.run_audit, then report.json and index.html written to a temporary folder,
+as the command does):
+
+- ray floor: every primary-ray batch (Visibility.gbuffer / intersect) and every shadow-ray batch
+  (Visibility.occluded) the audit casts is also handed, right before the audit's own call, to the
+  raw embreex scene of that Visibility (`vis._scene.run(o, d, output=1)` for primary rays,
+  `run(o, d, dists=tmax, query="OCCLUDED")` for shadow rays), on the same float32 rays, split in
+  contiguous parts over the same number of threads. The sum of those raw calls is the floor: the
+  time Embree alone needs for exactly the rays of this audit. It is subtracted from the audit's
+  wall time and from the visibility / shadow stages (the audit did not cast those rays twice).
+- colour conversion: readkit.colour.to_perceptual is wrapped with a timing counter here (in this
+  script, not in the library), in readkit.colour and in every readkit module that imported it.
+- stages: the report's timings (load, render.stage.*, analyze, report, accuracy) plus writing the
+  files. The coarse accuracy run (readkit.accuracy.add_accuracy, called by run_audit) is one stage;
+  its rays count towards the floor and its colour conversions towards colour_vs_total.
+
+It ends with
+    ratio audit_vs_ray_floor <audit wall time / ray floor>        (target <= 4)
+    ratio colour_vs_total <colour conversion time / audit wall time>   (a minor share)
+"""
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from concurrent.futures import ThreadPoolExecutor  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import readkit.colour  # noqa: E402
+from readkit.analyzers import all_analyzers  # noqa: E402,F401  (import every analyzer module now)
+from readkit.audit import run_audit  # noqa: E402
+from reference_shading.visibility import Visibility  # noqa: E402
+
+ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
+
+PHASES = ("audit", "accuracy")          # the main run, and the coarse run of readkit.accuracy inside it
+state = {"phase": "audit"}
+# seconds per phase; overhead = the whole replay incl. ray preparation (subtracted from the stages)
+floor = {p: {"primary": 0.0, "shadow": 0.0, "overhead_primary": 0.0, "overhead_shadow": 0.0} for p in PHASES}
+rays = {"primary": 0, "shadow": 0}
+colour = {"seconds": dict.fromkeys(PHASES, 0.0), "calls": 0, "pixels": 0, "depth": 0}
+
+
+# ----------------------------------------------------------------------------------- raw ray floor
+
+def _split_run(threads, n, call):
+    """call(a, b) over `threads` contiguous parts of n rays (in a pool when threads > 1)."""
+    parts = max(1, min(int(threads), n))
+    bounds = [n * i // parts for i in range(parts + 1)]
+    spans = [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    if len(spans) <= 1:
+        for a, b in spans:
+            call(a, b)
+        return
+    with ThreadPoolExecutor(max_workers=len(spans)) as pool:
+        for f in [pool.submit(call, a, b) for a, b in spans]:
+            f.result()
+
+
+def _raw_primary(vis, origins, dirs):
+    t_all = time.perf_counter()
+    o = vis._local_origins(origins)
+    d = vis._dirs(dirs, len(o))
+    t0 = time.perf_counter()
+    _split_run(vis.threads, len(o), lambda a, b: vis._scene.run(o[a:b], d[a:b], output=1))
+    t1 = time.perf_counter()
+    f = floor[state["phase"]]
+    f["primary"] += t1 - t0
+    f["overhead_primary"] += t1 - t_all
+    rays["primary"] += len(o)
+
+
+def _raw_shadow(vis, origins, dirs, tmax):
+    t_all = time.perf_counter()
+    o = vis._local_origins(origins)
+    d = vis._dirs(dirs, len(o))
+    tm = np.array(np.broadcast_to(np.asarray(tmax, dtype=np.float32), (len(o),)), dtype=np.float32)
+    t0 = time.perf_counter()
+    _split_run(vis.threads, len(o),
+               lambda a, b: vis._scene.run(o[a:b], d[a:b], dists=tm[a:b], query="OCCLUDED"))
+    t1 = time.perf_counter()
+    f = floor[state["phase"]]
+    f["shadow"] += t1 - t0
+    f["overhead_shadow"] += t1 - t_all
+    rays["shadow"] += len(o)
+
+
+_gbuffer, _intersect, _occluded = Visibility.gbuffer, Visibility.intersect, Visibility.occluded
+
+
+def gbuffer(self, origins, dirs, want=None):
+    _raw_primary(self, origins, dirs)
+    return _gbuffer(self, origins, dirs, want)
+
+
+def intersect(self, origins, dirs):
+    _raw_primary(self, origins, dirs)
+    return _intersect(self, origins, dirs)
+
+
+def occluded(self, origins, dirs, tmax):
+    _raw_shadow(self, origins, dirs, tmax)
+    return _occluded(self, origins, dirs, tmax)
+
+
+Visibility.gbuffer, Visibility.intersect, Visibility.occluded = gbuffer, intersect, occluded
+
+
+# ----------------------------------------------------------------------------------- colour counter
+
+_to_perceptual = readkit.colour.to_perceptual
+
+
+def timed_to_perceptual(rgb, space="cam16ucs", *args, **kwargs):
+    outer = colour["depth"] == 0
+    colour["depth"] += 1
+    t0 = time.perf_counter()
+    try:
+        return _to_perceptual(rgb, space, *args, **kwargs)
+    finally:
+        colour["depth"] -= 1
+        if outer:
+            colour["seconds"][state["phase"]] += time.perf_counter() - t0
+            colour["calls"] += 1
+            colour["pixels"] += int(np.asarray(rgb).size // 3)
+
+
+import readkit.accuracy  # noqa: E402
+
+_add_accuracy = readkit.accuracy.add_accuracy
+
+
+def add_accuracy(*args, **kwargs):
+    """readkit.accuracy.add_accuracy with the phase marked, so its rays and colour time are kept apart."""
+    state["phase"] = "accuracy"
+    try:
+        return _add_accuracy(*args, **kwargs)
+    finally:
+        state["phase"] = "audit"
+
+
+readkit.accuracy.add_accuracy = add_accuracy
+
+for name, module in list(sys.modules.items()):
+    if (name == "readkit" or name.startswith("readkit.")) and getattr(module, "to_perceptual", None) is _to_perceptual:
+        module.to_perceptual = timed_to_perceptual
+
+
+# ----------------------------------------------------------------------------------- the run
+
+def main(roster=ROSTER) -> None:
+    from readkit.commands.audit import page_html
+    from readkit.report_json import dumps_report, write_atomic
+
+    run_audit(roster, only="value_gradient")        # warm-up: meshes generated/loaded, imports, caches
+    for f in floor.values():
+        for k in f:
+            f[k] = 0.0
+    rays.update(primary=0, shadow=0)
+    colour.update(seconds=dict.fromkeys(PHASES, 0.0), calls=0, pixels=0, depth=0)
+
+    t0 = time.perf_counter()
+    result = run_audit(roster)
+    t1 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        write_atomic(Path(tmp) / "report.json", dumps_report(result.report))
+        write_atomic(Path(tmp) / "index.html", page_html(result))
+    t2 = time.perf_counter()
+
+    tm = result.report["timings"]
+    g = lambda *ks: sum(float(tm.get(k, 0.0)) for k in ks)  # noqa: E731
+    fa, fc = floor["audit"], floor["accuracy"]
+    ray_floor = sum(f["primary"] + f["shadow"] for f in floor.values())
+    replays = sum(f["overhead_primary"] + f["overhead_shadow"] for f in floor.values())
+    total = (t2 - t0) - replays
+    colour_all = sum(colour["seconds"].values())
+    stages = [
+        ("load (roster, meshes)", g("load", "render.geometry")),
+        ("camera rays", g("render.stage.rays")),
+        ("visibility (primary rays + G-buffer)", g("render.stage.visibility") - fa["overhead_primary"]),
+        ("shadow rays (+ light set-up)", g("render.stage.shadows") - fa["overhead_shadow"]),
+        ("shading (setup, shade, resolve)", g("render.stage.setup", "render.stage.shade", "render.stage.resolve")),
+        ("analyzers (without colour conversion)", g("analyze") - colour["seconds"]["audit"]),
+        ("colour conversion (to_perceptual)", colour["seconds"]["audit"]),
+        ("report (findings, previews)", g("report")),
+        ("writing report.json + index.html", t2 - t1),
+    ]
+    if "accuracy" in tm:
+        acc = g("accuracy") - fc["overhead_primary"] - fc["overhead_shadow"]
+        stages.append((f"accuracy: coarse run (colour {colour['seconds']['accuracy']:.2f} s)", acc))
+    accounted = sum(s for _, s in stages)
+    stages.append(("other (render bookkeeping, frames)", total - accounted))
+
+    print(f"roster {result.report['roster']}: {len(result.report['checks'])} findings, "
+          f"settings height_px {result.report['settings'].get('height_px')}, spp {result.report['settings'].get('spp')}, "
+          f"threads {result.report['settings'].get('threads') or os.cpu_count()}")
+    print(f"rays: {rays['primary']:,} primary, {rays['shadow']:,} shadow; "
+          f"colour conversion: {colour['calls']:,} calls, {colour['pixels']:,} pixels")
+    print()
+    print(f"{'stage':<42}{'seconds':>9}{'share':>8}")
+    for name, s in stages:
+        print(f"{name:<42}{s:9.2f}{s / total:8.1%}")
+    print(f"{'audit total (wall, without the replays)':<42}{total:9.2f}{1:8.0%}")
+    print()
+    print(f"{'ray floor: raw embreex, primary':<42}{fa['primary'] + fc['primary']:9.2f}")
+    print(f"{'ray floor: raw embreex, shadow':<42}{fa['shadow'] + fc['shadow']:9.2f}")
+    print(f"{'ray floor total':<42}{ray_floor:9.2f}")
+    print()
+    print(f"ratio audit_vs_ray_floor {total / ray_floor:.2f}")
+    print(f"ratio colour_vs_total {colour_all / total:.3f}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else ROSTER)
