@@ -158,6 +158,7 @@ class Roster:
     checks: list[str] = field(default_factory=lambda: list(CHECK_IDS))
     generate: str | None = None
     _geometry: dict = field(default_factory=dict, repr=False, compare=False)
+    missing: dict[str, str] = field(default_factory=dict)   # class -> "<file>: classes.<c>.<key>: file not found: ..."
 
     @property
     def team_names(self) -> list[str]:
@@ -200,6 +201,8 @@ class Roster:
         """The class's Geometry (the team's own mesh when the class gives one), loaded once and
         cached on the roster (do not modify it)."""
         spec = self._class(class_name)
+        if class_name in self.missing:
+            raise ValueError(self.missing[class_name])
         mesh = spec.mesh_for(team)
         if mesh not in self._geometry:
             from reference_shading.meshio import load_geometry
@@ -257,11 +260,15 @@ class Roster:
 
 # ----------------------------------------------------------------------------------------- loading
 
-def load_roster(path) -> Roster:
+def load_roster(path, check_meshes: bool = True) -> Roster:
     """Read and validate a roster TOML file (see the module docstring and docs/roster_format.md).
 
     Meshes are resolved relative to the roster file; when one is missing and the roster names a
     `generate` module (only under readkit.examples.), its build_roster_meshes(dir) is called first.
+    A mesh, team mesh or sidecar file still missing then is a ValueError
+    "<file>: classes.<c>.<key>: file not found: <path>" — raised here when check_meshes is true
+    (the default), else recorded in Roster.missing and raised by Roster.geometry(<c>) for that class
+    only (the audit turns it into error findings and audits the other classes).
     """
     path = Path(path)
     doc = read_toml(path)
@@ -313,10 +320,12 @@ def load_roster(path) -> Roster:
     classes = {cname: _class_spec(cname, cdoc, f, base, teams, default_roles)
                for cname, cdoc in classes_doc.items()}
 
-    _ensure_meshes(classes, generate, f)
+    missing = _missing_files(classes, generate, f)
+    if missing and check_meshes:
+        raise ValueError(next(iter(missing.values())))
     return Roster(name=name, path=path, teams=teams, classes=classes, rig=rig, views=views,
                   silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
-                  generate=generate)
+                  generate=generate, missing=missing)
 
 
 def _quality(d, where) -> Quality:
@@ -427,9 +436,7 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     labels = parse_choice(d.get("labels", "auto"), f"{at}.labels", LABEL_SOURCES)
     sidecar = None
     if "sidecar" in d:
-        sidecar = base / _string(d["sidecar"], f"{at}.sidecar")
-        if not sidecar.is_file():
-            raise ValueError(f"{at}.sidecar: file not found: {sidecar}")
+        sidecar = base / _string(d["sidecar"], f"{at}.sidecar")   # existence: _missing_files
     if labels == "sidecar" and sidecar is None:
         default = mesh.parent / (mesh.name + ".parts.json")
         sidecar = default if default.is_file() else None   # meshio then looks for <mesh>.parts.json
@@ -515,14 +522,10 @@ def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
                              f"(materials: {', '.join(t.materials) or 'none'})")
 
 
-def _ensure_meshes(classes: dict[str, ClassSpec], generate: str | None, f: str) -> None:
-    """Run the roster's generator when a mesh is missing, then require every mesh to exist."""
-    missing = [c for c in classes.values() if not c.mesh.is_file()]
-    for c in classes.values():
-        for tname, mesh in c.team_meshes.items():
-            if not mesh.is_file():
-                raise ValueError(f"{f}: classes.{c.name}.teams.{tname}.mesh: file not found: {mesh}")
-    if missing and generate:
+def _missing_files(classes: dict[str, ClassSpec], generate: str | None, f: str) -> dict[str, str]:
+    """Run the roster's generator when a mesh is missing, then class -> the one-line error for its
+    first file still missing (mesh, then sidecar, then team meshes), in roster order."""
+    if generate and any(not c.mesh.is_file() for c in classes.values()):
         try:
             module = importlib.import_module(generate)
         except ImportError as exc:
@@ -530,13 +533,21 @@ def _ensure_meshes(classes: dict[str, ClassSpec], generate: str | None, f: str) 
         builder = getattr(module, "build_roster_meshes", None)
         if not callable(builder):
             raise ValueError(f"{f}: generate: module {generate!r} has no build_roster_meshes(dir)")
-        for out_dir in sorted({c.mesh.parent for c in missing}):
+        for out_dir in sorted({c.mesh.parent for c in classes.values() if not c.mesh.is_file()}):
             builder(out_dir)
-        missing = [c for c in classes.values() if not c.mesh.is_file()]
-    if missing:
-        c = missing[0]
-        hint = f" (after running generate = {generate!r})" if generate else ""
-        raise ValueError(f"{f}: classes.{c.name}.mesh: file not found: {c.mesh}{hint}")
+    hint = f" (after running generate = {generate!r})" if generate else ""
+    missing = {}
+    for c in classes.values():
+        files = [("mesh", c.mesh, hint)]
+        if c.sidecar is not None:
+            files.append(("sidecar", c.sidecar, ""))
+        files += [(f"teams.{t}.mesh", m, "") for t, m in c.team_meshes.items()]
+        for key, file, extra in files:
+            if not file.is_file():
+                what = "not a file" if file.exists() else "file not found"
+                missing[c.name] = f"{f}: classes.{c.name}.{key}: {what}: {file}{extra}"
+                break
+    return missing
 
 
 def _table(value, where) -> dict:
