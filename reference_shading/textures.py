@@ -1,6 +1,7 @@
 """Reading texture images safely: colour textures sRGB-decoded, data textures kept linear."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,18 +23,23 @@ def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
     path = Path(path)
     label = f"{where}: {path}" if where else str(path)
     if not path.is_file():
-        raise ValueError(f"{label}: file not found")
+        raise ValueError(f"{label}: {'not a file' if path.exists() else 'file not found'}")
     Image.MAX_IMAGE_PIXELS = MAX_PIXELS
+    too_large = f"{label}: image is above the safety limit of {MAX_PIXELS} pixels"
     try:
-        with Image.open(path) as im:
-            w, h = im.size
-            if w * h > MAX_PIXELS:
-                raise ValueError(f"{label}: image is {w}x{h}, above the safety limit of {MAX_PIXELS} pixels")
-            im.load()
-            arr = _to_array(im)
-    except ValueError:
-        raise
-    except Exception as exc:  # PIL raises many types for garbage/truncated data (and DecompressionBombError)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)   # PIL warns above the limit
+            with Image.open(path) as im:
+                w, h = im.size
+                if w * h > MAX_PIXELS:
+                    raise _Refused(f"image is {w}x{h}, above the safety limit of {MAX_PIXELS} pixels")
+                im.load()
+                arr = _to_array(im)
+    except _Refused as exc:
+        raise ValueError(f"{label}: {exc}") from None
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise ValueError(too_large) from None
+    except Exception as exc:  # PIL raises many types for garbage/truncated data 
         raise ValueError(f"{label}: cannot read image ({type(exc).__name__}: {exc})") from None
     if arr.size == 0 or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise ValueError(f"{label}: image has zero size")
@@ -43,16 +49,24 @@ def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
     return arr.astype(np.float32)
 
 
+class _Refused(ValueError):
+    """An image PIL can read that read_image will not take (too large, unsupported mode)."""
+
+
 def _to_array(im) -> np.ndarray:
     """PIL image -> float (H,W,C) in [0,1], keeping alpha; palette expanded; 16-bit scaled by 65535."""
     if im.mode == "P":
         im = im.convert("RGBA" if "transparency" in im.info else "RGB")
+    if im.mode == "1":
+        im = im.convert("L")
+    if im.mode == "F":
+        raise _Refused(f"expected an 8 or 16 bit image (grey, grey+alpha, RGB, RGBA or palette), found mode {im.mode}")
     if im.mode in ("I;16", "I;16B", "I;16L", "I"):
         a = np.asarray(im, dtype=np.float64)
         scale = 65535.0 if a.max(initial=0) > 255 or im.mode.startswith("I;16") else 255.0
         return (a / scale)[..., None]
     if im.mode not in ("L", "LA", "RGB", "RGBA"):
-        im = im.convert("RGBA")
+        im = im.convert("RGBA" if "A" in im.getbands() or "transparency" in im.info else "RGB")
     a = np.asarray(im)
     scale = 65535.0 if a.dtype == np.uint16 else 255.0
     a = a.astype(np.float64) / scale
