@@ -175,6 +175,7 @@ def light_from_dict(d: dict, where: str) -> Light:
             kw[key] = parse_choice(value, at, ("directional", "point"))
         elif key == "direction":
             vec = np.array(parse_vector(value, at, 3))
+            vec = vec / max(float(np.abs(vec).max()), 1e-300)   # scale first: no overflow for 1e308
             if np.linalg.norm(vec) < 1e-12:
                 raise ValueError(f"{at}: direction must not be zero")
             kw[key] = tuple(float(x) for x in vec / np.linalg.norm(vec))
@@ -192,7 +193,9 @@ def light_from_dict(d: dict, where: str) -> Light:
         elif key == "shadows":
             kw[key] = parse_bool(value, at)
         elif key == "name":
-            kw[key] = str(value)
+            if not isinstance(value, str):
+                raise ValueError(f"{at}: expected a string, found {value!r}")
+            kw[key] = value
     return Light(**kw)
 
 
@@ -236,6 +239,10 @@ def camera_from_dict(d: dict, where: str, bounds: np.ndarray, up=(0.0, 1.0, 0.0)
     if "position" in d:
         pos = parse_vector(d["position"], f"{where}.position", 3)
         target = parse_vector(d.get("target", [0, 0, 0]), f"{where}.target", 3)
+        if pos == target:
+            raise ValueError(f"{where}.target: expected a point other than the position, found {list(target)}")
+        if not any(parse_vector(d.get("up", list(up)), f"{where}.up", 3)):
+            raise ValueError(f"{where}.up: expected a non-zero vector, found {d.get('up')!r}")
         return Camera(projection=projection, position=pos, target=target,
                       up=parse_vector(d.get("up", list(up)), f"{where}.up", 3), fov_y=fov,
                       ortho_height=parse_number(d.get("ortho_height", 2.0), f"{where}.ortho_height", 0.0, lo_open=True),
@@ -286,7 +293,9 @@ def load_scene(path) -> tuple[Scene, frozenset]:
     path = Path(path)
     doc = read_toml(path)
     where = str(path)
-    check_keys(doc, _SCENE_KEYS, where)
+    unknown = sorted(set(doc) - _SCENE_KEYS)
+    if unknown:
+        raise ValueError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_SCENE_KEYS))})")
     up_name = parse_choice(doc.get("up", "+Y"), f"{where}: up", tuple(UP_AXES))
 
     mesh = doc.get("mesh")
@@ -298,11 +307,17 @@ def load_scene(path) -> tuple[Scene, frozenset]:
     if "path" in mesh:
         from .meshio import load_geometry
 
-        geometry = load_geometry(path.parent / _path(mesh["path"], f"{where}: mesh.path"),
-                                 labels=parse_choice(mesh.get("labels", "auto"), f"{where}: mesh.labels",
-                                                     ("auto", "node", "material", "sidecar")),
-                                 up=up_name,
-                                 scale=parse_number(mesh.get("scale", 1.0), f"{where}: mesh.scale", 0.0, lo_open=True))
+        mesh_path = path.parent / _path(mesh["path"], f"{where}: mesh.path")
+        labels = parse_choice(mesh.get("labels", "auto"), f"{where}: mesh.labels",
+                              ("auto", "node", "material", "sidecar"))
+        scale = parse_number(mesh.get("scale", 1.0), f"{where}: mesh.scale", 0.0, lo_open=True)
+        if not mesh_path.is_file():
+            raise ValueError(f"{where}: mesh.path: {'not a file' if mesh_path.exists() else 'file not found'}: "
+                             f"{mesh_path}")
+        try:
+            geometry = load_geometry(mesh_path, labels=labels, up=up_name, scale=scale)
+        except ValueError as exc:
+            raise ValueError(f"{where}: mesh.path: {exc}") from None
     else:
         geometry = primitive_geometry(
             parse_choice(mesh["primitive"], f"{where}: mesh.primitive", ("sphere", "figure")),
@@ -327,8 +342,11 @@ def load_scene(path) -> tuple[Scene, frozenset]:
     aovs = out.get("aovs", [])
     for i, name in enumerate(aovs):
         parse_choice(name, f"{where}: output.aovs[{i}]", tuple(AOV_NAMES))
+    name = doc.get("name", path.stem)
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"{where}: name: expected a non-empty string, found {name!r}")
     scene = Scene(geometry=geometry, materials=materials, lights=lights, ambient=ambient, camera=camera,
-                  name=str(doc.get("name", path.stem)))
+                  name=name)
     return scene, frozenset(aovs)
 
 
