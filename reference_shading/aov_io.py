@@ -11,9 +11,13 @@ from .result import Render
 
 
 def _save_png(path: Path, array: np.ndarray) -> None:
+    """Write a PNG atomically (a temporary file beside it, then os.replace): an interrupted write
+    leaves the previous file as it was."""
     from PIL import Image
 
-    Image.fromarray(array).save(path, optimize=False)
+    tmp = path.with_name(path.name + ".tmp")
+    Image.fromarray(array).save(tmp, format="PNG", optimize=False)
+    os.replace(tmp, path)
 
 
 def aov_preview(name: str, data: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -64,6 +68,8 @@ def write_render(result: Render, out_dir, stem: str) -> list[Path]:
             _save_png(path, aov_preview(name, data, mask))
             written.append(path)
     plan = out / f"{stem}_plan.json"
-    plan.write_text(json.dumps({"plan": result.plan.to_dict(), "timings": result.timings}, indent=2) + "\n")
+    tmp = plan.with_name(plan.name + ".tmp")
+    tmp.write_text(json.dumps({"plan": result.plan.to_dict(), "timings": result.timings}, indent=2) + "\n")
+    os.replace(tmp, plan)
     written.append(plan)
     return written

@@ -22,16 +22,26 @@ def run(args) -> int:
     from reference_shading.result import AOV_NAMES
     from reference_shading.scene_io import load_scene
 
+    if args.threads is not None and args.threads < 0:
+        raise ValueError(f"--threads: expected an integer >= 0 (0 = all cores), found {args.threads}")
     scene, aovs = load_scene(args.scene)
     for name in args.aov:
         if name not in AOV_NAMES:
             raise ValueError(f"--aov {name}: expected one of {', '.join(AOV_NAMES)}")
-    result = render(scene, Needs(shading=True, aovs=frozenset(aovs) | set(args.aov)), threads=args.threads)
-    out = args.out or Path("renders") / scene.name
-    written = write_render(result, out, scene.name)
+    result = render(scene, Needs(shading=True, aovs=frozenset(aovs) | set(args.aov)), threads=args.threads or None)
+    stem = file_stem(scene.name)
+    out = args.out or Path("renders") / stem
+    written = write_render(result, out, stem)
     stages = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in result.timings.items())
     print(f"{scene.name}: {scene.camera.width}x{scene.camera.height}, {scene.camera.spp} spp; plan: "
           f"{' > '.join(result.plan.passes)}; {stages}", file=sys.stderr)
     for path in written:
         print(path)
     return 0
+
+
+def file_stem(name: str) -> str:
+    """The scene name as one safe file name: path separators, control and reserved characters
+    become "_", leading dots are dropped (a name like "../x" cannot write outside --out)."""
+    s = "".join("_" if ch in '/\\:*?"<>|' or ord(ch) < 32 else ch for ch in str(name)).strip().lstrip(".")
+    return s or "scene"
