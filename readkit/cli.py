@@ -1,7 +1,8 @@
 """`readkit` command line: one module per subcommand under readkit/commands (add_arguments, run).
 
 Exit codes (ARCHITECTURE.md): 0 nothing failed, 1 a check failed, 2 bad input or usage.
-Bad input prints one line naming the file and key; tracebacks only with --debug.
+Bad input prints one line naming the file and key; tracebacks only with --debug (an unexpected
+exception also prints one "readkit: error: internal error (...)" line and exits 2).
 """
 from __future__ import annotations
 
@@ -48,6 +49,12 @@ def main(argv=None) -> int:
         if args.debug:
             raise
         print(f"readkit: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:           # a bug, not bad input: still one line, the traceback with --debug
+        if args.debug:
+            raise
+        print(f"readkit: error: internal error ({type(exc).__name__}: {_one_line(exc)}); "
+              "run with --debug for the traceback", file=sys.stderr)
         return 2
 
 
