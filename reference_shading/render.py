@@ -56,7 +56,7 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
 
     cam = scene.camera
     h, w, spp = cam.height, cam.width, max(1, cam.spp)
-    origins, dirs = primary_rays(cam)
+    origins, dirs = primary_rays(cam, dtype=np.float64)   # float64: Visibility re-centres far meshes before float32
     clock.lap("rays")
 
     want = {"hit"} | _gbuffer_wants(needs)
