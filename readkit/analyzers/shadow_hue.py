@@ -41,6 +41,8 @@ Accuracy: change of the value at half resolution (2x2 box mean of image and AOVs
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from reference_shading.plan import Needs
@@ -204,8 +206,15 @@ def albedo_regions(jab, mask, labels=None) -> np.ndarray:
         region[mask] = 0
         return region
     ab = jab[ref][:, 1:]
+    if np.hypot(*np.ptp(ab, axis=0)) < 8.0:
+        # every centre would lie within 8 of every other and be merged below: one region (and no
+        # k-means on identical points, which divides by zero in its ++ initialisation)
+        region[mask] = 0
+        return region
     k = int(min(3, ref.sum() // 2))
-    centres, lab = kmeans2(ab, k, seed=0, minit="++", iter=20)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # "one of the clusters is empty": merged below anyway
+        centres, lab = kmeans2(ab, k, seed=0, minit="++", iter=20)
     # merge centres closer than 8 (a'b' units): one albedo split by shading variation
     root = list(range(k))
     for i in range(k):
