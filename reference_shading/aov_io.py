@@ -11,13 +11,9 @@ from .result import Render
 
 
 def _save_png(path: Path, array: np.ndarray) -> None:
-    """Write a PNG atomically (a temporary file beside it, then os.replace): an interrupted write
-    leaves the previous file as it was."""
     from PIL import Image
 
-    tmp = path.with_name(path.name + ".tmp")
-    Image.fromarray(array).save(tmp, format="PNG", optimize=False)
-    os.replace(tmp, path)
+    Image.fromarray(array).save(path, format="PNG", optimize=False)
 
 
 def aov_preview(name: str, data: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -48,28 +44,37 @@ def aov_preview(name: str, data: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 def write_render(result: Render, out_dir, stem: str) -> list[Path]:
-    """Write <stem>.png, <stem>_aovs.npz, <stem>_<aov>.png per AOV and <stem>_plan.json; return the paths."""
+    """Write <stem>.png, <stem>_aovs.npz, <stem>_<aov>.png per AOV and <stem>_plan.json; return the paths.
+
+    Every file is first written as "<name>.tmp" and all are renamed over the old ones only when all
+    are written: an interruption (Ctrl-C) or an error while writing leaves the previous files as they
+    were and removes the temporaries.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written = []
-    png = out / f"{stem}.png"
-    _save_png(png, result.srgb)
-    written.append(png)
-    extra = {k: v for k, v in result.aovs.items() if k != "coverage" or len(result.aovs) > 1}
-    if extra:
-        npz = out / f"{stem}_aovs.npz"
-        tmp = npz.with_suffix(".tmp.npz")
-        np.savez_compressed(tmp, part_names=np.array(result.part_names), **extra)
-        os.replace(tmp, npz)
-        written.append(npz)
-        mask = result.mask
-        for name, data in extra.items():
-            path = out / f"{stem}_{name}.png"
-            _save_png(path, aov_preview(name, data, mask))
-            written.append(path)
-    plan = out / f"{stem}_plan.json"
-    tmp = plan.with_name(plan.name + ".tmp")
-    tmp.write_text(json.dumps({"plan": result.plan.to_dict(), "timings": result.timings}, indent=2) + "\n")
-    os.replace(tmp, plan)
-    written.append(plan)
+    written: list[Path] = []
+    staged: list[Path] = []
+
+    def stage(path: Path) -> Path:
+        written.append(path)
+        staged.append(path.with_name(path.name + ".tmp"))
+        return staged[-1]
+
+    try:
+        _save_png(stage(out / f"{stem}.png"), result.srgb)
+        extra = {k: v for k, v in result.aovs.items() if k != "coverage" or len(result.aovs) > 1}
+        if extra:
+            with open(stage(out / f"{stem}_aovs.npz"), "wb") as fh:
+                np.savez_compressed(fh, part_names=np.array(result.part_names), **extra)
+            mask = result.mask
+            for name, data in extra.items():
+                _save_png(stage(out / f"{stem}_{name}.png"), aov_preview(name, data, mask))
+        stage(out / f"{stem}_plan.json").write_text(
+            json.dumps({"plan": result.plan.to_dict(), "timings": result.timings}, indent=2) + "\n")
+    except BaseException:
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
+        raise
+    for tmp, path in zip(staged, written):
+        os.replace(tmp, path)
     return written
