@@ -48,7 +48,8 @@ state = {"phase": "audit"}
 # seconds per phase; overhead = the whole replay incl. ray preparation (subtracted from the stages)
 floor = {p: {"primary": 0.0, "shadow": 0.0, "overhead_primary": 0.0, "overhead_shadow": 0.0} for p in PHASES}
 rays = {"primary": 0, "shadow": 0}
-colour = {"seconds": dict.fromkeys(PHASES, 0.0), "calls": 0, "pixels": 0, "depth": 0}
+colour = {"seconds": dict.fromkeys(PHASES, 0.0), "calls": 0, "pixels": 0, "depth": 0,
+          "by_caller": {}}    # calling module -> [seconds, pixels, calls]
 
 
 # ----------------------------------------------------------------------------------- raw ray floor
@@ -123,6 +124,7 @@ _to_perceptual = readkit.colour.to_perceptual
 
 def timed_to_perceptual(rgb, space="cam16ucs", *args, **kwargs):
     outer = colour["depth"] == 0
+    caller = sys._getframe(1).f_globals.get("__name__", "?") if outer else None
     colour["depth"] += 1
     t0 = time.perf_counter()
     try:
@@ -130,9 +132,15 @@ def timed_to_perceptual(rgb, space="cam16ucs", *args, **kwargs):
     finally:
         colour["depth"] -= 1
         if outer:
-            colour["seconds"][state["phase"]] += time.perf_counter() - t0
+            dt = time.perf_counter() - t0
+            px = int(np.asarray(rgb).size // 3)
+            colour["seconds"][state["phase"]] += dt
             colour["calls"] += 1
-            colour["pixels"] += int(np.asarray(rgb).size // 3)
+            colour["pixels"] += px
+            by = colour["by_caller"].setdefault(caller, [0.0, 0, 0])
+            by[0] += dt
+            by[1] += px
+            by[2] += 1
 
 
 import readkit.accuracy  # noqa: E402
@@ -167,7 +175,7 @@ def main(roster=ROSTER) -> None:
         for k in f:
             f[k] = 0.0
     rays.update(primary=0, shadow=0)
-    colour.update(seconds=dict.fromkeys(PHASES, 0.0), calls=0, pixels=0, depth=0)
+    colour.update(seconds=dict.fromkeys(PHASES, 0.0), calls=0, pixels=0, depth=0, by_caller={})
 
     t0 = time.perf_counter()
     result = run_audit(roster)
@@ -211,6 +219,9 @@ def main(roster=ROSTER) -> None:
     for name, s in stages:
         print(f"{name:<42}{s:9.2f}{s / total:8.1%}")
     print(f"{'audit total (wall, without the replays)':<42}{total:9.2f}{1:8.0%}")
+    for caller, (sec, px, calls) in sorted(colour["by_caller"].items(), key=lambda kv: -kv[1][0]):
+        print(f"{'  colour: ' + caller.replace('readkit.', ''):<42}{sec:9.2f}{sec / total:8.1%}"
+              f"   {calls:,} calls, {px:,} pixels")
     print()
     print(f"{'ray floor: raw embreex, primary':<42}{fa['primary'] + fc['primary']:9.2f}")
     print(f"{'ray floor: raw embreex, shadow':<42}{fa['shadow'] + fc['shadow']:9.2f}")
