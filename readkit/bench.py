@@ -409,38 +409,50 @@ def describe(config: dict) -> str:
             f"{config['views']} views, {config['colour_space']}, threads {config['threads'] or 'all'}")
 
 
+def plot_points(doc: dict, check: str) -> list[dict]:
+    """One point per distinct run for a check's plot: time_s, error (max |Δ value|), label (the first
+    row's name for that configuration), complete (coverage 1). Rows that share a run share a point."""
+    points: dict[str, dict] = {}
+    for r in doc["rows"]:
+        e = r["errors"].get(check)
+        if not (e and e["n"] and e["max_abs"] is not None):
+            continue
+        key = json.dumps(r["config"], sort_keys=True)
+        if key in points:
+            continue
+        label = r["setting"] if r["setting"] in ("reference", "default", "combined") else f"{r['setting']}={r['value']}"
+        points[key] = {"time_s": float(r["time_s"]), "error": float(e["max_abs"]), "label": label,
+                       "complete": r["coverage"] >= 1.0}
+    return list(points.values())
+
+
 def plot_png(doc: dict, check: str) -> bytes:
-    """Time (s) against max |Δ| for one check, every row a point, Pareto front joined and circled."""
+    """Time (s) against max |Δ value| for one check: a point per run (grey: did not measure every
+    finding), the Pareto front of the complete runs joined and circled, the tolerance dashed."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pts, labels = [], []
-    for r in doc["rows"]:
-        e = r["errors"].get(check)
-        if e and e["n"] and e["max_abs"] is not None:
-            pts.append((float(r["time_s"]), float(e["max_abs"])))
-            labels.append(f"{r['setting']}={r['value']}" if r["setting"] not in ("reference", "default", "combined")
-                          else r["setting"])
+    pts = plot_points(doc, check)
     fig, ax = plt.subplots(figsize=(6.0, 3.6), dpi=90)
     if pts:
-        positive = [e for _, e in pts if e > 0]
+        positive = [p["error"] for p in pts if p["error"] > 0]
         floor = (min(positive) / 10.0) if positive else 1e-6
-        xs = [t for t, _ in pts]
-        ys = [max(e, floor) for _, e in pts]
-        ax.scatter(xs, ys, s=18, color="#4a6fa5", zorder=3)
-        front = pareto_front(list(zip(xs, ys)))
-        ax.plot([xs[i] for i in front], [ys[i] for i in front], "-o", color="#c0392b", mfc="none", ms=9,
+        for p in pts:
+            p["y"] = max(p["error"], floor)
+            ax.scatter([p["time_s"]], [p["y"]], s=18, zorder=3, color="#4a6fa5" if p["complete"] else "#bbbbbb")
+            ax.annotate(p["label"], (p["time_s"], p["y"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        complete = [p for p in pts if p["complete"]]
+        front = [complete[i] for i in pareto_front([(p["time_s"], p["y"]) for p in complete])]
+        ax.plot([p["time_s"] for p in front], [p["y"] for p in front], "-o", color="#c0392b", mfc="none", ms=9,
                 lw=1.2, label="Pareto front", zorder=2)
-        for (x, y), lab in zip(zip(xs, ys), labels):
-            ax.annotate(lab, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
         tols = doc["tolerance"]["per_check"].get(check)
         if tols:
-            ax.axhline(min(tols), color="#888", ls="--", lw=0.8, label=f"tolerance {min(tols):.3g}")
+            ax.axhline(min(tols), color="#888", ls="--", lw=0.8, label=f"value tolerance {min(tols):.3g}")
         ax.set_yscale("log")
         ax.legend(fontsize=7, loc="upper right")
     ax.set_xlabel("wall time (s)")
-    ax.set_ylabel("max |value − reference| (zero drawn at the floor)")
+    ax.set_ylabel("max |value − reference|\n(0 drawn at the bottom)", fontsize=8)
     ax.set_title(check, fontsize=9)
     fig.tight_layout()
     buf = io.BytesIO()

@@ -173,6 +173,17 @@ def test_bench_html_has_plots_and_recommendations(tiny_bench):
     assert "Recommended" in page and "<b>ci</b>" in page and "<b>review</b>" in page
 
 
+def test_plot_points_one_per_run(tiny_bench):
+    from readkit.bench import plot_points
+
+    doc, _ = tiny_bench
+    pts = plot_points(doc, "value_gradient")
+    runs = {json.dumps(r["config"], sort_keys=True) for r in doc["rows"]}
+    assert len(pts) == len(runs)                        # rows sharing a run share a point
+    assert [p["label"] for p in pts][:2] == ["reference", "default"]
+    assert pts[0]["error"] == 0 and pts[0]["complete"]
+
+
 def test_bench_command_usage_errors(tmp_path, capsys):
     from readkit.cli import main
 
