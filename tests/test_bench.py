@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from readkit.bench import (Config, base_config, check_errors, pareto_front, pick_views, recommend,
+from readkit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
                            reference_config, sizes_with_largest, sweep_plan, tolerance_of, within_tolerance)
 
 ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
