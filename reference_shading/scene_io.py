@@ -358,7 +358,11 @@ def assign_materials(geometry, library: dict, default, parts: dict, where: str) 
     """
     if not isinstance(parts, dict):
         raise ValueError(f"{where}.parts: expected a table part = material")
+    if default is not None and not isinstance(default, str):
+        raise ValueError(f"{where}.material: expected a material name, found {default!r}")
     for part, mat in parts.items():
+        if not isinstance(mat, str):
+            raise ValueError(f"{where}.parts.{part}: expected a material name, found {mat!r}")
         if part not in geometry.part_names:
             raise ValueError(f"{where}.parts.{part}: no such part in the mesh (parts: {', '.join(geometry.part_names)})")
         if mat not in library:
