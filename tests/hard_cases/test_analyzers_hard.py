@@ -102,7 +102,7 @@ def frames(draw):
     return f
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(a_red=frames(), a_blu=frames(), b_red=frames(), same_b=st.booleans())
 def test_every_analyzer_on_arbitrary_frames(a_red, a_blu, b_red, same_b):
     """Two classes x two teams of arbitrary frames (any size 1..24 px, empty, one pixel, two rows

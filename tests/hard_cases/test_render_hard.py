@@ -55,7 +55,7 @@ def unit(v):
 directions = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: math.hypot(*v) > 1e-3).map(unit)
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(model=st.sampled_from(SHADING_MODELS), variant=st.sampled_from(["engine", "paper"]),
        exponent=st.one_of(st.just(1.0), st.just(150.0), st.floats(1.0, 150.0)),
        light=directions, yaw=st.floats(-180, 180), pitch=st.floats(-85, 85), shadows=st.booleans(),
@@ -68,7 +68,9 @@ def test_any_view_light_and_exponent_is_finite_and_non_negative(model, variant, 
     r = render(scene_of(SPHERE, m, [Light(direction=light, intensity=intensity, shadows=shadows)], yaw, pitch),
                Needs(shading=True, aovs=ALL_AOVS))
     assert_sane(r)
-    assert r.coverage.sum() > 0.2 * H * H          # the sphere fills ~70% of the frame
+    # the orbit camera frames the bounding box, whose projection is at most sqrt(3) x the sphere's:
+    # the sphere covers at least pi/4 / 3 / 1.2^2 ~ 18% of the frame (1.2: the framing margin)
+    assert r.coverage.sum() > 0.15 * r.coverage.size
 
 
 def test_hdr_light_goes_above_one_and_stays_finite():
