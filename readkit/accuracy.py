@@ -9,7 +9,8 @@ per finding (matched by its report key). This is the first-order error estimate 
 method: if the error of a run at resolution h is E(h) ≈ C h^p (p > 0), then
 |V(h) − V(h/2)| = |E(h) − E(h/2)| ≈ (2^p − 1) |E(h)|, i.e. of the order of the fine error itself —
 an over-estimate when the coarse run is much worse (the quarter spp makes it so for coverage: on
-the analytic sphere of tests/test_accuracy.py it is 5-10x the true error), never a wild under-estimate.
+the analytic sphere of tests/test_accuracy.py it is 5-10x the true error of the silhouette area, and
+about 1x that of the lightness gradient), not an under-estimate while the method converges.
 
 What is held fixed, because it defines the measurand rather than its precision: the silhouette
 sizes (the smallest is the gameplay size the silhouette check is about), the thumbnail height (the
