@@ -218,3 +218,30 @@ def test_mesh_moved_by_a_millionth_of_its_size(model):
     assert changed.sum() <= 2 and (np.abs(a.coverage - b.coverage) <= 0.25).all()
     same = ~changed & (a.coverage > 0)
     assert np.abs(a.linear - b.linear)[same].max() <= 1e-4
+
+
+@pytest.mark.parametrize("width, bits", [(1, 8), (4096, 8), (1, 16), (4096, 16)])
+def test_warp_ramp_image_files_of_one_and_4096_texels(tmp_path, width, bits):
+    """A warp ramp given as a PNG (linear data, row 0 read left to right): 1 x 1 and 4096 x 1, 8 and
+    16 bit grey. The scene loads, the ramp has `width` texels with the written values, the render is
+    finite and non-negative; with the 1-texel ramp, every fully covered pixel is albedo x ramp."""
+    from hard_helpers import SCENE, png_bytes
+    from reference_shading.scene_io import load_scene
+
+    top = 255 if bits == 8 else 65535
+    values = np.linspace(0, top, width).round() if width > 1 else np.array([0.4 * top]).round()
+    (tmp_path / "ramp.png").write_bytes(png_bytes(width, 1, bits, 0, values.reshape(1, width, 1)))
+    text = SCENE.replace('albedo = "#808080"', 'albedo = [0.5, 0.5, 0.5]\nvariant = "paper"\nwarp = "ramp.png"\n'
+                                                'phong = false\nrim = false')
+    (tmp_path / "s.toml").write_text(text)
+    scene, _ = load_scene(tmp_path / "s.toml")
+    ramp = scene.materials[0].warp
+    assert ramp.shape == (width, 3)
+    np.testing.assert_allclose(ramp[:, 0], values / top, atol=1e-6)
+    scene.ambient = AmbientCube()
+    scene.lights = [Light(direction=(0, 0, 1), shadows=False)]
+    r = render(scene)
+    assert_sane(r)
+    if width == 1:
+        covered = r.coverage == 1
+        np.testing.assert_allclose(r.linear[covered], 0.5 * values[0] / top, atol=1e-5)
