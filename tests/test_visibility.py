@@ -186,3 +186,30 @@ def test_bad_meshes_raise():
     bad.faces = np.array([[0, 1, 3]])
     with pytest.raises(ValueError, match="out of range"):
         Visibility(bad)
+
+
+@pytest.mark.parametrize("hit_fraction", [0.8, 0.3])      # full-chunk path and hits-only path
+def test_misses_are_zero_and_hits_exact_on_both_paths(hit_fraction):
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    g = Geometry(V, np.array([[0, 1, 2], [0, 2, 3]]), np.tile([0, 0, 2.0], (4, 1)), V[:, :2].copy(),
+                 np.array([0, 1]), ["left", "right"], np.array([0, 0]), ["m"])
+    n = 200
+    k = int(hit_fraction * n)
+    rng = np.random.default_rng(7)
+    xy = np.concatenate([rng.uniform(0.01, 0.99, (k, 2)), rng.uniform(1.5, 3.0, (n - k, 2))])
+    xy = xy[rng.permutation(n)]
+    o = np.column_stack([xy, np.full(n, 2.0)])
+    d = np.tile([0, 0, -1.0], (n, 1))
+    gb = Visibility(g, threads=1).gbuffer(o, d)
+    h = (xy[:, 0] < 1) & (xy[:, 1] < 1)
+    np.testing.assert_array_equal(gb["hit"], h)
+    np.testing.assert_allclose(gb["position"][h], np.column_stack([xy[h], np.zeros(h.sum())]), atol=1e-6)
+    np.testing.assert_allclose(gb["uv"][h], xy[h], atol=1e-6)
+    np.testing.assert_allclose(gb["normal"][h], np.tile([0, 0, 1.0], (h.sum(), 1)), atol=1e-7)
+    np.testing.assert_allclose(gb["t"][h], 2.0, rtol=1e-6)
+    # lower-right triangle (0,1,2) holds the points with y < x
+    np.testing.assert_array_equal(gb["part"][h], np.where(xy[h, 1] < xy[h, 0], 0, 1))
+    for key in ("position", "geometric_normal", "normal", "uv"):
+        assert np.all(gb[key][~h] == 0), key
+    assert np.all(gb["part"][~h] == -1) and np.all(gb["material"][~h] == -1)
+    assert np.all(gb["face_id"][~h] == -1) and np.all(np.isinf(gb["t"][~h]))
