@@ -245,3 +245,28 @@ def test_warp_ramp_image_files_of_one_and_4096_texels(tmp_path, width, bits):
     if width == 1:
         covered = r.coverage == 1
         np.testing.assert_allclose(r.linear[covered], 0.5 * values[0] / top, atol=1e-5)
+
+
+@pytest.mark.parametrize("obj", ["v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+                                 "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"], ids=["point", "line", "one flat triangle"])
+@pytest.mark.parametrize("view", [0.0, 90.0])
+def test_meshes_of_zero_size_or_zero_area_render(tmp_path, obj, view):
+    """A mesh collapsed to a point, to a line, or one triangle seen edge-on (view 90): the orbit
+    camera still frames it and the render is finite; coverage is whatever is visible, >= 0."""
+    from reference_shading.meshio import load_geometry
+
+    (tmp_path / "m.obj").write_text(obj)
+    g = load_geometry(tmp_path / "m.obj")
+    r = render(scene_of(g, Material(model="tf2"), yaw=view), Needs(shading=True, aovs=ALL_AOVS))
+    assert_sane(r)
+
+
+@pytest.mark.parametrize("model", SHADING_MODELS)
+def test_inverted_normals_face_away_from_the_eye(model):
+    """Every shading normal flipped (n.v < 0 on every visible pixel, SHADING.md §5 first trap):
+    the render is finite and non-negative, and the ndotv AOV really is negative."""
+    g = dataclasses.replace(SPHERE, vertex_normals=-SPHERE.vertex_normals)
+    r = render(scene_of(g, Material(model=model)), Needs(shading=True, aovs=ALL_AOVS))
+    assert_sane(r)
+    inside = r.coverage == 1
+    assert (r.aovs["ndotv"][inside] < 0).mean() > 0.9
