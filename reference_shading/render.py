@@ -190,20 +190,29 @@ def _material_inputs(materials: list[Material], mat_id, uv):
         m = materials[m_index]
         sel = np.flatnonzero(mat_id == m_index)
         tuv = uv[sel]
-        k_d[sel] = (sample_texture(m.albedo_texture, tuv)[:, :3] if m.albedo_texture is not None
-                    else np.asarray(m.albedo, float)[None, :])
-        k_s[sel] = (sample_texture(m.specular_mask_texture, tuv)[:, 0] if m.specular_mask_texture is not None
+        if m.albedo_texture is not None:
+            tex = _texels(m.albedo_texture, tuv)
+            k_d[sel] = tex[:, :3] if tex.shape[1] >= 3 else tex[:, :1]   # grey (+alpha): the grey as RGB
+        else:
+            k_d[sel] = np.asarray(m.albedo, float)[None, :]
+        k_s[sel] = (_texels(m.specular_mask_texture, tuv)[:, 0] if m.specular_mask_texture is not None
                     else m.specular_mask)
         rim = np.full(len(sel), m.rim_mask)
         if m.exponent_texture is not None:
-            tex = sample_texture(m.exponent_texture, tuv)
+            tex = _texels(m.exponent_texture, tuv)
             k_spec[sel] = 1.0 + 149.0 * tex[:, 0]           # exponent = 1 + 149 R (range 1..150)
-            if tex.shape[1] == 4:                           # k_r = lerp(1, A, rim_mask_amount)
-                rim = rim * (1.0 + m.rim_mask_amount * (tex[:, 3] - 1.0))
+            if tex.shape[1] in (2, 4):                      # k_r = lerp(1, A, rim_mask_amount)
+                rim = rim * (1.0 + m.rim_mask_amount * (tex[:, -1] - 1.0))
         else:
             k_spec[sel] = m.exponent
         k_r[sel] = rim
     return k_d, k_s, k_spec, k_r
+
+
+def _texels(tex, uv) -> np.ndarray:
+    """sample_texture as (N, C) rows for any texture of shape (H,W) or (H,W,C), C = 1..4."""
+    out = sample_texture(tex, uv)
+    return out[:, None] if out.ndim == 1 else out
 
 
 def _light_at(light: Light, p):

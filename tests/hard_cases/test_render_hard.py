@@ -270,3 +270,21 @@ def test_inverted_normals_face_away_from_the_eye(model):
     assert_sane(r)
     inside = r.coverage == 1
     assert (r.aovs["ndotv"][inside] < 0).mean() > 0.9
+
+
+@pytest.mark.parametrize("channels", [0, 1, 2, 3, 4], ids=["HxW", "grey", "grey+alpha", "RGB", "RGBA"])
+@pytest.mark.parametrize("key", ["albedo_texture", "specular_mask_texture", "exponent_texture"])
+def test_textures_of_every_channel_count(key, channels):
+    """A texture of any channel count (what read_image returns for grey, grey+alpha, RGB, RGBA PNGs,
+    or a plain (H,W) array) renders finite; a uniform texture equals the constant it overrides:
+    grey g as albedo -> albedo (g, g, g); mask m -> specular_mask m; exponent R -> 1 + 149 R."""
+    g = 0.6
+    shape = (3, 5) if channels == 0 else (3, 5, channels)
+    tex = np.full(shape, g, np.float32)
+    const = {"albedo_texture": {"albedo": (g, g, g)}, "specular_mask_texture": {"specular_mask": g},
+             "exponent_texture": {"exponent": 1 + 149 * g}}[key]
+    base = dict(model="tf2", rim_mask_amount=0.0)
+    a = render(scene_of(SPHERE, Material(**base, **{key: tex})), Needs(shading=True, aovs=ALL_AOVS))
+    b = render(scene_of(SPHERE, Material(**base, **const)))
+    assert_sane(a)
+    np.testing.assert_allclose(a.linear, b.linear, atol=1e-5)
