@@ -213,6 +213,25 @@ def worst_ratio(row: dict, key: str = "max_over_tolerance") -> float:
     return max(vals) if vals else 0.0
 
 
+def recommendation_note(rows: list[dict], i: int) -> str:
+    """"" normally; when the pick is the reference itself, the closest cheaper run (smallest worst
+    score error among the runs that measured every finding) and the check that keeps it out."""
+    if rows[i]["setting"] != "reference":
+        return ""
+    best = None
+    for r in rows:
+        if r["setting"] == "reference" or r["coverage"] < 1.0:
+            continue
+        errs = [(e["max_score_error"], cid) for cid, e in r["errors"].items() if e.get("max_score_error") is not None]
+        if errs and (best is None or max(errs)[0] < best[0]):
+            best = (max(errs)[0], max(errs)[1], r)
+    if best is None:
+        return "no run cheaper than the reference measured every finding"
+    err, cid, r = best
+    return (f"no run cheaper than the reference is within tolerance; the closest, {r['setting']} = {r['value']} "
+            f"({r['time_s']:.1f} s), is off by {err:.1f} score points on {cid}")
+
+
 def recommend(rows: list[dict]) -> dict:
     """{"ci": row index or None, "review": row index or None} (module docstring)."""
     ok = [i for i, r in enumerate(rows) if within_tolerance(r)]
@@ -317,7 +336,8 @@ def run_bench(roster_path, out_dir, *, quick: bool = False, levels: dict | None 
                       "per_check": tolerances(ref_report)},
         "rows": rows,
         "recommended": {k: (None if i is None else {"row": i, "setting": rows[i]["setting"], "value": rows[i]["value"],
-                                                    "config": rows[i]["config"], "time_s": rows[i]["time_s"]})
+                                                    "config": rows[i]["config"], "time_s": rows[i]["time_s"],
+                                                    "note": recommendation_note(rows, i)})
                         for k, i in rec.items()},
         "review_time_factor": REVIEW_TIME_FACTOR,
         "total_s": time.perf_counter() - t_start,
@@ -398,7 +418,8 @@ def table(doc: dict) -> str:
                  "|good − poor|; ok = every check within it and every finding measured")
     for k, v in doc["recommended"].items():
         if v:
-            lines.append(f"recommended for {k}: {v['setting']} = {v['value']} -> {describe(v['config'])} ({v['time_s']:.1f} s)")
+            lines.append(f"recommended for {k}: {v['setting']} = {v['value']} -> {describe(v['config'])} ({v['time_s']:.1f} s)"
+                         + (f"\n  note: {v['note']}" if v.get("note") else ""))
         else:
             lines.append(f"recommended for {k}: none within tolerance")
     return "\n".join(lines) + "\n"
@@ -466,7 +487,8 @@ def bench_html(doc: dict) -> str:
     e = html.escape
     checks = list(doc["tolerance"]["per_check"]) or sorted({c for r in doc["rows"] for c in r["errors"]})
     rec_items = "".join(
-        f"<li><b>{e(k)}</b>: " + (e(f"{v['setting']} = {v['value']}: {describe(v['config'])} ({v['time_s']:.1f} s)")
+        f"<li><b>{e(k)}</b>: " + (e(f"{v['setting']} = {v['value']}: {describe(v['config'])} ({v['time_s']:.1f} s)"
+                                    + (f". Note: {v['note']}" if v.get("note") else ""))
                                   if v else "none within tolerance") + "</li>"
         for k, v in doc["recommended"].items())
     head = "".join(f"<th>{e(c)}<br><small>max|Δ| (×tol); score pts</small></th>" for c in checks)

@@ -191,3 +191,16 @@ def test_bench_command_usage_errors(tmp_path, capsys):
     assert "--quick" in capsys.readouterr().out
     assert main(["bench", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o")]) == 2
     assert "missing.toml: roster file not found" in capsys.readouterr().err
+
+
+def test_recommendation_note_when_only_the_reference_qualifies():
+    from readkit.bench import recommendation_note
+
+    rows = [_row(100.0, {"a": 0.0, "b": 0.0}), _row(10.0, {"a": 3.0, "b": 0.5}),
+            _row(30.0, {"a": 1.5, "b": 1.2}), _row(2.0, {"a": 0.0, "b": 0.0}, coverage=0.5)]
+    for r, (setting, value) in zip(rows, [("reference", "highest"), ("spp", 1), ("height_px", 512), ("views", 1)]):
+        r.update(setting=setting, value=value)
+    assert recommend(rows)["ci"] == 0
+    assert recommendation_note(rows, 0) == ("no run cheaper than the reference is within tolerance; the closest, "
+                                            "height_px = 512 (30.0 s), is off by 6.0 score points on a")
+    assert recommendation_note(rows, 1) == ""
