@@ -160,7 +160,22 @@ def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default
         elif key == "params":
             check_keys(value, value.keys() if isinstance(value, dict) else (), at)
             kw[key] = dict(value)
-    return Material(**kw)
+    material = Material(**kw)
+    _validate_for_model(material, where)
+    return material
+
+
+def _validate_for_model(material: Material, where: str) -> None:
+    """The shading model's own checks (params, textures) at load time, named by file and key."""
+    import re
+
+    from .shading import get_model
+
+    try:
+        get_model(material.model).validate_material(material)
+    except ValueError as exc:
+        msg = re.sub(r"^material '[^']*':? ", "", " ".join(str(exc).split()))
+        raise ValueError(f"{where}: {msg}") from None
 
 
 _LIGHT_KEYS = {"kind", "direction", "position", "colour", "intensity", "attenuation", "shadows", "name"}

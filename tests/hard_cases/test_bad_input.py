@@ -77,6 +77,12 @@ SCENE_CASES = [
     ("no mesh", lambda t: t.replace('[mesh]\nprimitive = "sphere"\nsubdivisions = 2\nmaterial = "m"\n', ""),
      ["s.toml: mesh: missing table [mesh]"]),
     ("name not a string", _edit('name = "s"', "name = 7"), ["s.toml: name: expected a non-empty string, found 7"]),
+    ("gooch param wrong type", _edit('model = "tf2"', 'model = "gooch"\nparams = { b = "blue" }'),
+     ["s.toml: materials.m: params.b: expected a number, got 'blue'"]),
+    ("xtoon detail unknown", _edit('model = "tf2"', 'model = "xtoon"\nparams = { detail = "fog" }'),
+     ["s.toml: materials.m: params.detail", "expected one of"]),
+    ("lake levels wrong", _edit('model = "tf2"', 'model = "lake"\nparams = { levels = [-1] }'),
+     ["s.toml: materials.m: params.levels"]),
     ("aov unknown", lambda t: t + '[output]\naovs = ["normals"]\n', ["s.toml: output.aovs[0]: expected one of"]),
 ]
 
