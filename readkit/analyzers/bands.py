@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from readkit.analyzers.base import Frame
-from readkit.colour import to_perceptual
+from readkit.colour import SPACES, to_perceptual
 
 BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
 HEIGHT_FRACTIONS = {"feet": (0.0, 0.12), "legs": (0.12, 0.45), "waist": (0.45, 0.55),
@@ -101,11 +101,83 @@ def _counts(masks):
 def perceptual_on_mask(rgb: np.ndarray, mask: np.ndarray, space: str) -> np.ndarray:
     """(H,W,3) perceptual colour (readkit.colour.to_perceptual) on mask pixels only, 0 elsewhere.
 
-    Converting only the pixels read keeps the cost to the figure (ANALYZERS.md: ~1 µs/pixel)."""
-    out = np.zeros(mask.shape + (3,))
-    if mask.any():
-        out[mask] = to_perceptual(np.asarray(rgb, float)[mask], space)
+    Converting only the pixels read keeps the cost to the figure (ANALYZERS.md: ~1 µs/pixel); the
+    conversion goes through `perceptual_pixels`, so analyzers reading the same frame share it."""
+    out = np.zeros(np.shape(mask) + (3,))
+    if np.any(mask):
+        out[np.asarray(mask, bool)] = perceptual_pixels(rgb, mask, space)
     return out
+
+
+class _Converted:
+    """Perceptual colours already computed for one rgb array (see `perceptual_pixels`)."""
+
+    __slots__ = ("ref", "shape", "spaces")
+
+    def __init__(self, ref, shape):
+        self.ref = ref
+        self.shape = shape
+        # space -> (done (H*W,) bool, colours (H*W,3), the linear RGB they were computed from (H*W,3))
+        self.spaces = {}
+
+
+_CONVERTED: dict[int, _Converted] = {}             # id(rgb object) -> _Converted, while the object lives
+
+
+def _converted_for(rgb, shape) -> _Converted | None:
+    """The cache entry of the array object `rgb` (created when missing); None when `rgb` cannot be
+    weakly referenced (a list, a scalar): then nothing is cached."""
+    import weakref
+
+    key = id(rgb)
+    entry = _CONVERTED.get(key)
+    if entry is not None and entry.ref() is rgb and entry.shape == shape:
+        return entry
+    try:
+        ref = weakref.ref(rgb, lambda _r, key=key: _CONVERTED.pop(key, None))
+    except TypeError:
+        return None
+    entry = _Converted(ref, shape)
+    _CONVERTED[key] = entry
+    return entry
+
+
+def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
+    """(N,3) to_perceptual(rgb[mask], space) for an (H,W,3) linear RGB array and an (H,W) bool mask.
+
+    The same values as converting rgb[mask] directly (the conversion is per pixel), but each pixel of
+    one rgb array object is converted once per colour space: value, chest, rim, team and shadow-hue
+    analyzers all read the figure pixels of the same frames (issue 6: convert only the pixels read,
+    once). The cache lives as long as the array object (weak reference) and is checked against the
+    array's current values on the pixels returned, so an array edited in place is converted again.
+    """
+    if space not in SPACES:
+        raise ValueError(f"colour space {space!r}: expected one of {', '.join(SPACES)}")
+    arr = np.asarray(rgb, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    if arr.ndim != 3 or arr.shape[-1] != 3 or mask.shape != arr.shape[:2]:
+        return to_perceptual(arr[mask], space)
+    entry = _converted_for(rgb, arr.shape)
+    if entry is None:
+        return to_perceptual(arr[mask], space)
+    idx = np.flatnonzero(mask)
+    flat = arr.reshape(-1, 3)
+    if space not in entry.spaces:
+        entry.spaces[space] = (np.zeros(mask.size, bool), np.zeros((mask.size, 3)), np.zeros((mask.size, 3)))
+    done, jab, snap = entry.spaces[space]
+    have = done[idx]
+    if have.any():
+        old = idx[have]
+        same = np.all((snap[old] == flat[old]) | (np.isnan(snap[old]) & np.isnan(flat[old])), axis=-1)
+        if not same.all():                         # edited in place since: forget those pixels
+            done[old[~same]] = False
+            have = done[idx]
+    todo = idx[~have]
+    if todo.size:
+        jab[todo] = to_perceptual(flat[todo], space)
+        snap[todo] = flat[todo]
+        done[todo] = True
+    return jab[idx]
 
 
 def half_resolution(frame: Frame) -> Frame | None:

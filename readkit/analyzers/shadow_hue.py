@@ -42,12 +42,13 @@ Accuracy: change of the value at half resolution (2x2 box mean of image and AOVs
 from __future__ import annotations
 
 import warnings
+from functools import lru_cache
 
 import numpy as np
 
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
-from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution
+from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_pixels
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
                             luminance, to_perceptual, warmth)
 
@@ -63,11 +64,21 @@ MARGIN = 1.0          # a'b' units: smaller residual shifts do not count as cool
 
 def warm_axis(space: str) -> np.ndarray:
     """Unit a'b' vector e_w of readkit.colour.warmth (warmth(h) = (cos h, sin h) · e_w)."""
+    return _warm_axis(space).copy()
+
+
+@lru_cache(maxsize=None)
+def _warm_axis(space: str) -> np.ndarray:
     return np.array([float(warmth(0.0, space)), float(warmth(90.0, space))])
 
 
 def hue_axis(rgb, space: str) -> np.ndarray:
-    """Unit a'b' vector at the hue of a linear RGB colour."""
+    """Unit a'b' vector at the hue of a linear RGB colour (computed once per colour and space)."""
+    return _hue_axis(tuple(float(c) for c in np.ravel(rgb)), space).copy()
+
+
+@lru_cache(maxsize=64)
+def _hue_axis(rgb: tuple, space: str) -> np.ndarray:
     h = np.radians(float(hue_angle(to_perceptual(np.asarray(rgb, float), space))))
     return np.array([np.cos(h), np.sin(h)])
 
@@ -168,9 +179,11 @@ def analyse_render(frame, space):
         return None, f"only {int(mask.sum())} covered pixels with n·l and albedo"
     n = np.clip(nk[mask], -1.0, 1.0)
     rgb = np.asarray(frame.rgb, float)[mask]
-    jab_s = to_perceptual(rgb, space)
-    jab_a = to_perceptual(alb[mask], space)
-    res = residual(jab_s, to_perceptual(darkened(alb[mask], rgb), space))
+    jab_s = perceptual_pixels(frame.rgb, mask, space)          # shared with the other analyzers
+    # albedo and its plain darkening in one conversion (per pixel, so the same values as two calls)
+    jab_ad = to_perceptual(np.concatenate([alb[mask], darkened(alb[mask], rgb)]), space)
+    jab_a, jab_d = jab_ad[:len(rgb)], jab_ad[len(rgb):]
+    res = residual(jab_s, jab_d)
     shadow = _pick(n, lambda x: x < -0.25, lambda x: x < 0.0)
     lit = _pick(n, lambda x: x >= 0.5, lambda x: x >= 0.25)
     term = np.abs(n) < TERMINATOR
@@ -237,7 +250,7 @@ def analyse_image(frame, space):
         return None, f"only {int(mask.sum())} covered pixels"
     rgb = np.asarray(frame.rgb, float)
     jab = np.zeros(mask.shape + (3,))
-    jab[mask] = to_perceptual(rgb[mask], space)
+    jab[mask] = perceptual_pixels(frame.rgb, mask, space)
     J = jab[..., 0]
     region = albedo_regions(jab, mask, frame.labels)
     dark, bright = np.zeros_like(mask), np.zeros_like(mask)

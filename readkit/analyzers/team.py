@@ -33,6 +33,7 @@ import numpy as np
 from reference_shading.colour import linear_to_srgb8
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Frame, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.bands import perceptual_pixels
 from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, grayscale, hue_difference,
                             simulate_cvd, to_perceptual, warmth)
 
@@ -92,7 +93,6 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
     colours of each team's region pixels}. Only the pixels read are converted (to_perceptual).
     """
     va, vb = valid_pixels(fa), valid_pixels(fb)
-    rgb_a, rgb_b = np.asarray(fa.rgb, float), np.asarray(fb.rgb, float)
     roles = (fa.labels is not None and fb.labels is not None and "team" in fa.roles and "team" in fb.roles)
     if va.shape != vb.shape:
         # not the same framing: no per-pixel comparison; each team's region is its own
@@ -100,10 +100,10 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
         rb = (fb.role_mask("team") & vb) if roles else vb
         src = "labels with role 'team' (frames not aligned)" if roles else "whole character (frames not aligned)"
         return {"aligned": None, "de": np.zeros(0), "region_a": ra, "region_b": rb, "source": src,
-                "jab_a": to_perceptual(rgb_a[ra], space), "jab_b": to_perceptual(rgb_b[rb], space)}
+                "jab_a": perceptual_pixels(fa.rgb, ra, space), "jab_b": perceptual_pixels(fb.rgb, rb, space)}
     aligned = va & vb
-    jab_a = to_perceptual(rgb_a[aligned], space)
-    jab_b = to_perceptual(rgb_b[aligned], space)
+    jab_a = perceptual_pixels(fa.rgb, aligned, space)       # each frame's pixels converted once, shared
+    jab_b = perceptual_pixels(fb.rgb, aligned, space)       # with the other analyzers (bands.py)
     de = delta_e(jab_a, jab_b)
     if roles:
         sel = (fa.role_mask("team") & fb.role_mask("team"))[aligned]
@@ -136,15 +136,17 @@ def _cvd(rgb, kind: str, severity: float) -> np.ndarray:
 
 def compare_means(mean_a, mean_b, space: str) -> dict:
     """ΔE of two mean linear colours in normal vision, under each CVD simulation, and in grayscale."""
-    pa, pb = to_perceptual(mean_a, space), to_perceptual(mean_b, space)
-    out = {"normal": float(delta_e(pa, pb))}
+    # every variant of both colours in one conversion (per colour, so the same values as one call each):
+    # rows 2i, 2i+1 = variant i of mean_a, mean_b; variants: normal, each CVD_VARIANTS, grayscale
+    names = ["normal", *CVD_VARIANTS]
+    rows = [np.asarray(mean_a, float), np.asarray(mean_b, float)]
     for kind in CVD_KINDS:
         for s in CVD_SEVERITIES:
-            out[f"{kind}_{s:.1f}"] = float(delta_e(to_perceptual(_cvd(mean_a, kind, s), space),
-                                                   to_perceptual(_cvd(mean_b, kind, s), space)))
-    ja = to_perceptual(grayscale(mean_a), space)[0]
-    jb = to_perceptual(grayscale(mean_b), space)[0]
-    out["grayscale_delta_j"] = float(abs(ja - jb))
+            rows += [_cvd(mean_a, kind, s), _cvd(mean_b, kind, s)]
+    rows += [grayscale(mean_a), grayscale(mean_b)]
+    jab = to_perceptual(np.stack(rows), space)
+    out = {name: float(delta_e(jab[2 * i], jab[2 * i + 1])) for i, name in enumerate(names)}
+    out["grayscale_delta_j"] = float(abs(jab[-2, 0] - jab[-1, 0]))
     return out
 
 
@@ -342,13 +344,16 @@ def _roster(means: dict, classes, views, teams, space, th) -> Measurement:
     n = len(classes)
     mat = np.full((n, n), np.nan)
     best = None
+    keys = list(means)                      # every team mean converted once, in one call
+    jab = to_perceptual(np.array([m for k in keys for m in means[k]], float).reshape(-1, 3), space)
+    warm = {k: jab[2 * i] for i, k in enumerate(keys)}
+    cool = {k: jab[2 * i + 1] for i, k in enumerate(keys)}
     for i, ci in enumerate(classes):
         for j, cj in enumerate(classes):
             for v in views:
                 if (ci, v) not in means or (cj, v) not in means:
                     continue
-                d = float(delta_e(to_perceptual(means[(ci, v)][0], space),
-                                  to_perceptual(means[(cj, v)][1], space)))
+                d = float(delta_e(warm[(ci, v)], cool[(cj, v)]))
                 if not np.isfinite(mat[i, j]) or d < mat[i, j]:
                     mat[i, j] = d
                 if i != j and (best is None or d < best[0]):
