@@ -27,11 +27,15 @@ def params(material) -> dict:
     out = dict(DEFAULTS)
     for key in DEFAULTS:
         if key in material.params:
+            value = material.params[key]
             try:
-                out[key] = float(material.params[key])
+                out[key] = float(value)
             except (TypeError, ValueError):
                 raise ValueError(f"material {material.name!r} params.{key}: expected a number, "
-                                 f"got {material.params[key]!r}") from None
+                                 f"got {value!r}") from None
+            if isinstance(value, bool) or not np.isfinite(out[key]) or out[key] < 0:
+                raise ValueError(f"material {material.name!r} params.{key}: expected a finite number >= 0, "
+                                 f"got {value!r}")
     return out
 
 

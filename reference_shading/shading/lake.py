@@ -28,6 +28,7 @@ from .terms import active_lights, luminance
 
 NAME = "lake"
 TERMS = ("diffuse", "specular")
+MAX_SIZE = 65536          # ramp texels: more is no finer at float32 and only costs memory
 
 
 def params(material) -> dict:
@@ -40,7 +41,7 @@ def params(material) -> dict:
         boundaries = [float(x) for x in p.get("boundaries", [i / k for i in range(1, k)])]
         start = float(p.get("specular_start", 0.95))
         amount = float(p.get("specular_amount", 0.75))
-        size = int(p.get("size", 256))
+        size = float(p.get("size", 256))
     except (TypeError, ValueError):
         raise ValueError(f"material {name!r} params: lake levels/boundaries/specular_start/specular_amount/size "
                          f"must be numbers (lists for levels, boundaries)") from None
@@ -54,8 +55,10 @@ def params(material) -> dict:
         raise ValueError(f"material {name!r} params.specular_start: expected a value in [0,1], got {start}")
     if not 0.0 <= amount <= 1.0:
         raise ValueError(f"material {name!r} params.specular_amount: expected a value in [0,1], got {amount}")
-    if size < 2:
-        raise ValueError(f"material {name!r} params.size: expected >= 2 texels, got {size}")
+    if not (np.isfinite(size) and size == int(size) and 2 <= size <= MAX_SIZE):
+        raise ValueError(f"material {name!r} params.size: expected a whole number of texels in [2, {MAX_SIZE}], "
+                         f"got {p.get('size')!r}")
+    size = int(size)
     return {"levels": levels, "boundaries": boundaries, "specular_start": start,
             "specular_amount": amount, "size": size}
 

@@ -61,15 +61,31 @@ def params(material) -> dict:
         raise ValueError(f"material {name!r} params.z_min: expected a number > 0, got {z_min}")
     texture = p.get("texture")
     if texture is not None:
-        texture = np.asarray(texture)
+        try:
+            texture = np.asarray(texture, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"material {name!r} params.texture: expected an (H,W,3) array of numbers") from None
+        if not np.isfinite(texture).all():
+            raise ValueError(f"material {name!r} params.texture: expected finite values")
         if texture.ndim != 3 or texture.shape[2] != 3 or texture.shape[0] < 1 or texture.shape[1] < 1:
             raise ValueError(f"material {name!r} params.texture: expected an (H,W,3) array, got shape {texture.shape}")
-    shadow = as_rgb(p.get("shadow", DEFAULT_SHADOW), np.float64, f"{name!r} params.shadow")
+    shadow = _param_colour(p.get("shadow", DEFAULT_SHADOW), f"{name!r} params.shadow")
     background = p.get("background")
     if background is not None:
-        background = as_rgb(background, np.float64, f"{name!r} params.background")
+        background = _param_colour(background, f"{name!r} params.background")
     return {"detail": detail, "r": r, "s": s, "z_min": z_min, "texture": texture,
             "shadow": shadow, "background": background}
+
+
+def _param_colour(value, name: str) -> np.ndarray:
+    """One (r,g,b) colour of finite numbers >= 0 (linear); ValueError naming `name` otherwise."""
+    try:
+        arr = as_rgb(value, np.float64, name)
+    except (TypeError, ValueError):
+        raise ValueError(f"material {name}: expected an (r,g,b) colour, got {value!r}") from None
+    if arr.shape != (3,) or not np.isfinite(arr).all() or (arr < 0).any():
+        raise ValueError(f"material {name}: expected an (r,g,b) colour of three finite numbers >= 0, got {value!r}")
+    return arr
 
 
 def validate_material(m) -> None:

@@ -83,6 +83,18 @@ SCENE_CASES = [
      ["s.toml: materials.m: params.detail", "expected one of"]),
     ("lake levels wrong", _edit('model = "tf2"', 'model = "lake"\nparams = { levels = [-1] }'),
      ["s.toml: materials.m: params.levels"]),
+    ("gooch param infinite", _edit('model = "tf2"', 'model = "gooch"\nparams = { alpha = inf }'),
+     ["s.toml: materials.m: params.alpha: expected a finite number >= 0"]),
+    ("lake size infinite", _edit('model = "tf2"', 'model = "lake"\nparams = { size = inf }'),
+     ["s.toml: materials.m: params.size: expected a whole number of texels"]),
+    ("lake size huge", _edit('model = "tf2"', 'model = "lake"\nparams = { size = 1e12 }'),
+     ["s.toml: materials.m: params.size: expected a whole number of texels in [2, 65536]"]),
+    ("xtoon negative shadow", _edit('model = "tf2"', 'model = "xtoon"\nparams = { shadow = [-1, 0, 0] }'),
+     ["s.toml: materials.m: params.shadow: expected an (r,g,b) colour of three finite numbers >= 0"]),
+    ("xtoon background table", _edit('model = "tf2"', 'model = "xtoon"\nparams = { background = {} }'),
+     ["s.toml: materials.m: params.background: expected an (r,g,b) colour"]),
+    ("xtoon texture strings", _edit('model = "tf2"', 'model = "xtoon"\nparams = { texture = [["a"]] }'),
+     ["s.toml: materials.m: params.texture: expected an (H,W,3) array of numbers"]),
     ("aov unknown", lambda t: t + '[output]\naovs = ["normals"]\n', ["s.toml: output.aovs[0]: expected one of"]),
 ]
 

@@ -230,3 +230,44 @@ def test_load_image_manifest_on_retyped_values(fuzz_dir, doc):
     p = fuzz_dir / "manifest.toml"
     p.write_text(text, encoding="utf-8")
     only_value_errors(load_image_manifest, p)
+
+
+# ------------------------------------------------------------------------------ model params
+
+PARAM_KEYS = {"gooch": ["b", "y", "alpha", "beta"],
+              "lake": ["levels", "boundaries", "specular_start", "specular_amount", "size"],
+              "xtoon": ["detail", "z_min", "r", "s", "texture", "shadow", "background"]}
+PARAM_VALUES = [0, 1, -1, 0.5, 2, 3, 1e9, -1e9, float("nan"), float("inf"), True, "depth", "orientation", "highlight",
+                "x", [], [0.5], [0.2, 0.8], [0.9, 0.1], [1, 2, 3], [-1, 0, 0], [[0.1, 0.2, 0.3]], [[[0.1, 0.2, 0.3]]],
+                [[[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]], {}, {"a": 1}]
+
+
+@FUZZ
+@given(model=st.sampled_from(sorted(PARAM_KEYS)), data=st.data())
+def test_model_params_load_with_a_named_error_or_render_sane(model, data):
+    """Any params table for gooch, lake, xtoon: a one-line ValueError naming the file and material
+    at load time, or a material that renders finite and non-negative (nothing fails at render)."""
+    from pathlib import Path
+
+    from reference_shading.camera import orbit_camera
+    from reference_shading.plan import Needs
+    from reference_shading.primitives import primitive_geometry
+    from reference_shading.render import render
+    from reference_shading.scene import AmbientCube, Light, Scene
+    from reference_shading.scene_io import material_from_dict
+
+    keys = data.draw(st.lists(st.sampled_from(PARAM_KEYS[model]), min_size=1, max_size=3, unique=True))
+    params = {k: data.draw(st.sampled_from(PARAM_VALUES)) for k in keys}
+    try:
+        m = material_from_dict({"model": model, "params": params}, "f.toml: materials.m", Path("."), "m")
+    except ValueError as exc:
+        assert str(exc).startswith("f.toml: materials.m: ") and "\n" not in str(exc)
+        return
+    g = SPHERE_SMALL
+    cam = orbit_camera(g.bounds, projection="orthographic", height_px=8)
+    r = render(Scene(geometry=g, materials=[m], lights=[Light(direction=(0.3, 0.5, 0.81))],
+                     ambient=AmbientCube.uniform((0.05, 0.05, 0.05)), camera=cam), Needs(shading=True))
+    assert np.isfinite(r.linear).all() and (r.linear >= 0).all()
+
+
+SPHERE_SMALL = __import__("reference_shading.primitives", fromlist=["x"]).primitive_geometry("sphere", subdivisions=1)
