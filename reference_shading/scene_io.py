@@ -49,8 +49,16 @@ def check_keys(d: dict, allowed, where: str) -> None:
         raise ValueError(f"{where}.{unknown[0]}: unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
+# Upper limits that keep every product of colours, intensities and boosts far inside float32
+# (3.4e38) while leaving HDR values well above 1 (SHADING.md §5: finite output for any valid input).
+MAX_COLOUR = 1e4           # linear colour component
+MAX_INTENSITY = 1e6        # light intensity
+MAX_EXPONENT = 1e4         # specular / rim exponents (the paper's range is 1..150)
+MIN_EXPONENT = 1e-6        # > 0: smaller underflows to 0 in float32
+
+
 def parse_colour(value, where: str) -> tuple[float, float, float]:
-    """'#RRGGBB' (sRGB) or [r, g, b] (linear, finite, >= 0) -> linear RGB triple."""
+    """'#RRGGBB' (sRGB) or [r, g, b] (linear, finite, 0 <= c <= MAX_COLOUR) -> linear RGB triple."""
     if isinstance(value, str):
         try:
             return hex_to_linear(value)
@@ -59,6 +67,8 @@ def parse_colour(value, where: str) -> tuple[float, float, float]:
     vec = parse_vector(value, where, 3)
     if min(vec) < 0:
         raise ValueError(f"{where}: colour components must be >= 0, found {list(value)}")
+    if max(vec) > MAX_COLOUR:
+        raise ValueError(f"{where}: colour components must be <= {MAX_COLOUR:g}, found {list(value)}")
     return vec
 
 
@@ -143,20 +153,20 @@ def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default
             kw[key] = read_image(base_dir / _path(value, at), at, colour=False)
         elif key in ("specular_mask", "rim_mask", "rim_mask_amount"):
             kw[key] = parse_number(value, at, 0.0, 1.0)
-        elif key == "exponent":
+        elif key in ("exponent", "rim_exponent"):
             kw[key] = parse_number(value, at, 0.0, lo_open=True)
-        elif key == "rim_exponent":
-            kw[key] = parse_number(value, at, 0.0, lo_open=True)
+            if not MIN_EXPONENT <= kw[key] <= MAX_EXPONENT:
+                raise ValueError(f"{at}: expected an exponent in [{MIN_EXPONENT:g}, {MAX_EXPONENT:g}], found {value!r}")
         elif key in ("phong_boost", "rim_boost"):
-            kw[key] = parse_number(value, at, 0.0)
+            kw[key] = parse_number(value, at, 0.0, MAX_COLOUR)
         elif key in ("phong", "rim"):
             kw[key] = parse_bool(value, at)
         elif key == "warp":
             kw[key] = parse_ramp(value, at, base_dir)
-        elif key == "fresnel_ranges":
+        elif key in ("fresnel_ranges", "half_lambert"):
             kw[key] = parse_vector(value, at, 3)
-        elif key == "half_lambert":
-            kw[key] = parse_vector(value, at, 3)
+            if max(abs(x) for x in kw[key]) > MAX_COLOUR:
+                raise ValueError(f"{at}: expected three numbers within +-{MAX_COLOUR:g}, found {value!r}")
         elif key == "params":
             check_keys(value, value.keys() if isinstance(value, dict) else (), at)
             kw[key] = dict(value)
@@ -199,7 +209,7 @@ def light_from_dict(d: dict, where: str) -> Light:
         elif key == "colour":
             kw[key] = parse_colour(value, at)
         elif key == "intensity":
-            kw[key] = parse_number(value, at, 0.0)
+            kw[key] = parse_number(value, at, 0.0, MAX_INTENSITY)
         elif key == "attenuation":
             att = parse_vector(value, at, 3)
             if min(att) < 0 or sum(att) <= 0:

@@ -95,6 +95,13 @@ SCENE_CASES = [
      ["s.toml: materials.m: params.background: expected an (r,g,b) colour"]),
     ("xtoon texture strings", _edit('model = "tf2"', 'model = "xtoon"\nparams = { texture = [["a"]] }'),
      ["s.toml: materials.m: params.texture: expected an (H,W,3) array of numbers"]),
+    ("colour too large", _edit('"#808080"', "[1e300, 1, 1]"), ["materials.m.albedo: colour components must be <= 10000"]),
+    ("exponent underflows", _edit('albedo = "#808080"', 'albedo = "#808080"\nexponent = 1e-300'),
+     ["materials.m.exponent: expected an exponent in [1e-06, 10000]"]),
+    ("intensity too large", _edit("direction = [0.3, 0.5, 0.8]", "direction = [0.3, 0.5, 0.8]\nintensity = 1e300"),
+     ["lights[0].intensity: expected a value <= 1000000.0"]),
+    ("fresnel ranges huge", _edit('albedo = "#808080"', 'albedo = "#808080"\nfresnel_ranges = [0, 1, 1e308]'),
+     ["materials.m.fresnel_ranges: expected three numbers within +-10000"]),
     ("aov unknown", lambda t: t + '[output]\naovs = ["normals"]\n', ["s.toml: output.aovs[0]: expected one of"]),
 ]
 
