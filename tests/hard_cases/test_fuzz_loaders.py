@@ -271,3 +271,40 @@ def test_model_params_load_with_a_named_error_or_render_sane(model, data):
 
 
 SPHERE_SMALL = __import__("reference_shading.primitives", fromlist=["x"]).primitive_geometry("sphere", subdivisions=1)
+
+
+MATERIAL_KEYS = ["specular_mask", "exponent", "rim_mask", "rim_mask_amount", "phong_boost", "rim_boost", "rim_exponent",
+                 "fresnel_ranges", "half_lambert", "phong_tint", "albedo", "warp", "variant", "phong", "rim"]
+MATERIAL_VALUES = [0, 1, -1, 0.5, 1e-300, 1e300, 150, 1e6, [0, 0, 0], [1, 1, 1], [-1, 0, 2], [1e300, 1, 1],
+                   [0.5, -1, 3], [1, -2, 0.5], [2, 0, -1], [0, 0, 100], "engine", "paper", True, False,
+                   [[0, "#000000"]], [[0, [1e300, 0, 0]]], [[0.5, "#FF0000"], [0.5, "#00FF00"]], "#FFFFFF",
+                   [1e308, 1e308, 1e308]]
+
+
+@FUZZ
+@given(model=st.sampled_from(["lambert", "half_lambert", "gooch", "lake", "xtoon", "tf2"]), data=st.data())
+def test_material_keys_load_with_a_named_error_or_render_sane(model, data):
+    """Any values for the numeric Material keys: a named ValueError at load time, or a material that
+    renders finite and non-negative (no overflow to inf, no exponent that underflows to 0)."""
+    import warnings
+    from pathlib import Path
+
+    from reference_shading.camera import orbit_camera
+    from reference_shading.plan import Needs
+    from reference_shading.render import render
+    from reference_shading.scene import AmbientCube, Light, Scene
+    from reference_shading.scene_io import material_from_dict
+
+    keys = data.draw(st.lists(st.sampled_from(MATERIAL_KEYS), min_size=1, max_size=4, unique=True))
+    doc = {"model": model, **{k: data.draw(st.sampled_from(MATERIAL_VALUES)) for k in keys}}
+    try:
+        m = material_from_dict(doc, "f.toml: materials.m", Path("."), "m")
+    except ValueError as exc:
+        assert str(exc).startswith("f.toml: materials.m") and "\n" not in str(exc)
+        return
+    cam = orbit_camera(SPHERE_SMALL.bounds, projection="orthographic", height_px=8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)          # overflow in a cast is a failure here
+        r = render(Scene(geometry=SPHERE_SMALL, materials=[m], lights=[Light(direction=(0.3, 0.5, 0.81))],
+                         ambient=AmbientCube.uniform((0.05, 0.05, 0.05)), camera=cam), Needs(shading=True))
+    assert np.isfinite(r.linear).all() and (r.linear >= 0).all()
