@@ -1,13 +1,19 @@
-"""Pictures for the HTML report as self-contained ``data:`` URIs: small matplotlib plots and arrays.
+"""Pictures for the HTML report as self-contained ``data:`` URIs: small line and bar plots, and arrays.
 
-Everything here is deterministic for the same input (fixed figure size and dpi, the Agg backend,
-no software/date metadata in the PNG), so the same AuditResult gives the same page byte for byte.
+Everything here is deterministic for the same input (fixed sizes, one bundled font, no
+software/date metadata in the PNG), so the same AuditResult gives the same page byte for byte.
 
 - `plot_uri(plot)` draws an analyzer's evidence ``"plot"`` dict (ANALYZERS.md: x, y, xlabel, ylabel,
   optional kind="bar", y2/y2label for a second series on its own axis) as a PNG data URI.
 - `series_plot_uri(series, ...)` overlays several (x, y) lines (e.g. every team and view of one class).
 - `image_uri(array)` encodes an evidence image: uint8 RGB/RGBA as is, bool masks as white on black,
   float maps through a colour map (signed maps diverging around 0, non-negative maps 0..max).
+
+The plots are drawn with Pillow (`_Canvas`: axes, "nice" ticks, grid, lines with matplotlib's dash
+patterns and markers, bars, legend) at SUPERSAMPLE times the size and box-reduced, which antialiases
+them. They used to be matplotlib figures: ~0.1 s each, a fifth of the audit's wall time for the
+example roster (benchmarks/README.md, issue 6 item 3); this takes a few milliseconds. Sizes and
+margins are those of the matplotlib figures they replace (4.0 × 2.6 in at 80 dpi = 320 × 208 px).
 """
 from __future__ import annotations
 
@@ -15,20 +21,24 @@ import base64
 import io
 import math
 import textwrap
+from functools import lru_cache
 
 import matplotlib
-
-matplotlib.use("Agg")
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402  (no pyplot: no global figure state)
-from PIL import Image  # noqa: E402
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
 
 FIGSIZE_IN = (4.0, 2.6)         # inches; at DPI 80 → 320 × 208 px
 SERIES_FIGSIZE_IN = (5.0, 2.6)  # overlays of more than two lines, legend on the right: 400 × 208 px
 MAX_MARKED_POINTS = 20          # lines with more points are drawn without markers
 DPI = 80
+SUPERSAMPLE = 3                 # drawn at 3x, box-reduced: antialiased lines and text
 LINE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 PNG_METADATA = {"Software": None}
+GRID_COLOUR = "#dddddd"
+MINUS = "\u2212"
+# matplotlib's dash patterns (on, off, ... in units of the line width)
+DASHES = {"-": None, "solid": None, "--": (3.7, 1.6), "dashed": (3.7, 1.6), ":": (1.0, 1.65),
+          "dotted": (1.0, 1.65), "-.": (6.4, 1.6, 1.0, 1.6), "dashdot": (6.4, 1.6, 1.0, 1.6)}
 
 
 def png_bytes_uri(data: bytes) -> str:
@@ -43,12 +53,6 @@ def _finite_or_nan(v) -> float:
     return f if math.isfinite(f) else math.nan
 
 
-def _figure_uri(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata=PNG_METADATA)
-    return png_bytes_uri(buf.getvalue())
-
-
 def _label(text) -> str:
     """Axis labels longer than 38 characters wrap onto two lines (so they fit the fixed figure)."""
     return "\n".join(textwrap.wrap(str(text), 38)[:2]) if len(str(text)) > 38 else str(text)
@@ -58,14 +62,265 @@ def _is_numeric(xs) -> bool:
     return all(isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) for x in xs)
 
 
-def _new_axes(right: float = 0.97, bottom: float = 0.2, size=FIGSIZE_IN):
-    fig = Figure(figsize=size, dpi=DPI)
-    fig.subplots_adjust(left=0.17, right=right, bottom=bottom, top=0.88)   # fixed margins: fast, stable
-    ax = fig.add_subplot()
-    ax.tick_params(labelsize=7)
-    ax.grid(True, color="#dddddd", linewidth=0.6)
-    ax.set_axisbelow(True)
-    return fig, ax
+def pt_px(points: float) -> float:
+    """A length in points (1/72 in) in output pixels at DPI."""
+    return points * DPI / 72.0
+
+
+@lru_cache(maxsize=16)
+def _font(size_px: int) -> ImageFont.FreeTypeFont:
+    path = f"{matplotlib.get_data_path()}/fonts/ttf/DejaVuSans.ttf"
+    return ImageFont.truetype(path, size_px)
+
+
+def nice_ticks(lo: float, hi: float, max_ticks: int = 6) -> list[float]:
+    """Tick values covering [lo, hi] at a step of 1, 2, 2.5 or 5 × 10^k: the smallest such step giving
+    at most max_ticks ticks inside the range (matplotlib's MaxNLocator in spirit)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return [lo] if math.isfinite(lo) else []
+    raw = (hi - lo) / max(max_ticks - 1, 1)
+    k = math.floor(math.log10(raw))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        step = m * 10.0 ** k
+        first = math.ceil(lo / step - 1e-9)
+        last = math.floor(hi / step + 1e-9)
+        if last - first + 1 <= max_ticks:
+            break
+    return [round(i * step, 12) + 0.0 for i in range(first, last + 1)]
+
+
+def tick_label(v: float, ticks: list[float]) -> str:
+    """A tick value with as many decimals as the step needs, and a real minus sign."""
+    step = abs(ticks[1] - ticks[0]) if len(ticks) > 1 else (abs(v) or 1.0)
+    big = max(abs(t) for t in ticks) if ticks else abs(v)
+    if big >= 1e5 or (step < 1e-4 and big > 0):
+        text = f"{v:.3g}"
+    else:
+        d = 0                                        # fewest decimals that show the step exactly
+        while d < 6 and abs(round(step * 10 ** d) - step * 10 ** d) > 1e-6 * 10 ** d:
+            d += 1
+        text = f"{v:.{d}f}"
+    if float(text) == 0.0:
+        text = text.lstrip("-")                      # no "−0.0"
+    return text.replace("-", MINUS)
+
+
+def _data_range(values: list[float], include_zero: bool = False, margin: float = 0.05) -> tuple[float, float]:
+    v = [x for x in values if math.isfinite(x)]
+    if include_zero:
+        v.append(0.0)
+    if not v:
+        return 0.0, 1.0
+    lo, hi = min(v), max(v)
+    if hi - lo < 1e-12 * max(1.0, abs(hi)):
+        pad = abs(hi) * 0.05 or 0.5
+        return lo - pad, hi + pad
+    pad = margin * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    if include_zero:                                 # bars stand on 0: no margin below (or above) it
+        lo = 0.0 if min(v) >= 0.0 else lo
+        hi = 0.0 if max(v) <= 0.0 else hi
+    return lo, hi
+
+
+class _Canvas:
+    """One plot: an axes box inside a fixed-size figure, drawn at SUPERSAMPLE scale."""
+
+    def __init__(self, size_in, left=0.17, right=0.97, bottom=0.2, top=0.88):
+        self.w, self.h = round(size_in[0] * DPI), round(size_in[1] * DPI)
+        self.s = SUPERSAMPLE
+        self.img = Image.new("RGB", (self.w * self.s, self.h * self.s), "white")
+        self.draw = ImageDraw.Draw(self.img)
+        self.box = (left * self.w, (1.0 - top) * self.h, right * self.w, (1.0 - bottom) * self.h)
+        self.xlim = self.ylim = (0.0, 1.0)
+        self.tick_w = {"left": 0.0, "right": 0.0}    # widest y tick label per side (output px)
+        self.tick_h = pt_px(7.0)                     # tallest x tick label (output px)
+
+    # coordinates: output pixels (float) -> supersampled pixels
+    def _p(self, x, y):
+        return (x * self.s, y * self.s)
+
+    def px(self, x, y, ylim=None):
+        """Data (x, y) -> output pixel coordinates (y down)."""
+        x0, y0, x1, y1 = self.box
+        (a, b), (c, d) = self.xlim, (ylim or self.ylim)
+        return (x0 + (x - a) / (b - a) * (x1 - x0), y1 - (y - c) / (d - c) * (y1 - y0))
+
+    def text(self, x, y, text, size_pt=7.0, anchor="mm", fill="black", angle=0.0):
+        """Text at output pixel (x, y); anchor as Pillow's ("mm" centre, "rt" right-top ...)."""
+        font = _font(max(1, round(pt_px(size_pt) * self.s)))
+        if not angle:
+            self.draw.multiline_text(self._p(x, y), str(text), fill=fill, font=font, anchor=anchor,
+                                     align="center", spacing=round(0.2 * pt_px(size_pt) * self.s))
+            return
+        probe = ImageDraw.Draw(Image.new("L", (1, 1)))
+        l, t, r, b = probe.multiline_textbbox((0, 0), str(text), font=font, align="center")
+        tile = Image.new("L", (math.ceil(r - l) + 2, math.ceil(b - t) + 2), 0)
+        ImageDraw.Draw(tile).multiline_text((1 - l, 1 - t), str(text), fill=255, font=font, align="center")
+        rot = tile.rotate(angle, expand=True, resample=Image.BICUBIC)
+        ox, oy = self._p(x, y)
+        ax, ay = anchor[0], anchor[1]
+        dx = {"l": 0, "m": rot.width / 2, "r": rot.width}[ax]
+        dy = {"t": 0, "m": rot.height / 2, "b": rot.height}[ay if ay in "tmb" else "m"]
+        self.img.paste(Image.new("RGB", rot.size, fill), (round(ox - dx), round(oy - dy)), rot)
+
+    def line(self, pts, colour, width_pt, style="-"):
+        """A polyline through output-pixel points, solid or with a matplotlib dash pattern."""
+        w = max(1, round(pt_px(width_pt) * self.s))
+        pts = [self._p(x, y) for x, y in pts]
+        if len(pts) < 2:
+            return
+        dash = DASHES.get(style, None)
+        if dash is None:
+            self.draw.line(pts, fill=colour, width=w, joint="curve")
+            return
+        pattern = [d * pt_px(width_pt) * self.s for d in dash]
+        i, left, on = 0, pattern[0], True
+        for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
+            seg = math.hypot(xb - xa, yb - ya)
+            pos = 0.0
+            while pos < seg:
+                step = min(left, seg - pos)
+                if on:
+                    t0, t1 = pos / seg, (pos + step) / seg
+                    self.draw.line([(xa + (xb - xa) * t0, ya + (yb - ya) * t0),
+                                    (xa + (xb - xa) * t1, ya + (yb - ya) * t1)], fill=colour, width=w)
+                pos += step
+                left -= step
+                if left <= 1e-9:
+                    i = (i + 1) % len(pattern)
+                    left, on = pattern[i], not on
+
+    def marker(self, x, y, kind, colour, size_pt):
+        """A filled marker ("o", "s", "^", "v", "D") of diameter size_pt at output pixel (x, y)."""
+        r = pt_px(size_pt) * self.s / 2.0
+        cx, cy = self._p(x, y)
+        if kind == "s":
+            self.draw.rectangle([cx - r, cy - r, cx + r, cy + r], fill=colour)
+        elif kind == "^":
+            self.draw.polygon([(cx, cy - r), (cx + r, cy + r), (cx - r, cy + r)], fill=colour)
+        elif kind == "v":
+            self.draw.polygon([(cx, cy + r), (cx + r, cy - r), (cx - r, cy - r)], fill=colour)
+        elif kind == "D":
+            self.draw.polygon([(cx, cy - r), (cx + r, cy), (cx, cy + r), (cx - r, cy)], fill=colour)
+        elif kind:
+            self.draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=colour)
+
+    def rect(self, x0, y0, x1, y1, colour):
+        (a, b), (c, d) = self._p(min(x0, x1), min(y0, y1)), self._p(max(x0, x1), max(y0, y1))
+        self.draw.rectangle([a, b, c, d], fill=colour)
+
+    def y_axis(self, ticks, ylim, side="left", colour="black", grid=True):
+        """Tick marks and labels of a y axis (and the horizontal grid lines for the left one)."""
+        x0, y0, x1, y1 = self.box
+        for t in ticks:
+            _, y = self.px(self.xlim[0], t, ylim)
+            if not y0 - 0.5 <= y <= y1 + 0.5:
+                continue
+            if grid:
+                self.line([(x0, y), (x1, y)], GRID_COLOUR, 0.6)
+            lab = tick_label(t, ticks)
+            self.tick_w[side] = max(self.tick_w[side], _font(round(pt_px(7.0) * self.s)).getlength(lab) / self.s)
+            if side == "left":
+                self.line([(x0 - pt_px(3.5), y), (x0, y)], "black", 0.8)
+                self.text(x0 - pt_px(5.0), y, tick_label(t, ticks), anchor="rm", fill="black")
+            else:
+                self.line([(x1, y), (x1 + pt_px(3.5), y)], "black", 0.8)
+                self.text(x1 + pt_px(5.0), y, tick_label(t, ticks), anchor="lm", fill="black")
+
+    def x_axis(self, ticks, labels, rotate: bool, grid=True):
+        x0, y0, x1, y1 = self.box
+        for t, lab in zip(ticks, labels):
+            x, _ = self.px(t, self.ylim[0])
+            if not x0 - 0.5 <= x <= x1 + 0.5:
+                continue
+            if grid:
+                self.line([(x, y0), (x, y1)], GRID_COLOUR, 0.6)
+            self.line([(x, y1), (x, y1 + pt_px(3.5))], "black", 0.8)
+            if rotate:
+                wl = _font(round(pt_px(7.0) * self.s)).getlength(str(lab)) / self.s
+                self.tick_h = max(self.tick_h, wl * 0.5 + pt_px(7.0) * 0.87)
+                self.text(x + pt_px(2.0), y1 + pt_px(5.0), lab, anchor="rt", angle=30.0)
+            else:
+                self.text(x, y1 + pt_px(5.0), lab, anchor="mt")
+
+    def frame(self):
+        x0, y0, x1, y1 = self.box
+        self.line([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], "black", 0.8)
+
+    def labels(self, xlabel, ylabel, title, ylabel_colour="black", rotate_x=False, y2label=None, y2_colour=None):
+        x0, y0, x1, y1 = self.box
+        line = pt_px(7.0) * 1.2
+        nx, ny = 1 + xlabel.count("\n"), 1 + ylabel.count("\n")
+        below = y1 + pt_px(5.0) + self.tick_h + pt_px(2.0) + line * nx / 2
+        self.text((x0 + x1) / 2, min(below, self.h - line * nx / 2), xlabel, anchor="mm")
+        left = x0 - pt_px(5.0) - self.tick_w["left"] - pt_px(3.0) - line * ny / 2
+        self.text(max(left, line * ny / 2), (y0 + y1) / 2, ylabel, anchor="mm", fill=ylabel_colour, angle=90.0)
+        if y2label:
+            n2 = 1 + y2label.count("\n")
+            right = x1 + pt_px(5.0) + self.tick_w["right"] + pt_px(3.0) + line * n2 / 2
+            self.text(min(right, self.w - line * n2 / 2), (y0 + y1) / 2, y2label, anchor="mm", fill=y2_colour,
+                      angle=90.0)
+        if title:
+            self.text((x0 + x1) / 2, y0 - pt_px(4.0), title, size_pt=8.0, anchor="mb")
+
+    def legend(self, entries, outside: bool, points):
+        """entries: (label, style dict). Outside: to the right of the axes, top aligned; inside: the
+        first of the corners (upper right, upper left, lower left, lower right) covering fewest points."""
+        if not entries:
+            return
+        font = _font(max(1, round(pt_px(6.0) * self.s)))
+        row = pt_px(6.0) * 1.45
+        sample = pt_px(12.0)
+        width = sample + pt_px(4.0) + max(font.getlength(lab) for lab, _ in entries) / self.s
+        height = row * len(entries)
+        x0, y0, x1, y1 = self.box
+        pad = pt_px(4.0)
+        if outside:
+            lx, ly = x1 + 0.02 * (x1 - x0), y0
+        else:
+            corners = [(x1 - pad - width, y0 + pad), (x0 + pad, y0 + pad), (x0 + pad, y1 - pad - height),
+                       (x1 - pad - width, y1 - pad - height)]
+
+            def covered(c):
+                return sum(1 for x, y in points if c[0] <= x <= c[0] + width and c[1] <= y <= c[1] + height)
+            lx, ly = min(corners, key=covered)
+        for i, (lab, st) in enumerate(entries):
+            yc = ly + row * (i + 0.5)
+            self.line([(lx, yc), (lx + sample, yc)], st["color"], 1.1, st.get("linestyle", "-"))
+            if st.get("marker"):
+                self.marker(lx + sample / 2, yc, st["marker"], st["color"], 2.5)
+            self.text(lx + sample + pt_px(4.0), yc, lab, size_pt=6.0, anchor="lm")
+
+    def uri(self) -> str:
+        img = self.img.reduce(self.s) if self.s > 1 else self.img
+        buf = io.BytesIO()
+        img.save(buf, format="PNG", optimize=False)
+        return png_bytes_uri(buf.getvalue())
+
+
+def _segments(pts):
+    """Runs of consecutive finite points (NaN y is a gap)."""
+    run = []
+    for x, y in pts:
+        if math.isfinite(x) and math.isfinite(y):
+            run.append((x, y))
+        elif run:
+            yield run
+            run = []
+    if run:
+        yield run
+
+
+def _draw_line(cv, xs, ys, style, ylim=None, width_pt=1.4, marker_pt=3.0):
+    pts = [cv.px(x, y, ylim) if math.isfinite(y) else (math.nan, math.nan) for x, y in zip(xs, ys)]
+    for run in _segments(pts):
+        cv.line(run, style["color"], width_pt, style.get("linestyle", "-"))
+    if style.get("marker"):
+        for x, y in pts:
+            if math.isfinite(y):
+                cv.marker(x, y, style["marker"], style["color"], marker_pt)
+    return [p for p in pts if math.isfinite(p[1])]
 
 
 def plot_uri(plot: dict, title: str = "") -> str | None:
@@ -82,30 +337,52 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     if n == 0 or not any(math.isfinite(v) for v in ys):
         return None
     y2 = [_finite_or_nan(v) for v in (plot.get("y2") or [])][:n]
+    has_y2 = bool(y2) and any(math.isfinite(v) for v in y2)
     bar = plot.get("kind") == "bar" or not _is_numeric(xs)
-    fig, ax = _new_axes(right=0.83 if y2 else 0.97, bottom=0.32 if bar and n > 4 else 0.2)
+    rotate = bar and n > 4
+    cv = _Canvas(FIGSIZE_IN, right=0.83 if y2 else 0.97, bottom=0.32 if rotate else 0.2)
+    c0, c1 = LINE_COLOURS[0], LINE_COLOURS[1]
     if bar:
-        pos = np.arange(n, dtype=float)
         width = 0.4 if y2 else 0.7
-        ax.bar(pos - (width / 2 if y2 else 0.0), np.nan_to_num(ys, nan=0.0), width=width, color=LINE_COLOURS[0])
-        ax.set_xticks(pos)
-        ax.set_xticklabels([str(x) for x in xs], rotation=30 if n > 4 else 0, ha="right" if n > 4 else "center")
+        pos = [float(i) for i in range(n)]
+        cv.xlim = (-0.5 - 0.05 * n, n - 0.5 + 0.05 * n)
+        cv.ylim = _data_range([0.0 if not math.isfinite(v) else v for v in ys], include_zero=True)
     else:
-        pos = np.asarray([float(x) for x in xs])
-        ax.plot(pos, ys, marker="o", markersize=3, color=LINE_COLOURS[0], linewidth=1.4)
-    ax.set_xlabel(_label(plot.get("xlabel", "")), fontsize=7)
-    ax.set_ylabel(_label(plot.get("ylabel", "")), fontsize=7, color=LINE_COLOURS[0] if y2 else "black")
-    if y2 and any(math.isfinite(v) for v in y2):
-        ax2 = ax.twinx()
-        ax2.tick_params(labelsize=7)
+        pos = [float(x) for x in xs]
+        cv.xlim = _data_range(pos)
+        cv.ylim = _data_range(ys)
+    yt = nice_ticks(*cv.ylim)
+    cv.y_axis(yt, cv.ylim)
+    if bar:
+        cv.x_axis(pos, [str(x) for x in xs], rotate, grid=True)
+    else:
+        xt = nice_ticks(*cv.xlim)
+        cv.x_axis(xt, [tick_label(t, xt) for t in xt], False)
+    if bar:
+        off = width / 2 if y2 else 0.0
+        for p, v in zip(pos, ys):
+            if math.isfinite(v) and v != 0.0:
+                (xa, ya), (xb, yb) = cv.px(p - off - width / 2, 0.0), cv.px(p - off + width / 2, v)
+                cv.rect(xa, ya, xb, yb, c0)
+    else:
+        _draw_line(cv, pos, ys, {"color": c0, "marker": "o"})
+    y2lim = None
+    if has_y2:
+        y2lim = _data_range([0.0 if not math.isfinite(v) else v for v in y2], include_zero=True) if bar \
+            else _data_range(y2)
+        cv.y_axis(nice_ticks(*y2lim), y2lim, side="right", grid=False)
         if bar:
-            ax2.bar(pos + 0.2, np.nan_to_num(y2, nan=0.0), width=0.4, color=LINE_COLOURS[1])
+            for p, v in zip(pos, y2):
+                if math.isfinite(v) and v != 0.0:
+                    (xa, ya), (xb, yb) = cv.px(p, 0.0, y2lim), cv.px(p + width, v, y2lim)
+                    cv.rect(xa, ya, xb, yb, c1)
         else:
-            ax2.plot(pos, y2, marker="s", markersize=3, color=LINE_COLOURS[1], linewidth=1.2)
-        ax2.set_ylabel(_label(plot.get("y2label", "")), fontsize=7, color=LINE_COLOURS[1])
-    if title:
-        ax.set_title(title, fontsize=8)
-    return _figure_uri(fig)
+            _draw_line(cv, pos, y2, {"color": c1, "marker": "s"}, ylim=y2lim, width_pt=1.2)
+    cv.frame()
+    cv.labels(_label(plot.get("xlabel", "")), _label(plot.get("ylabel", "")), title,
+              ylabel_colour=c0 if y2 else "black", rotate_x=rotate,
+              y2label=_label(plot.get("y2label", "")) if has_y2 else None, y2_colour=c1)
+    return cv.uri()
 
 
 def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
@@ -140,27 +417,36 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
                 if str(x) not in cats:
                     cats.append(str(x))
     outside = len(usable) > 2                        # many lines: the legend goes to the right
-    fig, ax = _new_axes(right=0.68 if outside else 0.97, bottom=0.32 if len(cats) > 4 else 0.2,
-                        size=SERIES_FIGSIZE_IN if outside else FIGSIZE_IN)
+    rotate = len(cats) > 4
+    cv = _Canvas(SERIES_FIGSIZE_IN if outside else FIGSIZE_IN, right=0.68 if outside else 0.97,
+                 bottom=0.32 if rotate else 0.2)
+    lines = []
     for label, xs, y, style in usable:
         pos = [float(x) for x in xs] if numeric else [float(cats.index(str(x))) for x in xs]
         if len(pos) > MAX_MARKED_POINTS:             # dense profiles read better as plain lines
             style = {**style, "marker": None}
-        ax.plot(pos, y, markersize=2.5, linewidth=1.1, label=label, **style)
-    if not numeric:
-        ax.set_xticks(np.arange(len(cats), dtype=float))
-        ax.set_xticklabels(cats, rotation=30 if len(cats) > 4 else 0, ha="right" if len(cats) > 4 else "center")
+        lines.append((label, pos, y, style))
+    allx = [x for _, pos, _, _ in lines for x in pos]
+    ally = [v for _, _, y, _ in lines for v in y] + ([float(hline)] if hline is not None else [])
+    cv.xlim, cv.ylim = _data_range(allx), _data_range(ally)
+    yt = nice_ticks(*cv.ylim)
+    cv.y_axis(yt, cv.ylim)
+    if numeric:
+        xt = nice_ticks(*cv.xlim)
+        cv.x_axis(xt, [tick_label(t, xt) for t in xt], False)
+    else:
+        cv.x_axis([float(i) for i in range(len(cats))], cats, rotate)
     if hline is not None:
-        ax.axhline(hline, color="#555555", linewidth=0.8, linestyle="--")
-    ax.set_xlabel(_label(xlabel), fontsize=7)
-    ax.set_ylabel(_label(ylabel), fontsize=7)
-    if title:
-        ax.set_title(title, fontsize=8)
-    if outside:
-        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, borderaxespad=0.0)
-    elif usable[0][0]:
-        ax.legend(fontsize=6, loc="best", frameon=False)
-    return _figure_uri(fig)
+        _, yh = cv.px(cv.xlim[0], float(hline))
+        cv.line([(cv.box[0], yh), (cv.box[2], yh)], "#555555", 0.8, "--")
+    points = []
+    for label, pos, y, style in lines:
+        points += _draw_line(cv, pos, y, style, width_pt=1.1, marker_pt=2.5)
+    cv.frame()
+    cv.labels(_label(xlabel), _label(ylabel), title, rotate_x=rotate)
+    if outside or usable[0][0]:
+        cv.legend([(lab, st) for lab, _, _, st in lines], outside, points)
+    return cv.uri()
 
 
 def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
