@@ -23,6 +23,7 @@ the roster file; unknown keys are errors. `load_image_manifest(path) -> (name, [
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,18 +77,32 @@ class ImageEntry:
                      source="image")
 
 
+class _Refused(ValueError):
+    """A file PIL can open that the manifest reader will not take (mode, size)."""
+
+
 def read_label_map(path: Path, n_labels: int, where: str) -> np.ndarray:
     """8-bit grey or palette PNG -> (H,W) int32: pixel value k -> k - 1 (0 -> -1 background).
     Values above n_labels are an error naming the file."""
     from PIL import Image
 
+    from reference_shading import textures
+
     try:
-        with Image.open(path) as im:
-            if im.mode not in ("L", "P"):
-                raise ValueError(f"{where}: label map must be an 8-bit grey or palette PNG, found mode {im.mode}")
-            idx = np.asarray(im, dtype=np.int32)          # palette images give the indices
-    except ValueError:
-        raise
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            Image.MAX_IMAGE_PIXELS = textures.MAX_PIXELS
+            with Image.open(path) as im:
+                if im.size[0] * im.size[1] > textures.MAX_PIXELS:
+                    raise _Refused(f"label map is {im.size[0]}x{im.size[1]}, above the safety limit of "
+                                   f"{textures.MAX_PIXELS} pixels")
+                if im.mode not in ("L", "P"):
+                    raise _Refused(f"label map must be an 8-bit grey or palette PNG, found mode {im.mode}")
+                idx = np.asarray(im, dtype=np.int32)          # palette images give the indices
+    except _Refused as exc:
+        raise ValueError(f"{where}: {exc}") from None
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise ValueError(f"{where}: label map is above the safety limit of {textures.MAX_PIXELS} pixels") from None
     except Exception as exc:
         raise ValueError(f"{where}: cannot read label map ({type(exc).__name__}: {exc})") from None
     if idx.size and idx.max() > n_labels:
@@ -141,17 +156,23 @@ def load_image_manifest(path) -> tuple[str, list[ImageEntry]]:
         if "roles" in e:
             roles = own[2]
         if labels is not None:
+            from reference_shading import textures
+
             try:
-                with Image.open(image) as a, Image.open(labels) as b:
-                    if a.size != b.size:
-                        raise ValueError(f"{at}.labels: label map {labels.name} is {b.size[0]}x{b.size[1]}, "
-                                         f"image {image.name} is {a.size[0]}x{a.size[1]}")
-            except ValueError:
-                raise
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error", Image.DecompressionBombWarning)
+                    Image.MAX_IMAGE_PIXELS = textures.MAX_PIXELS
+                    with Image.open(image) as a:
+                        a_size = a.size
+            except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+                raise ValueError(f"{at}.image: {image.name}: image is above the safety limit of "
+                                 f"{textures.MAX_PIXELS} pixels") from None
             except Exception as exc:
                 raise ValueError(f"{at}.image: cannot read {image.name} ({type(exc).__name__})") from None
-        if labels is not None:
-            read_label_map(labels, len(names), f"{at}.labels: {labels.name}")
+            lab = read_label_map(labels, len(names), f"{at}.labels: {labels.name}")
+            if (lab.shape[1], lab.shape[0]) != a_size:
+                raise ValueError(f"{at}.labels: label map {labels.name} is {lab.shape[1]}x{lab.shape[0]}, "
+                                 f"image {image.name} is {a_size[0]}x{a_size[1]}")
         key = (e["class"], e["team"], view)
         if key in seen:
             raise ValueError(f"{at}: a second image for class {key[0]!r}, team {key[1]!r}, view {key[2]!r}")

@@ -457,3 +457,38 @@ def test_unexpected_exception_is_one_line_and_debug_shows_it(tmp_path, capsys, m
     assert re.fullmatch(r"readkit: error: .*", line)
     with pytest.raises(RuntimeError, match="embree"):
         main(["--debug", "render", str(path), "--out", str(tmp_path / "o")])
+
+
+@pytest.mark.parametrize("label_bytes, needles", [
+    (lambda: b"\x89PNG" + bytes(60), ["manifest.toml: images[0].labels: l.png: cannot read label map"]),
+    (lambda: png_bytes(4, 4, 8, 2), ["images[0].labels: l.png: label map must be an 8-bit grey or palette PNG, found mode RGB"]),
+    (lambda: png_bytes(3, 4, 8, 0), ["images[0].labels: label map l.png is 3x4, image a.png is 4x4"]),
+    (lambda: png_bytes(4, 4, 8, 0, np.full((4, 4, 1), 9)), ["images[0].labels: l.png: label map holds index 9"]),
+], ids=["garbage", "RGB", "size mismatch", "index out of range"])
+def test_bad_label_map_names_the_labels_key(tmp_path, capsys, label_bytes, needles):
+    (tmp_path / "l.png").write_bytes(label_bytes())
+    path = _manifest(tmp_path, png_bytes(4, 4, 8, 6), 'labels = "l.png"\nlabel_names = ["body"]\n')
+    code, out, err = run_cli(capsys, "audit", path, "--out", tmp_path / "o")
+    assert code == 2
+    assert_one_error_line(err, *needles)
+
+
+def test_label_map_above_the_pixel_limit(tmp_path, capsys, monkeypatch):
+    """Image and label map above MAX_PIXELS (made small): PIL's decompression-bomb warning (above
+    the limit) and error (above twice the limit) both give one clear line naming the file."""
+    monkeypatch.setattr(textures, "MAX_PIXELS", 10)
+    for side in (4, 8):
+        (tmp_path / "l.png").write_bytes(png_bytes(side, side, 8, 0))
+        path = _manifest(tmp_path, png_bytes(side, side, 8, 6), 'labels = "l.png"\nlabel_names = ["body"]\n')
+        code, out, err = run_cli(capsys, "audit", path, "--out", tmp_path / "o")
+        assert code == 2
+        line = assert_one_error_line(err, "manifest.toml: images[0].", "above the safety limit of 10 pixels")
+        assert "a.png" in line or "l.png" in line
+    (tmp_path / "big.png").write_bytes(png_bytes(8, 8, 8, 0))
+    from readkit.image_manifest import read_label_map
+
+    with pytest.raises(ValueError, match=r"^w: label map is above the safety limit of 10 pixels$"):
+        read_label_map(tmp_path / "big.png", 1, "w")
+    (tmp_path / "big.png").write_bytes(png_bytes(4, 4, 8, 0))
+    with pytest.raises(ValueError, match=r"^w: label map is (4x4, )?above the safety limit of 10 pixels$"):
+        read_label_map(tmp_path / "big.png", 1, "w")
