@@ -36,7 +36,7 @@ from readkit.analyzers.base import Threshold
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
                                         material_from_dict, parse_bool, parse_choice, parse_colour,
-                                        parse_number,
+                                        parse_number, parse_scale,
                                         read_toml)
 
 CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
@@ -441,7 +441,7 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
         default = mesh.parent / (mesh.name + ".parts.json")
         sidecar = default if default.is_file() else None   # meshio then looks for <mesh>.parts.json
     up = parse_choice(d.get("up", "+Y"), f"{at}.up", UP_AXES)
-    scale = parse_number(d.get("scale", 1.0), f"{at}.scale", 0.0, lo_open=True)
+    scale = parse_scale(d.get("scale", 1.0), f"{at}.scale")
     roles = _roles(d["roles"], f"{at}.roles") if "roles" in d else {k: list(v) for k, v in default_roles.items()}
 
     all_materials = set().union(*(t.materials for t in teams.values()))

@@ -95,6 +95,18 @@ def parse_number(value, where: str, lo=None, hi=None, integer=False, lo_open=Fal
     return int(value) if integer else float(value)
 
 
+MAX_SCALE = 1e12          # mesh scale factor within [1/MAX_SCALE, MAX_SCALE]: coordinates stay finite
+
+
+def parse_scale(value, where: str) -> float:
+    """A mesh scale factor: a number in [1e-12, 1e12] (0 and negative are errors, as are factors
+    that would overflow or flush the coordinates)."""
+    scale = parse_number(value, where, 0.0, lo_open=True)
+    if not 1.0 / MAX_SCALE <= scale <= MAX_SCALE:
+        raise ValueError(f"{where}: expected a scale in [{1.0 / MAX_SCALE:g}, {MAX_SCALE:g}], found {value!r}")
+    return scale
+
+
 def parse_bool(value, where: str) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"{where}: expected true or false, found {value!r}")
@@ -335,7 +347,7 @@ def load_scene(path) -> tuple[Scene, frozenset]:
         mesh_path = path.parent / _path(mesh["path"], f"{where}: mesh.path")
         labels = parse_choice(mesh.get("labels", "auto"), f"{where}: mesh.labels",
                               ("auto", "node", "material", "sidecar"))
-        scale = parse_number(mesh.get("scale", 1.0), f"{where}: mesh.scale", 0.0, lo_open=True)
+        scale = parse_scale(mesh.get("scale", 1.0), f"{where}: mesh.scale")
         if not mesh_path.is_file():
             raise ValueError(f"{where}: mesh.path: {'not a file' if mesh_path.exists() else 'file not found'}: "
                              f"{mesh_path}")

@@ -334,6 +334,8 @@ ROSTER_CASES = [
     ("no classes", lambda t: t.split("[classes.box]")[0], ["roster.toml: classes: missing"]),
     ("no teams", lambda t: t.split("[teams.red]")[0] + "[classes.box]" + t.split("[classes.box]")[1],
      ["roster.toml: teams: missing"]),
+    ("scale overflows", _edit('labels = "node"', 'labels = "node"\nscale = 1e300'),
+     ["roster.toml: classes.box.scale: expected a scale in [1e-12, 1e+12], found 1e+300"]),
     ("missing texture", _edit('[materials.boots]\nalbedo = "#202020"', '[materials.boots]\nalbedo = "#202020"\nalbedo_texture = "no.png"'),
      ["roster.toml: materials.boots.albedo_texture:", "no.png: file not found"]),
 ]
