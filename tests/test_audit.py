@@ -329,10 +329,6 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     assert rep["status"] == "error"
 
 
-@pytest.mark.xfail("check_meshes" not in __import__("inspect").signature(
-    __import__("readkit.roster", fromlist=["load_roster"]).load_roster).parameters, strict=True,
-    reason="needs load_roster(path, check_meshes=False) (roster.py, owned by the roster helper): today a missing "
-           "mesh stops the whole load")
 def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "spy.glb").unlink()
