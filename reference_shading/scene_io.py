@@ -95,6 +95,7 @@ def parse_number(value, where: str, lo=None, hi=None, integer=False, lo_open=Fal
     return int(value) if integer else float(value)
 
 
+MAX_COORDINATE = 1e12     # camera and light positions: squares stay finite in float64
 MAX_SCALE = 1e12          # mesh scale factor within [1/MAX_SCALE, MAX_SCALE]: coordinates stay finite
 
 
@@ -218,6 +219,8 @@ def light_from_dict(d: dict, where: str) -> Light:
             kw[key] = tuple(float(x) for x in vec / np.linalg.norm(vec))
         elif key == "position":
             kw[key] = parse_vector(value, at, 3)
+            if max(abs(x) for x in kw[key]) > MAX_COORDINATE:
+                raise ValueError(f"{at}: expected coordinates within +-{MAX_COORDINATE:g}, found {list(value)}")
         elif key == "colour":
             kw[key] = parse_colour(value, at)
         elif key == "intensity":
@@ -280,10 +283,21 @@ def camera_from_dict(d: dict, where: str, bounds: np.ndarray, up=(0.0, 1.0, 0.0)
             raise ValueError(f"{where}.target: expected a point other than the position, found {list(target)}")
         if not any(parse_vector(d.get("up", list(up)), f"{where}.up", 3)):
             raise ValueError(f"{where}.up: expected a non-zero vector, found {d.get('up')!r}")
-        return Camera(projection=projection, position=pos, target=target,
+        for key, vec in (("position", pos), ("target", target)):
+            if max(abs(x) for x in vec) > MAX_COORDINATE:
+                raise ValueError(f"{where}.{key}: expected coordinates within +-{MAX_COORDINATE:g}, found {list(vec)}")
+        camera = Camera(projection=projection, position=pos, target=target,
                       up=parse_vector(d.get("up", list(up)), f"{where}.up", 3), fov_y=fov,
                       ortho_height=parse_number(d.get("ortho_height", 2.0), f"{where}.ortho_height", 0.0, lo_open=True),
                       width=width or height, height=height, spp=spp)
+        from .camera import look_at_basis
+
+        try:
+            look_at_basis(camera)
+        except ValueError as exc:
+            msg = " ".join(str(exc).split()).removeprefix("camera: ").replace("np.float64(", "(")
+            raise ValueError(f"{where}: {msg}") from None
+        return camera
     if "yaw" in d:
         view = parse_number(d["yaw"], f"{where}.yaw")
     else:
