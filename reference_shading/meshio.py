@@ -245,6 +245,12 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
         raise ValueError(f"{path}: cannot read mesh (no such file)")
     ext = os.path.splitext(path)[1].lower()
     kwargs = {"split_objects": True, "split_groups": True} if ext == ".obj" else {}
+    if ext == ".obj":
+        try:
+            with open(path, "rb") as fh:
+                fh.read().decode("utf-8")
+        except UnicodeDecodeError as exc:                 # trimesh would try (optional) charset detection
+            raise ValueError(f"{path}: cannot read mesh (not UTF-8 text: byte {exc.start})") from None
     try:
         scene = trimesh.load(path, force="scene", process=False, **kwargs)
     except Exception as exc:                              # trimesh raises many kinds on garbage

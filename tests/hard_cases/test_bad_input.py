@@ -167,7 +167,7 @@ MESH_CASES = [
     ("glb header only", "m.glb", lambda: _glb_bytes()[:12], "cannot read mesh"),
     ("garbage glb", "m.glb", lambda: bytes(range(256)) * 4, "cannot read mesh"),
     ("empty glb", "m.glb", lambda: b"", "cannot read mesh"),
-    ("garbage obj", "m.obj", lambda: b"\x00\xff\x10garbage\n", "m.obj"),
+    ("garbage obj", "m.obj", lambda: b"\x00\xff\x10garbage\n", "cannot read mesh (not UTF-8 text: byte 1)"),
     ("obj without faces", "m.obj", lambda: b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
     ("empty obj", "m.obj", lambda: b"", "no faces"),
     ("nan vertex", "m.obj", lambda: b"v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "not all finite"),
