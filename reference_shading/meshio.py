@@ -245,6 +245,8 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
         raise ValueError(f"{path}: cannot read mesh (no such file)")
     ext = os.path.splitext(path)[1].lower()
     kwargs = {"split_objects": True, "split_groups": True} if ext == ".obj" else {}
+    if os.path.getsize(path) == 0:
+        raise ValueError(f"{path}: cannot read mesh (empty file)")
     if ext == ".obj":
         try:
             with open(path, "rb") as fh:
