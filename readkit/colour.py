@@ -4,11 +4,11 @@ Input is always **linear RGB (sRGB primaries, D65) in [0,1]** as (..., 3) float 
 above 1 are allowed, negative ones are clipped to 0 (colour-science would pass them silently).
 Every perceptual space is returned on a common **0–100 lightness scale**:
 
-- ``"cam16ucs"`` (default): CAM16-UCS J', a', b' (Li et al. 2017), the values of colour-science
-  ``XYZ_to_CAM16UCS`` called with XYZ and XYZ_w both ×100, the D65 white, L_A = 64 cd/m², Y_b = 20,
-  average surround, illuminant discounted so that white is neutral (a', b' ≈ 0; without discounting
-  it lands at about (-1.9, -1.1)); computed by `xyz_to_cam16ucs` here (faster; see the note there
-  on colour-science's extra ×100).
+- ``"cam16ucs"`` (default): CAM16-UCS J', a', b' (Li et al. 2017) via colour-science
+  ``XYZ_to_CAM16UCS``: the D65 white with Y_w = 100, L_A = 64 cd/m², Y_b = 20, average surround,
+  illuminant discounted so that white is neutral (a', b' ≈ 0; without discounting it lands at about
+  (-1.9, -1.1)). XYZ and XYZ_w both enter on the 0–1 scale, which that function scales by 100
+  itself (see to_perceptual).
 - ``"oklab"``: Oklab (Ottosson 2020) ×100, so L in 0–100 like the others. Fast.
 - ``"cielab"``: CIE L*a*b* (D65), for comparison.
 
@@ -29,6 +29,7 @@ _M_RGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805],
                           [0.2126, 0.7152, 0.0722],
                           [0.0193, 0.1192, 0.9505]])
 _XYZ_W = _M_RGB_TO_XYZ.sum(axis=1)            # white of this matrix, so white maps exactly to neutral
+_CAM16_L_A, _CAM16_Y_B = 64.0, 20.0           # adapting luminance (cd/m²), relative background (Y_w = 100)
 
 # Rec. 709 luminance weights: grayscale "value alone" view.
 LUMA = _M_RGB_TO_XYZ[1]
@@ -60,98 +61,23 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
     flat = xyz.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.zeros(shape)
-    if space == "cam16ucs":
-        with np.errstate(all="ignore"):
-            out = xyz_to_cam16ucs(flat * 100.0)
-        return np.nan_to_num(out, nan=0.0).reshape(shape)   # black: J'=0, hue arbitrary
     import colour  # imported lazily: colour-science costs ~1 s to import
 
-    with np.errstate(all="ignore"):
-        if space == "oklab":
+    with np.errstate(all="ignore"), colour.domain_range_scale("reference"):
+        if space == "cam16ucs":
+            # XYZ_to_CAM16UCS takes XYZ on the 0–1 scale and scales XYZ *and* the XYZ_w passed through
+            # to XYZ_to_CAM16 by 100 itself: both go in on the 0–1 scale, so the adapting white has
+            # Y_w = 100 against Y_b = 20 (passing them x100 would make Y_w 10,000: 18 % grey J' 64.7
+            # instead of 52.3).
+            out = colour.XYZ_to_CAM16UCS(flat, XYZ_w=_XYZ_W, L_A=_CAM16_L_A, Y_b=_CAM16_Y_B,
+                                         surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
+                                         discount_illuminant=True)
+        elif space == "oklab":
             out = colour.XYZ_to_Oklab(flat) * 100.0
         else:
             out = colour.XYZ_to_Lab(flat, illuminant=_xy_of(_XYZ_W))
     out = np.nan_to_num(np.asarray(out, dtype=np.float64), nan=0.0)   # black: J'=0, hue arbitrary
     return out.reshape(shape)
-
-
-# CAM16-UCS in numpy, written out for speed: colour-science's XYZ_to_CAM16UCS adds ~0.4 ms a call
-# and ~0.6 µs a pixel (hue quadrature, brightness, saturation, domain-range checks this does not need);
-# the audit converts ~3.8 million pixels (benchmarks/README.md, issue 6 item 3). Same formulas, same
-# order of operations and the same inputs as the call it replaces,
-#     colour.XYZ_to_CAM16UCS(XYZ, XYZ_w=_XYZ_W * 100, L_A=64, Y_b=20, surround=CAM16 "Average",
-#                            discount_illuminant=True)
-# with XYZ = 100 × XYZ(Y of white = 1); tests/test_colour_cam16.py holds it to that call (1e-12).
-# NOTE: under colour-science's default "reference" domain-range scale XYZ_to_CAM16UCS multiplies XYZ
-# and XYZ_w by 100 once more, so the adapting white has Y_w = 10,000 with Y_b = 20 (n = 0.002, not 0.2).
-# That is what readkit has always computed (and its thresholds were calibrated on); _CAM16_SCALE keeps it.
-_M16 = np.array([[0.401288, 0.650173, -0.051461],
-                 [-0.250268, 1.204414, 0.045854],
-                 [-0.002079, 0.048952, 0.953127]])     # CAT16 (Li et al. 2017)
-_CAM16_SCALE = 100.0                                   # colour-science's domain-range scaling, see above
-_CAM16_L_A, _CAM16_Y_B = 64.0, 20.0                    # cd/m², relative background luminance
-_CAM16_C, _CAM16_N_C = 0.69, 1.0                       # "Average" surround (F = 1; D = 1: discounted)
-_UCS_C1, _UCS_C2 = 0.007, 0.0228                       # CAM02-UCS coefficients (K_L = 1), Luo et al. 2006
-
-
-def _spow(a, p):
-    """Signed power sign(a)·|a|^p, as colour-science's spow."""
-    return np.sign(a) * np.abs(a) ** p
-
-
-def _post_adaptation(rgb_c, f_l):
-    """CAM16 post-adaptation non-linear response compression (forward)."""
-    f = _spow(f_l * np.abs(rgb_c) / 100, 0.42)
-    return (400 * np.sign(rgb_c) * f) / (27.13 + f) + 0.1
-
-
-def _cam16_conditions():
-    """The viewing-condition constants: D_RGB (3,), F_L, N_bb = N_cb, z, n, A_w."""
-    xyz_w = _XYZ_W * 100.0 * _CAM16_SCALE
-    y_w = xyz_w[1]
-    rgb_w = _M16 @ xyz_w
-    d_rgb = 1.0 * y_w / rgb_w + 1 - 1.0                       # D = 1 (illuminant discounted)
-    l_a = _CAM16_L_A
-    k = 1 / (5 * l_a + 1)
-    k4 = k ** 4
-    f_l = 0.2 * k4 * (5 * l_a) + 0.1 * (1 - k4) ** 2 * _spow(5 * l_a, 1 / 3)
-    n = _CAM16_Y_B / y_w
-    n_bb = 0.725 * _spow(1 / n, 0.2)
-    z = 1.48 + np.sqrt(n)
-    r, g, b = _post_adaptation(d_rgb * rgb_w, f_l)
-    a_w = (2 * r + g + (1 / 20) * b - 0.305) * n_bb
-    return d_rgb, f_l, n_bb, z, n, a_w
-
-
-_CAM16 = _cam16_conditions()
-
-
-def xyz_to_cam16ucs(xyz100: np.ndarray) -> np.ndarray:
-    """CIE XYZ (N,3) on the 0–100 scale (Y of white = 100) -> CAM16-UCS J', a', b' (N,3).
-
-    CAM16 (Li et al. 2017) forward model steps 1–9 for J, M and h only, then CAM16-UCS (Luo et al.
-    2006 CAM02-UCS coefficients): J' = 1.7 J / (1 + 0.007 J), M' = ln(1 + 0.0228 M) / 0.0228,
-    a' = M' cos h, b' = M' sin h. Viewing conditions and scale: see the comment above."""
-    d_rgb, f_l, n_bb, z, n, a_w = _CAM16
-    x = np.asarray(xyz100, dtype=np.float64) * _CAM16_SCALE
-    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
-    m = _M16
-    r = _post_adaptation(d_rgb[0] * (m[0, 0] * x0 + m[0, 1] * x1 + m[0, 2] * x2), f_l)
-    g = _post_adaptation(d_rgb[1] * (m[1, 0] * x0 + m[1, 1] * x1 + m[1, 2] * x2), f_l)
-    b = _post_adaptation(d_rgb[2] * (m[2, 0] * x0 + m[2, 1] * x1 + m[2, 2] * x2), f_l)
-    a_ = r - 12 * g / 11 + b / 11
-    b_ = (r + g - 2 * b) / 9
-    h = np.degrees(np.arctan2(b_, a_)) % 360
-    e_t = 1 / 4 * (np.cos(2 + h * np.pi / 180) + 3.8)
-    A = (2 * r + g + (1 / 20) * b - 0.305) * n_bb
-    J = 100 * _spow(A / a_w, _CAM16_C * z)
-    t = ((50000 / 13) * _CAM16_N_C * n_bb) * (e_t * _spow(a_ ** 2 + b_ ** 2, 0.5) / (r + g + 21 * b / 20))
-    C = _spow(t, 0.9) * _spow(J / 100, 0.5) * _spow(1.64 - 0.29 ** n, 0.73)
-    M = C * _spow(f_l, 0.25)
-    J_p = ((1 + 100 * _UCS_C1) * J) / (1 + _UCS_C1 * J)
-    M_p = (1 / _UCS_C2) * np.log1p(_UCS_C2 * M)
-    h_r = np.radians(h)
-    return np.stack([J_p, M_p * np.cos(h_r), M_p * np.sin(h_r)], axis=-1)
 
 
 def _xy_of(xyz) -> np.ndarray:

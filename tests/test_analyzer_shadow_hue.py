@@ -6,7 +6,6 @@ key light l, and the shading formulas of SHADING.md §2 and §4 written out in t
 import json
 import math
 
-import colour
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -17,13 +16,7 @@ from readkit.analyzers.base import Frame, Inputs
 M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
 
 
-def cam16(rgb):
-    """CAM16-UCS J'a'b' by a direct colour-science call, viewing conditions as readkit.colour documents."""
-    rgb = np.asarray(rgb, float)
-    xyz = np.einsum("ij,...j->...i", M, rgb)
-    return np.asarray(colour.XYZ_to_CAM16UCS(xyz * 100, XYZ_w=M.sum(axis=1) * 100, L_A=64.0, Y_b=20.0,
-                                             surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
-                                             discount_illuminant=True))
+from cam16_reference import cam16ucs as cam16  # noqa: E402  (independent CAM16-UCS path)
 
 
 def hue(rgb):

@@ -25,12 +25,7 @@ def lin(hex_colour: str) -> np.ndarray:
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def cam16ucs(rgb_lin) -> np.ndarray:
-    """The settings of readkit.colour's docstring, called directly on colour-science."""
-    xyz = M @ np.asarray(rgb_lin, float)
-    return colour.XYZ_to_CAM16UCS(xyz * 100.0, XYZ_w=M.sum(axis=1) * 100.0, L_A=64.0, Y_b=20.0,
-                                  surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
-                                  discount_illuminant=True)
+from cam16_reference import cam16ucs  # noqa: E402  (independent CAM16-UCS path, tests/cam16_reference.py)
 
 
 def de_cam16(a_lin, b_lin) -> float:
@@ -87,7 +82,7 @@ def test_red_green_pair_passes_normally_and_fails_for_deuteranopes():
     r, g = lin(DEUTAN_RED), lin(DEUTAN_GREEN)
     normal = de_cam16(r, g)
     deutan = de_cam16(machado(r, "Deuteranomaly", 1.0), machado(g, "Deuteranomaly", 1.0))
-    assert normal > 25 and deutan < 6                       # the pair is what the test claims
+    assert normal > 16 and deutan < 4                       # the pair is what the test claims
     by = run(pair(DEUTAN_RED, DEUTAN_GREEN))
     main = by[("scout", "red|blu", "front")]
     cvd = by[("scout", "red|blu:cvd", "front")]
@@ -203,10 +198,10 @@ def test_roster_closest_cross_class_pair():
     assert m.value == pytest.approx(d, rel=1e-6)
     assert m.details["closest_pair"]["red"] == cr and m.details["closest_pair"]["blu"] == cb
     assert m.status == "fail" and cr in m.reason and cb in m.reason
-    # the spy's own pair is close too: between poor (12) and good (25) -> warn
+    # the spy's own pair is close too: between poor (8) and good (16) -> warn
     spy = by[("spy", "red|blu", "front")]
     assert spy.value == pytest.approx(de_cam16(lin("#A04060"), lin("#B03C44")), rel=1e-6)
-    assert 12 < spy.value < 25 and spy.status == "warn"
+    assert 8 < spy.value < 16 and spy.status == "warn"
 
 
 def test_other_colour_space_is_named():

@@ -2,7 +2,6 @@
 import json
 import math
 
-import colour
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -12,16 +11,13 @@ from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.bands import body_bands, height_bands
 
 # sRGB matrix of readkit.colour's module doc (IEC 61966-2-1), written out here.
-M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
 
 
 def cam16_J(rgb):
-    """J' of a linear RGB colour by a direct colour-science call (same viewing conditions as documented)."""
-    xyz = M @ np.asarray(rgb, float)
-    w = M.sum(axis=1)
-    return float(colour.XYZ_to_CAM16UCS(xyz * 100, XYZ_w=w * 100, L_A=64.0, Y_b=20.0,
-                                        surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
-                                        discount_illuminant=True)[0])
+    """J' of a linear RGB colour by the independent CAM16-UCS path of tests/cam16_reference.py."""
+    from cam16_reference import cam16ucs
+
+    return float(cam16ucs(rgb)[0])
 
 
 def figure(rows_grey, H=96, W=96, x0=38, x1=58):

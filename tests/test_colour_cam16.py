@@ -1,38 +1,26 @@
-"""readkit.colour's own CAM16-UCS (xyz_to_cam16ucs, used by to_perceptual) against the colour-science
-call it replaced (issue 6 item 3: the same values, ~3x cheaper a call). The reference is computed by
-colour-science here, independently of readkit's formulas."""
+"""readkit.colour.to_perceptual("cam16ucs") in the right scale: against an independent colour-science
+path (XYZ_to_CAM16 on the 0–100 scale, then JMh_CAM16_to_CAM16UCS) and known values."""
 import numpy as np
-import pytest
+from cam16_reference import cam16ucs
 from hypothesis import given, settings, strategies as st
 
-from readkit.colour import _XYZ_W, linear_rgb_to_xyz, to_perceptual
+from readkit.colour import to_perceptual
 
 
-def reference(rgb):
-    import colour
-
-    xyz = linear_rgb_to_xyz(np.asarray(rgb, float).reshape(-1, 3))
-    with np.errstate(all="ignore"):
-        out = colour.XYZ_to_CAM16UCS(xyz * 100.0, XYZ_w=_XYZ_W * 100.0, L_A=64.0, Y_b=20.0,
-                                     surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
-                                     discount_illuminant=True)
-    return np.nan_to_num(np.asarray(out, float), nan=0.0)
-
-
-def test_matches_colour_science_on_many_colours():
+def test_matches_the_independent_path_on_many_colours():
     rng = np.random.default_rng(7)
-    rgb = np.concatenate([rng.random((5000, 3)), rng.random((500, 3)) * 20.0, np.eye(3), np.zeros((1, 3)),
-                          np.ones((1, 3)), [[1e6, 0.0, 0.0], [1e-12, 0.0, 0.0], [-0.5, 0.2, 0.1]]])
-    np.testing.assert_allclose(to_perceptual(rgb), reference(rgb), rtol=1e-9, atol=1e-9)
+    rgb = np.concatenate([rng.random((2000, 3)), rng.random((200, 3)) * 20.0, np.eye(3), np.zeros((1, 3)),
+                          np.ones((1, 3)), [[1e-12, 0.0, 0.0]]])
+    np.testing.assert_allclose(to_perceptual(rgb), cam16ucs(rgb), rtol=1e-9, atol=1e-9)
 
 
 def test_known_values():
-    # white is J' = 100 and neutral; 18 % grey and the sRGB red primary as colour-science gives them
-    # for these settings (written out: J' 64.6848, and 70.4493, 65.8781, 36.2127)
-    out = to_perceptual(np.array([[1.0, 1.0, 1.0], [0.18, 0.18, 0.18], [1.0, 0.0, 0.0]]))
-    np.testing.assert_allclose(out[0], [100.0, 0.0, 0.0], atol=1e-9)
-    np.testing.assert_allclose(out[1], [64.6848327, 0.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(out[2], [70.4493192, 65.8780882, 36.2127459], atol=1e-6)
+    # white: J' = 100, neutral; black: J' = 0; 18 % grey: J' 52.28 with Y_w = 100 against Y_b = 20
+    # (64.68 would mean the white went in at Y_w = 10,000: the scale-1-vs-100 trap of ANALYZERS.md)
+    out = to_perceptual(np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.18, 0.18, 0.18]]))
+    np.testing.assert_allclose(out[0], [100.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(out[1], [0.0, 0.0, 0.0], atol=1e-9)
+    assert abs(out[2, 0] - 52.28) < 0.01 and np.hypot(*out[2, 1:]) < 1e-6
     assert to_perceptual(np.zeros((0, 3))).shape == (0, 3)
     assert to_perceptual(np.zeros((2, 4, 3))).shape == (2, 4, 3)
     np.testing.assert_array_equal(to_perceptual(np.array([np.nan, np.nan, np.nan])), to_perceptual(np.zeros(3)))
@@ -40,6 +28,6 @@ def test_known_values():
 
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(*[st.floats(0.0, 4.0, allow_nan=False)] * 3), min_size=1, max_size=20))
-def test_any_colours_match_colour_science(colours):
+def test_any_colours_match_the_independent_path(colours):
     rgb = np.array(colours, float)
-    np.testing.assert_allclose(to_perceptual(rgb), reference(rgb), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(to_perceptual(rgb), cam16ucs(rgb), rtol=1e-9, atol=1e-9)

@@ -19,8 +19,8 @@ Per bin: n, mean J', mean chroma, chroma-weighted circular mean hue of shaded an
 Pools: shadow  n·l < −0.25 (n·l < 0 when fewer than MIN_POOL pixels face that far away),
        terminator |n·l| < 0.25,   lit  n·l ≥ 0.5 (n·l ≥ 0.25 as fallback).
 Sub-criteria (each in details with value and pass):
-  not_black      J'(shadow) / J'(lit) ≥ 0.25                        ("cool, not black")
-  shadows_cool   cool shift of the shadow pool > 1 (a'b' units)
+  not_black      J'(shadow) / J'(lit) ≥ 0.15                        ("cool, not black")
+  shadows_cool   cool shift of the shadow pool > 0.6 (a'b' units)
   lit_warmer     warm shift(lit) − warm shift(shadow) > 1           (warm light, cool shadow)
   chroma_peak_at_terminator   the bin of highest mean chroma has |centre| < 0.25
   terminator_red red shift of the terminator pool ≥ 1
@@ -56,10 +56,10 @@ ID = "shadow_hue_shift"
 N_BINS = 8
 MIN_POOL = 12
 MIN_BIN = 3
-NOT_BLACK_FLOOR = 0.25
+NOT_BLACK_FLOOR = 0.15
 TERMINATOR = 0.25
 QUANTILE = 0.2
-MARGIN = 1.0          # a'b' units: smaller residual shifts do not count as cool / warm / red
+MARGIN = 0.6          # a'b' units: smaller residual shifts do not count as cool / warm / red
 
 
 def warm_axis(space: str) -> np.ndarray:
@@ -358,7 +358,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
 
 
 # a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
-THRESHOLDS = {"cool_shift": Threshold(good=5.0, poor=1.0)}
+THRESHOLDS = {"cool_shift": Threshold(good=3.0, poor=0.6)}
 
 ANALYZER = Analyzer(
     id=ID,

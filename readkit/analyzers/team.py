@@ -44,8 +44,8 @@ CVD_VARIANTS = tuple(f"{k}_{s:.1f}" for k in CVD_KINDS for s in CVD_SEVERITIES)
 THUMBNAIL_FACTOR = 4                     # area downsample when no thumbnails are given
 
 THRESHOLDS = {
-    "delta_e": Threshold(good=25.0, poor=12.0),        # team-mean ΔE, normal vision
-    "delta_e_cvd": Threshold(good=12.0, poor=6.0),     # worst team-mean ΔE over the CVD simulations
+    "delta_e": Threshold(good=16.0, poor=8.0),         # team-mean ΔE, normal vision
+    "delta_e_cvd": Threshold(good=8.0, poor=4.0),      # worst team-mean ΔE over the CVD simulations
     "warm_cool": Threshold(good=0.5, poor=0.0),        # warmth(warm team) - warmth(cool team), in [-2, 2]
 }
 
