@@ -56,7 +56,7 @@ def page_html(result) -> str:
 
 def run(args) -> int:
     from readkit.audit import run_audit
-    from readkit.report_json import dumps_report, write_atomic
+    from readkit.report_json import dumps_report, write_atomic_group
     from readkit.terminal import Progress, verdict_table
 
     if args.fail_on == "new" and args.baseline is None:
@@ -73,8 +73,7 @@ def run(args) -> int:
         progress("write", 1, 2, "index.html")
         page = page_html(result)           # both documents exist before either file is replaced
         progress("write", 2, 2, str(out))
-        write_atomic(out / "report.json", text)
-        write_atomic(out / "index.html", page)
+        write_atomic_group({out / "report.json": text, out / "index.html": page})
     finally:
         progress.close()
     if args.json:
