@@ -209,12 +209,13 @@ def reduced_roster(roster_path, out_dir, *, classes=None, views=None, silhouette
     return path
 
 
-_TEXTURE_KEYS = {"albedo_texture", "texture", "warp_texture", "specular_texture", "exponent_texture",
-                 "rim_texture", "normal_texture"}
+# Material keys whose string value is an image path (see reference_shading.scene_io.material_from_dict):
+# the *_texture keys, a warp ramp given as an image, and an X-Toon params.texture.
+_TEXTURE_KEYS = {"warp", "texture"}
 
 
 def _absolute_textures(doc, base: Path) -> None:
-    """Make string values of texture-like keys (names ending in _texture / _map, or 'texture') that
+    """Make string values of image keys (names ending in _texture or _map, 'warp', 'texture') that
     name existing files relative to the roster absolute, in place."""
     if isinstance(doc, dict):
         for k, v in doc.items():

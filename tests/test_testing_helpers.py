@@ -151,3 +151,25 @@ _values = st.recursive(_scalars, lambda inner: st.one_of(st.lists(inner, max_siz
 @given(st.dictionaries(_keys, _values, max_size=4))
 def test_toml_writer_round_trips_generated_documents(doc):
     assert tomllib.loads(toml_dumps(doc)) == doc
+
+
+def test_reduced_roster_keeps_a_warp_ramp_image_readable(tmp_path):
+    """A warp ramp given as an image path relative to the roster still loads from the reduced copy."""
+    import numpy as np
+    from PIL import Image
+
+    from readkit.roster import load_roster
+    from readkit.testing import reduced_roster
+
+    load_roster(EXAMPLE)                                   # builds the example meshes if missing
+    src = tmp_path / "src"
+    src.mkdir()
+    ramp = np.zeros((1, 8, 3), np.uint8)
+    ramp[0, :, 2] = np.arange(8) * 30
+    Image.fromarray(ramp).save(src / "ramp.png")
+    text = EXAMPLE.read_text().replace('"_build/', f'"{(EXAMPLE.parent / "_build").as_posix()}/')
+    stops = next(line for line in text.splitlines() if line.startswith("warp = [["))
+    (src / "roster.toml").write_text(text.replace(stops, 'warp = "ramp.png"', 1))
+    path = reduced_roster(src / "roster.toml", tmp_path / "small", classes=["scout"], views=["front"])
+    skin = load_roster(path).teams["red"].materials["skin"]
+    assert skin.warp.shape[1] == 3 and skin.warp[-1, 2] == pytest.approx(210 / 255, abs=1e-6)  # last texel, linear
