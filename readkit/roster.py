@@ -67,7 +67,7 @@ class Quality:
     perceptual colour space for every analyzer, render threads (0 = all cores)."""
 
     height_px: int = 256
-    spp: int = 4
+    spp: int = 16                      # readkit bench recommends 16 for CI (README, "What accuracy costs")
     thumbnail_px: int = 48
     colour_space: str = "cam16ucs"
     threads: int = 0

@@ -211,9 +211,9 @@ def test_flawed_roster_fails_the_planted_checks(flawed_result):
         assert (cid, planted_class) in failing, (cid, planted_class)
 
 
-# The side effects the flawed roster's header documents: the demoman's black Lambert shadows and the
-# medic's outline also pull their chest band below the strongest band.
-SIDE_EFFECTS = {("chest_contrast", "demoman"), ("chest_contrast", "medic")}
+# The side effects the flawed roster's header documents: the demoman's black Lambert shadows, the
+# medic's outline and the heavy's dark chest also pull their chest band below the strongest band.
+SIDE_EFFECTS = {("chest_contrast", "demoman"), ("chest_contrast", "medic"), ("chest_contrast", "heavy")}
 
 
 def test_flawed_roster_fails_only_the_planted_classes(flawed_result):
