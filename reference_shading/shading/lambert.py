@@ -49,11 +49,16 @@ def prepare(surface, lights, ambient, terms, model_terms, name):
     return terms, dtype, n, amb, ls, np.asarray(surface.k_d, dtype)
 
 
-def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
-    """(N,3) linear RGB; only the terms in `terms`."""
-    terms, dtype, n, amb, ls, k_d = prepare(surface, lights, ambient, terms, TERMS, NAME)
-    acc = ambient_term(n, amb) if "ambient" in terms else None
+def shade_ambient_diffuse(surface, lights, ambient, terms, model_terms, name, ambient_fn, diffuse_fn):
+    """k_d (a(n) + diffuse): the shape Lambert and Half Lambert share; only the terms in `terms`."""
+    terms, dtype, n, amb, ls, k_d = prepare(surface, lights, ambient, terms, model_terms, name)
+    acc = ambient_fn(n, amb) if "ambient" in terms else None
     if "diffuse" in terms:
-        d = diffuse_lambert(n, ls)
+        d = diffuse_fn(n, ls)
         acc = d if acc is None else acc + d
     return k_d * acc if acc is not None else np.zeros(n.shape, dtype=dtype)
+
+
+def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
+    """(N,3) linear RGB; only the terms in `terms`."""
+    return shade_ambient_diffuse(surface, lights, ambient, terms, TERMS, NAME, ambient_term, diffuse_lambert)
