@@ -523,9 +523,11 @@ def _known_material(name: str, teams: dict[str, Team], where: str) -> None:
 
 
 def _missing_files(classes: dict[str, ClassSpec], generate: str | None, f: str) -> dict[str, str]:
-    """Run the roster's generator when a mesh is missing, then class -> the one-line error for its
-    first file still missing (mesh, then sidecar, then team meshes), in roster order."""
-    if generate and any(not c.mesh.is_file() for c in classes.values()):
+    """Run the roster's generator where a mesh is missing or where it built the files before (its
+    stamp file is there: the builder itself skips the work while the stamp matches, and rebuilds
+    meshes made by an older builder), then class -> the one-line error for its first file still
+    missing (mesh, then sidecar, then team meshes), in roster order."""
+    if generate:
         try:
             module = importlib.import_module(generate)
         except ImportError as exc:
@@ -533,7 +535,9 @@ def _missing_files(classes: dict[str, ClassSpec], generate: str | None, f: str) 
         builder = getattr(module, "build_roster_meshes", None)
         if not callable(builder):
             raise ValueError(f"{f}: generate: module {generate!r} has no build_roster_meshes(dir)")
-        for out_dir in sorted({c.mesh.parent for c in classes.values() if not c.mesh.is_file()}):
+        stamp = getattr(module, "STAMP_NAME", None)
+        for out_dir in sorted({c.mesh.parent for c in classes.values()
+                               if not c.mesh.is_file() or (stamp and (c.mesh.parent / stamp).is_file())}):
             builder(out_dir)
     hint = f" (after running generate = {generate!r})" if generate else ""
     missing = {}

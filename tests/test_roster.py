@@ -454,3 +454,28 @@ def test_documented_example_loads(tmp_path):
     assert r.thresholds_for("heavy", "value_gradient", {"chest_minus_feet": Threshold(8, 0)}) == {
         "chest_minus_feet": Threshold(8, 0)}
     assert r.teams["blu"].materials["shirt"].albedo == pytest.approx(srgb_hex("#88B0CC"))
+
+
+def test_generated_meshes_from_an_older_builder_are_rebuilt(tmp_path):
+    """A roster with `generate` refreshes meshes the builder made before when its stamp no longer
+    matches (a changed builder), not only when a file is missing; files it did not stamp are left alone."""
+    from readkit.examples import tf2_characters
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
+    (tmp_path / "roster.toml").write_text(example.read_text())
+    build = tmp_path / "_build"
+    tf2_characters.build_roster_meshes(build)
+    fresh = (build / "scout.glb").read_bytes()
+    (build / "scout.glb").write_bytes(b"made by an older builder")
+    (build / tf2_characters.STAMP_NAME).write_text("older\n")
+    load_roster(tmp_path / "roster.toml")
+    assert (build / "scout.glb").read_bytes() == fresh
+
+    own = tmp_path / "own"
+    own.mkdir()
+    for p in build.glob("*.glb"):
+        (own / p.name).write_bytes(p.read_bytes())
+    (own / "scout.glb").write_bytes(fresh[:-4] + b"    ")       # an artist's file: no stamp beside it
+    (tmp_path / "roster.toml").write_text(example.read_text().replace('"_build/', '"own/'))
+    load_roster(tmp_path / "roster.toml")
+    assert (own / "scout.glb").read_bytes() == fresh[:-4] + b"    "
