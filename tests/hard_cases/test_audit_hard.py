@@ -83,7 +83,11 @@ def _values(report):
 
 def _assert_tiny_changes(a, b):
     """Each finding keeps its status class and moves by at most 1% of its threshold span |good - poor|;
-    rim_highlight (a fraction of the band_px edge pixels) by at most 2 pixels: 2 / band_px."""
+    rim_highlight (a fraction of the band_px edge pixels) by at most 2 pixels: 2 / band_px;
+    shadow_hue_shift (a mean over the n pixels of its shadow pool) by at most 2 pixels' share of its
+    value, 2/n |value|, beyond that 1% (at the 64 px of this test a pool holds ~35 pixels, and a 0.1°
+    turn moves one pixel across the pool's n·l boundary; a pool switching to its fallback would not
+    pass)."""
     va, vb = _values(a), _values(b)
     assert va.keys() == vb.keys()
     compared = 0
@@ -97,7 +101,11 @@ def _assert_tiny_changes(a, b):
             assert d <= 2.0 / x["details"]["band_px"] + 1e-9, (key, d)
         elif x["threshold"]:
             span = abs(x["threshold"]["good"] - x["threshold"]["poor"])
-            assert d <= 0.01 * span, (key, x["value"], y["value"], span)
+            allowed = 0.01 * span
+            if x["id"] == "shadow_hue_shift":
+                assert x["details"]["pools"] == y["details"]["pools"], key
+                allowed += 2.0 / x["details"]["shadow"]["n"] * abs(x["value"])
+            assert d <= allowed, (key, x["value"], y["value"], span)
         compared += 1
     assert compared >= 30
 
