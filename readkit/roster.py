@@ -66,8 +66,8 @@ class Quality:
     """Quality settings: analysis render height (px), samples per pixel, thumbnail height (px),
     perceptual colour space for every analyzer, render threads (0 = all cores)."""
 
-    height_px: int = 256
-    spp: int = 16                      # readkit bench recommends 16 for CI (README, "What accuracy costs")
+    height_px: int = 128                  # readkit bench: 128 px at 16 spp is within tolerance of the reference
+    spp: int = 16                         # (README, "What accuracy costs in time"); 256 px for a final review
     thumbnail_px: int = 48
     colour_space: str = "cam16ucs"
     threads: int = 0
