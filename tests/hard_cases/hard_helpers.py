@@ -47,15 +47,15 @@ def png_bytes(width: int, height: int, bit_depth: int, colour_type: int, rows: n
             + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
 
 
-def box_glb(path: Path) -> Path:
-    """Two-node GLB (feet box under a chest box)."""
+def box_glb(path: Path, feet_name: str = "feet", chest_name: str = "chest") -> Path:
+    """Two-node GLB (feet box under a chest box); the node names are the part labels."""
     scene = trimesh.Scene()
     feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
     feet.apply_translation((0, 0.1, 0))
     chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
     chest.apply_translation((0, 0.5, 0))
-    scene.add_geometry(feet, node_name="feet", geom_name="feet")
-    scene.add_geometry(chest, node_name="chest", geom_name="chest")
+    scene.add_geometry(feet, node_name=feet_name, geom_name="feet")
+    scene.add_geometry(chest, node_name=chest_name, geom_name="chest")
     path.write_bytes(scene.export(file_type="glb"))
     return path
 

@@ -9,9 +9,8 @@ import json
 import re
 
 import pytest
-import trimesh
 
-from hard_helpers import run_cli
+from hard_helpers import box_glb, run_cli
 
 EVIL = '<script>alert(1)</script>'
 EVIL_ATTR = '"><img src=x onerror=alert(2)>'
@@ -19,14 +18,7 @@ EVIL_ATTR = '"><img src=x onerror=alert(2)>'
 
 def evil_glb(path):
     """A GLB whose node names (the part labels) are markup."""
-    scene = trimesh.Scene()
-    feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
-    feet.apply_translation((0, 0.1, 0))
-    chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
-    chest.apply_translation((0, 0.5, 0))
-    scene.add_geometry(feet, node_name="<b>feet</b>", geom_name="feet")
-    scene.add_geometry(chest, node_name="<svg onload=alert(3)>", geom_name="chest")
-    path.write_bytes(scene.export(file_type="glb"))
+    box_glb(path, feet_name="<b>feet</b>", chest_name="<svg onload=alert(3)>")
 
 
 def _toml_key(s):
