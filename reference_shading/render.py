@@ -25,7 +25,7 @@ from .shading.common import LightSample, Surface, dot, normalize
 from .shading.ramps import sample_texture
 from .visibility import Visibility
 
-_DISCRETE = {"face_id": "face_id", "part": "part", "material": "material"}
+_DISCRETE = {"face_id", "part", "material"}          # G-buffer names = AOV names
 _CONTINUOUS_GB = {"depth", "position", "geometric_normal", "normal", "uv"}
 
 
@@ -81,7 +81,7 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
         if name == "mask":
             aovs["mask"] = aovs["coverage"] >= 0.5
         elif name in _DISCRETE:
-            aovs[name] = _first_sample(gb[_DISCRETE[name]][idx], pix, h, w)
+            aovs[name] = _first_sample(gb[name][idx], pix, h, w)
         elif name in _CONTINUOUS_GB:
             value = _view_depth(cam, gb["position"][idx]) if name == "depth" else gb[name][idx]
             aovs[name] = _resolve(value, pix, hits_per_pixel, h, w)
@@ -112,7 +112,7 @@ def _gbuffer_wants(needs: Needs) -> set[str]:
     if needs.shading or aovs & {"albedo", "ndotl", "ndotv", "shadow"}:
         want |= {"geometric_normal", "normal", "uv", "material"}
     want |= aovs & (_CONTINUOUS_GB - {"depth"})
-    want |= {g for a, g in _DISCRETE.items() if a in aovs}
+    want |= aovs & _DISCRETE
     return want
 
 
