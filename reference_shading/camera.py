@@ -89,46 +89,50 @@ def _validate(camera: Camera) -> None:
         raise ValueError(f"camera: projection must be 'perspective' or 'orthographic', got {camera.projection!r}")
 
 
-def primary_rays(camera: Camera, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
+def primary_rays(camera: Camera, dtype=np.float32, origin=None) -> tuple[np.ndarray, np.ndarray]:
     """Primary rays for every pixel and sample: (origins (H*W*S,3), dirs (H*W*S,3)) in `dtype`.
 
     Pixel (row, col) with sample offset (ox, oy) maps to image-plane coordinates
         sx = (2 (col + ox) / W - 1) * W / H,   sy = 1 - 2 (row + oy) / H     (sy = +1 at the top edge)
-    Perspective: dir = normalize(forward + sx t right + sy t up), t = tan(fov_y / 2), origin = position.
+    Perspective: dir = normalize(forward + sx t right + sy t up), t = tan(fov_y / 2), origin = position;
+    the basis is orthonormal, so |dir|^2 = 1 + (sx t)^2 + (sy t)^2.
     Orthographic: dir = forward, origin = position + (sx right + sy up) * ortho_height / 2.
-    dirs are unit length. Pass dtype=np.float64 to keep origins exact for scenes far from the
-    world origin (Visibility re-centres them in float64 before Embree's float32).
+    dirs are unit length. origin (3,), optional: origins are returned relative to it (world minus
+    origin, the subtraction done in float64), which keeps float32 origins exact for a scene far
+    from the world origin: pass Visibility.offset. Or pass dtype=np.float64 for world origins.
+
+    Every ray is a sum of a per-(row, sample) and a per-(column, sample) vector, so the (H*W*S,3)
+    arrays are written by one broadcast add of two small tables (no per-ray float64 pass).
     """
     _validate(camera)
     W, H, S = int(camera.width), int(camera.height), int(camera.spp)
     forward, right, up = look_at_basis(camera)
     off = sample_offsets(S)
-    # per-ray image-plane coordinates, pixel-major then sample
-    cols = np.arange(W, dtype=np.float64)
-    rows = np.arange(H, dtype=np.float64)
-    sx = ((2.0 * (cols[None, :, None] + off[None, None, :, 0]) / W - 1.0) * (W / H))
-    sy = (1.0 - 2.0 * (rows[:, None, None] + off[None, None, :, 1]) / H)
-    sx = np.broadcast_to(sx, (H, W, S)).reshape(-1)
-    sy = np.broadcast_to(sy, (H, W, S)).reshape(-1)
+    sx = (2.0 * (np.arange(W, dtype=np.float64)[:, None] + off[None, :, 0]) / W - 1.0) * (W / H)   # (W,S)
+    sy = 1.0 - 2.0 * (np.arange(H, dtype=np.float64)[:, None] + off[None, :, 1]) / H            # (H,S)
     n = H * W * S
-    origins = np.empty((n, 3), dtype=np.float64)
-    dirs = np.empty((n, 3), dtype=np.float64)
-    pos = np.asarray(camera.position, dtype=np.float64)
+    base = np.asarray(camera.position, dtype=np.float64)
+    if origin is not None:
+        base = base - np.asarray(origin, dtype=np.float64)
+
+    def grid(per_row, per_col):          # (H,S,3) + (W,S,3) -> (H*W*S,3): row-major, samples contiguous
+        out = np.empty((H, W, S, 3), dtype=dtype)
+        np.add(per_row.astype(dtype)[:, None], per_col.astype(dtype)[None, :], out=out)
+        return out.reshape(n, 3)
+
     if camera.projection == "perspective":
         t = math.tan(math.radians(float(camera.fov_y)) / 2.0)
-        sx = sx * t
-        sy = sy * t
-        for i in range(3):
-            dirs[:, i] = forward[i] + sx * right[i] + sy * up[i]
-        norm = np.sqrt(dirs[:, 0] ** 2 + dirs[:, 1] ** 2 + dirs[:, 2] ** 2)
-        dirs /= norm[:, None]
-        origins[:] = pos
+        dirs = grid(forward + (t * sy)[..., None] * up, (t * sx)[..., None] * right)
+        inv = 1.0 / np.sqrt(1.0 + (t * sy)[:, None, :] ** 2 + (t * sx)[None, :, :] ** 2)   # (H,W,S)
+        dirs *= inv.reshape(n, 1).astype(dtype)
+        origins = np.empty((n, 3), dtype=dtype)
+        origins[:] = base
     else:
         half = float(camera.ortho_height) / 2.0
-        for i in range(3):
-            origins[:, i] = pos[i] + half * (sx * right[i] + sy * up[i])
+        origins = grid(base + (half * sy)[..., None] * up, (half * sx)[..., None] * right)
+        dirs = np.empty((n, 3), dtype=dtype)
         dirs[:] = forward
-    return origins.astype(dtype, copy=False), dirs.astype(dtype, copy=False)
+    return origins, dirs
 
 
 def _view_yaw(view) -> float:

@@ -16,18 +16,17 @@ Hit attributes use Embree's barycentrics: p = (1 - u - v) v0 + u v1 + v v2 for f
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
+from . import parallel
 from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
-_CHUNK = 1 << 15          # rays per work item: keeps the per-chunk numpy temporaries in cache
-_COMPACT_BELOW = 0.7      # hit fraction of a chunk below which attributes are computed on hits only
+_CHUNK = 1 << 15          # rays (or hits) per work item: keeps the per-chunk numpy temporaries in cache
 
 
 @dataclass
@@ -61,33 +60,32 @@ def _writable_f32(a: np.ndarray) -> np.ndarray:
     return a if a.flags.writeable else a.copy()
 
 
-def _interpolate(g: np.ndarray, col: int, k: int, u: np.ndarray, v: np.ndarray,
+def _interpolate(tab: np.ndarray, row: int, k: int, f: np.ndarray, u: np.ndarray, v: np.ndarray,
                  normalize: bool = False) -> list[np.ndarray]:
-    """Components j < k of g[:, col+j] + u g[:, col+k+j] + v g[:, col+2k+j] (base, edge 1, edge 2
-    columns of a gathered row table), as k contiguous 1-D arrays; normalize=True scales each row
-    to unit length (zero rows stay 0). Elementwise numpy, no matmul."""
+    """Components j < k of base + u e1 + v e2 for the faces f, where rows row+j, row+k+j and
+    row+2k+j of the transposed per-face table `tab` hold the base, edge-1 and edge-2 values
+    (take's "wrap" mode only skips the bounds check: f is never negative). Returns k contiguous 1-D arrays; normalize=True
+    scales each (x_0 .. x_k-1) to unit length (zero rows stay 0). Elementwise numpy, no matmul."""
     comps = []
     for j in range(k):
-        x = g[:, col + k + j] * u
-        x += g[:, col + 2 * k + j] * v
-        x += g[:, col + j]
+        x = tab[row + k + j].take(f, mode="wrap")
+        x *= u
+        y = tab[row + 2 * k + j].take(f, mode="wrap")
+        y *= v
+        x += y
+        x += tab[row + j].take(f, mode="wrap")
         comps.append(x)
     if normalize:
         inv = comps[0] * comps[0]
         for x in comps[1:]:
-            inv += x * x
+            y = x * x
+            inv += y
         np.sqrt(inv, out=inv)
         np.maximum(inv, inv.dtype.type(1e-30), out=inv)
         np.divide(inv.dtype.type(1), inv, out=inv)
         for x in comps:
             x *= inv
     return comps
-
-
-def _with_zero_row(a: np.ndarray) -> np.ndarray:
-    """a with one zero row appended, so that index -1 (a miss) gathers zeros."""
-    z = np.zeros((1,) + a.shape[1:], dtype=a.dtype)
-    return np.ascontiguousarray(np.concatenate([a, z]))
 
 
 class Visibility:
@@ -135,7 +133,6 @@ class Visibility:
         # embreex commits lazily on the first run: trigger it now, before any threading
         self._scene.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32))
         self._tables: dict[str, np.ndarray] = {}
-        self._pool = None
 
     # ---------------------------------------------------------------- per-face tables (built lazily)
     def _columns(self, name: str) -> np.ndarray:
@@ -163,29 +160,29 @@ class Visibility:
             return np.hstack([a, b - a, c - a])
         raise KeyError(name)
 
-    def _table(self, names: tuple[str, ...], dtype=np.float32) -> np.ndarray:
-        """Row table (F+1, sum k) of the named attributes side by side, with a trailing zero row,
-        so one `take` gathers every attribute of a hit and index -1 (a miss) gathers zeros."""
-        key = (names, np.dtype(dtype).str)
+    def _table(self, name: str, dtype=np.float32) -> np.ndarray:
+        """Transposed per-face table (k, F) of one attribute: row j holds column j of
+        `_columns(name)` for every face, so a hit's attribute is one contiguous `take` per component."""
+        key = (name, np.dtype(dtype).str)
         t = self._tables.get(key)
         if t is None:
-            t = _with_zero_row(np.hstack([self._columns(n) for n in names]).astype(dtype))
+            t = np.ascontiguousarray(self._columns(name).T, dtype=dtype)
             self._tables[key] = t
         return t
 
     def _labels(self, name: str) -> np.ndarray:
-        """int32 (F+1,) face_part or face_material with -1 appended (index -1 = miss)."""
+        """int32 (F,) face_part or face_material."""
         t = self._tables.get(name)
         if t is None:
             src = self.geometry.face_part if name == "part" else self.geometry.face_material
-            t = np.append(np.asarray(src, dtype=np.int32), np.int32(-1))
-            if len(t) != len(self._faces) + 1:
-                raise ValueError(f"geometry: face_{name} must have {len(self._faces)} entries, got {len(t) - 1}")
+            t = np.ascontiguousarray(src, dtype=np.int32)
+            if t.shape != (len(self._faces),):
+                raise ValueError(f"geometry: face_{name} must have {len(self._faces)} entries, got shape {t.shape}")
             self._tables[name] = t
         return t
 
     def _risky_normals(self) -> np.ndarray | None:
-        """bool (F+1,) faces whose interpolated vertex normal can be (near) zero, or None if none.
+        """bool (F,) faces whose interpolated vertex normal can be (near) zero, or None if none.
 
         If every corner normal has length >= 1e-12 and every pair has a non-negative dot product,
         |sum w_i n_i|^2 >= sum w_i^2 |n_i|^2 > 0 for barycentric weights w, so the interpolated
@@ -198,14 +195,19 @@ class Visibility:
             dots = [np.sum(a * b, axis=1) for a, b in ((n0, n1), (n0, n2), (n1, n2))]
             risky = (np.minimum(np.minimum(ln[0], ln[1]), ln[2]) < 1e-12) | \
                     (np.minimum(np.minimum(dots[0], dots[1]), dots[2]) < 0)
-            self._tables["risky"] = np.append(risky, False) if risky.any() else None
+            self._tables["risky"] = risky if risky.any() else None
         return self._tables["risky"]
 
     # ---------------------------------------------------------------- ray preparation and threading
-    def _local_origins(self, origins) -> np.ndarray:
+    @staticmethod
+    def _checked_origins(origins) -> np.ndarray:
         o = np.asarray(origins)
         if o.ndim != 2 or o.shape[1] != 3:
             raise ValueError(f"visibility: origins must be (N,3), got shape {o.shape}")
+        return o
+
+    def _local_origins(self, origins) -> np.ndarray:
+        o = self._checked_origins(origins)
         if self._shifted:
             return np.ascontiguousarray(o.astype(np.float64, copy=False) - self.offset, dtype=np.float32)
         return _writable_f32(o)
@@ -218,28 +220,12 @@ class Visibility:
         return d
 
     def _map(self, fn, n: int) -> None:
-        """Run fn(start, stop) over contiguous chunks, on the pool when threads > 1."""
-        bounds = list(range(0, n, _CHUNK)) + [n]
-        spans = list(zip(bounds[:-1], bounds[1:]))
-        if self.threads == 1 or len(spans) == 1:
-            for a, b in spans:
-                fn(a, b)
-            return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self.threads)
-        for f in [self._pool.submit(fn, a, b) for a, b in spans]:
-            f.result()
+        """Run fn(start, stop) over contiguous chunks of _CHUNK items, on the pool when threads > 1."""
+        parallel.run(fn, parallel.spans(n, _CHUNK), self.threads)
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
+        """Nothing to release (the thread pool is shared, reference_shading.parallel); kept so that
+        callers can close a Visibility when they are done with it."""
 
     # ---------------------------------------------------------------- queries
     def intersect(self, origins, dirs) -> Hits:
@@ -266,134 +252,140 @@ class Visibility:
         self._map(work, n)
         return Hits(hit, t, face, u, v)
 
-    def gbuffer(self, origins, dirs, want: set[str] | None = None) -> dict:
-        """Flat per-ray G-buffer arrays (N = number of rays); misses get 0 (or -1 for indices).
+    def gbuffer(self, origins, dirs, want: set[str] | None = None, *, local: bool = False,
+                compact: bool = False) -> dict:
+        """Per-ray G-buffer arrays; misses get 0 (or -1 for indices).
 
         Keys (only those in `want`; None = all of GBUFFER_KEYS):
           hit bool; t float32 (inf on a miss); face_id int32;
-          position float64 (N,3) world, from barycentrics of the float64 vertices (not o + t d);
-          geometric_normal float32 (N,3) unit face normal flipped to face the ray (dot(ng, dir) <= 0);
-          normal float32 (N,3) interpolated vertex normal, normalized; where that is zero-length
+          position float64 (.,3) world, from barycentrics of the float64 vertices (not o + t d);
+          geometric_normal float32 (.,3) unit face normal flipped to face the ray (dot(ng, dir) <= 0);
+          normal float32 (.,3) interpolated vertex normal, normalized; where that is zero-length
             or NaN, the geometric normal. It is NOT flipped towards ng: at silhouettes it may face
             away from the eye (n.v < 0), which the shading models must handle (SHADING.md section 5);
-          uv float32 (N,2) interpolated (zeros if the mesh has none);
+          uv float32 (.,2) interpolated (zeros if the mesh has none);
           part int32 geometry.face_part[face]; material int32 geometry.face_material[face].
+        compact=False: every array has one entry per ray (N). compact=True: "hit" is (N,) and
+        "index" (M,) int64 holds the rays that hit, in order; every other array has one entry per
+        hit (M) - what the renderer shades, without scattering into and gathering from N-sized
+        arrays. The (.,3) and (.,2) arrays are column-major (each component contiguous).
+        local=True: `origins` are already re-centred float32 (world minus `offset`, as
+        camera.primary_rays(camera, origin=vis.offset) makes them) and go to Embree as they are.
         """
         want = set(GBUFFER_KEYS) if want is None else set(want)
         unknown = want - set(GBUFFER_KEYS)
         if unknown:
             raise ValueError(f"visibility: unknown gbuffer keys {sorted(unknown)}; expected some of {list(GBUFFER_KEYS)}")
-        o = self._local_origins(origins)
+        o = _writable_f32(self._checked_origins(origins)) if local else self._local_origins(origins)
         n = len(o)
         d = self._dirs(dirs, n)
-        has_uv = self.geometry.uv is not None
-        want_n, want_ng = "normal" in want, "geometric_normal" in want
-        want_uv = "uv" in want and has_uv
-        # one float32 row table for the per-hit attributes wanted: [n0 e1 e2 | uv0 e1 e2]
-        names = tuple(k for k, w in (("n", want_n), ("uv", want_uv)) if w)
-        attr = self._table(names) if names else None
-        col_uv = 9 if want_n else 0
-        ngtab = self._table(("ng",)) if (want_n or want_ng) else None   # normals fall back to it
-        risky = self._risky_normals() if want_n else None
-        postab = self._table(("pos",), np.float64) if "position" in want else None
-        labels = {k: self._labels(k) for k in ("part", "material") if k in want}
-        computed = [k for k, w in (("position", postab is not None), ("geometric_normal", want_ng),
-                                   ("normal", want_n), ("uv", want_uv)) if w]
-        alloc = {"hit": ((n,), bool), "t": ((n,), np.float32), "face_id": ((n,), np.int32),
-                 "position": ((n, 3), np.float64), "geometric_normal": ((n, 3), np.float32),
-                 "normal": ((n, 3), np.float32), "uv": ((n, 2), np.float32),
-                 "part": ((n,), np.int32), "material": ((n,), np.int32)}
-        whole = None
-        if self.threads == 1 and n:
-            # one thread: cast every ray in one call and keep Embree's own primID / tfar arrays
-            # as face_id / t (no copies); the attributes are still built chunk by chunk
-            whole = self._scene.run(o, d, output=1)
-            if "face_id" in want:
-                alloc.pop("face_id")
-                want_face = whole["primID"]
-            if "t" in want:
-                alloc.pop("t")
-                want_t = whole["tfar"]
-                want_t[whole["primID"] < 0] = np.float32(np.inf)
-        out = {k: np.zeros(*alloc[k]) for k in want if k in alloc}
-        if whole is not None:
-            if "face_id" in want:
-                out["face_id"] = want_face
-            if "t" in want:
-                out["t"] = want_t
+        face, u, v, t = self._cast(o, d, "t" in want)
+        hit = face >= 0
+        index = np.flatnonzero(hit)
+        hits = self._hit_attributes(want, face.take(index), u.take(index), v.take(index), d, index)
+        if "t" in want:
+            hits["t"] = t.take(index)
+        if "face_id" in want:
+            hits["face_id"] = face.take(index)
+        if compact:
+            return {"hit": hit, "index": index, **{k: x for k, x in hits.items() if k in want}}
+        out = {"hit": hit} if "hit" in want else {}
+        for k, x in hits.items():
+            fill = np.inf if k == "t" else (-1 if k in ("part", "material", "face_id") else 0)
+            dense = np.full((n,) + x.shape[1:], fill, x.dtype, order="F")
+            if x.ndim == 1:
+                dense[index] = x
+            else:
+                for j in range(x.shape[1]):
+                    dense[:, j][index] = x[:, j]
+            out[k] = dense
+        return out
+
+    def _cast(self, o, d, want_t: bool):
+        """Closest-hit query for every ray: face (N,) int32 (-1 on a miss), u, v (N,) float32
+        barycentrics and t (N,) float32 (Embree's tfar; None unless want_t)."""
+        n = len(o)
+        if self.threads == 1 or n <= _CHUNK:
+            r = self._scene.run(o, d, output=1)
+            return r["primID"], r["u"], r["v"], (r["tfar"] if want_t else None)
+        face = np.empty(n, np.int32)
+        u = np.empty(n, np.float32)
+        v = np.empty(n, np.float32)
+        t = np.empty(n, np.float32) if want_t else None
 
         def work(a, b):
-            if whole is None:
-                r = self._scene.run(o[a:b], d[a:b], output=1)
-            else:
-                r = {"primID": whole["primID"][a:b], "u": whole["u"][a:b], "v": whole["v"][a:b]}
-            f = r["primID"]                       # -1 on a miss
-            h = f >= 0
-            if "hit" in out:
-                out["hit"][a:b] = h
-            if whole is None and "face_id" in out:
-                out["face_id"][a:b] = f
-            if whole is None and "t" in out:
-                out["t"][a:b] = np.where(h, r["tfar"], np.float32(np.inf))
-            for k, lab in labels.items():
-                out[k][a:b] = lab.take(f)         # index -1 gathers the appended -1
-            if attr is None and postab is None and ngtab is None:
-                return
-            u, v = r["u"], r["v"]
-            # Mostly-covered chunks: every ray, written straight into the output (a miss gathers
-            # the tables' zero row, so its attributes come out 0). Otherwise: the hits only,
-            # computed compactly and scattered (the outputs start zeroed).
-            sel = None
-            m = int(np.count_nonzero(h))
-            if m == 0:
-                return
-            if m < _COMPACT_BELOW * (b - a):
-                sel = np.flatnonzero(h)
-                f, u, v = f[sel], u[sel], v[sel]
-
-            def put(key, comps):                   # column by column: cheaper than row scatters
-                dst = out[key][a:b]
-                for j, x in enumerate(comps):
-                    if sel is None:
-                        dst[:, j] = x
-                    else:
-                        dst[:, j][sel] = x
-
-            def facing_normals(rows):              # unit face normal, flipped to face the ray
-                dd = d[a:b] if sel is None else d[a:b][sel]
-                if rows is not None:
-                    dd = dd[rows]
-                gn = ngtab.take(f if rows is None else f[rows], axis=0)
-                s = gn[:, 0] * dd[:, 0]
-                s += gn[:, 1] * dd[:, 1]
-                s += gn[:, 2] * dd[:, 2]
-                gn *= np.where(s > 0, np.float32(-1), np.float32(1))[:, None]
-                return gn
-
-            ng = None
-            if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-                put("position", _interpolate(postab.take(f, axis=0), 0, 3, u, v))
-            if want_ng:
-                ng = facing_normals(None)
-                put("geometric_normal", ng.T)
-            if attr is not None:
-                g = attr.take(f, axis=0)
-                if want_n:                        # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
-                    nn = _interpolate(g, 0, 3, u, v, normalize=True)
-                    if risky is not None:         # zero-length or NaN -> geometric normal
-                        rows = np.flatnonzero(risky.take(f))
-                        if len(rows):
-                            ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
-                            rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
-                            if len(rows):
-                                fb = ng[rows] if ng is not None else facing_normals(rows)
-                                for j in range(3):
-                                    nn[j][rows] = fb[:, j]
-                    put("normal", nn)
-                if want_uv:                       # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
-                    put("uv", _interpolate(g, col_uv, 2, u, v))
+            r = self._scene.run(o[a:b], d[a:b], output=1)
+            face[a:b] = r["primID"]
+            u[a:b] = r["u"]
+            v[a:b] = r["v"]
+            if t is not None:
+                t[a:b] = r["tfar"]
 
         self._map(work, n)
+        return face, u, v, t
+
+    def _hit_attributes(self, want, f, u, v, d, index) -> dict:
+        """The per-hit attributes in `want` for hits on faces f (M,) at barycentrics u, v; d the
+        (N,3) ray directions, index (M,) the rays that hit. Computed over chunks of hits, on the pool."""
+        m = len(f)
+        want_n, want_ng = "normal" in want, "geometric_normal" in want
+        want_uv = "uv" in want and self.geometry.uv is not None
+        ntab = self._table("n") if want_n else None
+        uvtab = self._table("uv") if want_uv else None
+        ngtab = self._table("ng") if (want_n or want_ng) else None   # normals fall back to it
+        risky = self._risky_normals() if want_n else None
+        postab = self._table("pos", np.float64) if "position" in want else None
+        labels = {k: self._labels(k) for k in ("part", "material") if k in want}
+        shapes = {"position": ((m, 3), np.float64), "geometric_normal": ((m, 3), np.float32),
+                  "normal": ((m, 3), np.float32), "uv": ((m, 2), np.float32)}
+        out = {k: np.zeros(*shapes[k], order="F") for k in want if k in shapes}
+        for k, lab in labels.items():
+            out[k] = lab.take(f)
+
+        def facing_normal(a, b, rows=None):   # unit face normal, flipped to face the ray
+            ff = f[a:b] if rows is None else f[a:b][rows]
+            dd = d.take(index[a:b] if rows is None else index[a:b][rows], axis=0)
+            gn = [ngtab[j].take(ff) for j in range(3)]
+            s = gn[0] * dd[:, 0]
+            s += gn[1] * dd[:, 1]
+            s += gn[2] * dd[:, 2]
+            flip = np.float32(1) - np.float32(2) * (s > 0)      # -1 where the face points away from the eye
+            for x in gn:
+                x *= flip
+            return gn
+
+        def store(key, a, b, comps):
+            dst = out[key]
+            for j, x in enumerate(comps):
+                dst[a:b, j] = x
+
+        def work(a, b):
+            fc, uc, vc = f[a:b], u[a:b], v[a:b]
+            ng = None
+            if postab is not None:            # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+                store("position", a, b, _interpolate(postab, 0, 3, fc, uc, vc))
+            if want_ng:
+                ng = facing_normal(a, b)
+                store("geometric_normal", a, b, ng)
+            if ntab is not None:              # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+                nn = _interpolate(ntab, 0, 3, fc, uc, vc, normalize=True)
+                if risky is not None:         # zero-length or NaN -> geometric normal
+                    rows = np.flatnonzero(risky.take(fc))
+                    if len(rows):
+                        ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
+                        rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
+                        if len(rows):
+                            fb = [x[rows] for x in ng] if ng is not None else facing_normal(a, b, rows)
+                            for j in range(3):
+                                nn[j][rows] = fb[j]
+                store("normal", a, b, nn)
+            if uvtab is not None:             # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
+                store("uv", a, b, _interpolate(uvtab, 0, 2, fc, uc, vc))
+
+        if m and (postab is not None or want_ng or ntab is not None or uvtab is not None):
+            self._map(work, m)
+        if "uv" in want and "uv" not in out:
+            out["uv"] = np.zeros((m, 2), np.float32, order="F")
         return out
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:

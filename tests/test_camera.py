@@ -155,3 +155,23 @@ def test_bad_camera_inputs_raise():
         primary_rays(Camera(projection="fisheye"))
     with pytest.raises(ValueError, match="target - position"):
         primary_rays(Camera(position=(1, 1, 1), target=(1, 1, 1)))
+
+
+def test_rays_relative_to_an_origin_are_world_rays_minus_it_exactly_enough():
+    """origin= subtracts in float64 before float32: at 1e5 from the world origin the float32 world
+    origins are 0.008 apart, the relative ones exact to ~1e-7 of the camera distance."""
+    centre = np.array([1e5, -2e5, 3e5])
+    cam = Camera(projection="orthographic", position=tuple(centre + [0, 0, 5]), target=tuple(centre),
+                 ortho_height=2.0, width=8, height=4, spp=4)
+    world, d64 = primary_rays(cam, dtype=np.float64)
+    local, d32 = primary_rays(cam, origin=centre)
+    assert local.dtype == np.float32
+    np.testing.assert_allclose(local, world - centre, atol=2e-6)
+    np.testing.assert_allclose(d32, d64, atol=1e-7)
+    pcam = Camera(projection="perspective", position=tuple(centre + [0, 0, 5]), target=tuple(centre),
+                  fov_y=50, width=6, height=5, spp=2)
+    w, dw = primary_rays(pcam, dtype=np.float64)
+    loc, dl = primary_rays(pcam, origin=centre)
+    np.testing.assert_allclose(loc, w - centre, atol=2e-6)
+    np.testing.assert_allclose(dl, dw, atol=2e-7)
+    np.testing.assert_allclose(np.linalg.norm(dw, axis=1), 1.0, atol=1e-12)

@@ -213,3 +213,32 @@ def test_misses_are_zero_and_hits_exact_on_both_paths(hit_fraction):
         assert np.all(gb[key][~h] == 0), key
     assert np.all(gb["part"][~h] == -1) and np.all(gb["material"][~h] == -1)
     assert np.all(gb["face_id"][~h] == -1) and np.all(np.isinf(gb["t"][~h]))
+
+
+def test_compact_gbuffer_is_the_dense_one_at_the_hits_and_local_origins_match_world_ones():
+    """compact=True: per-hit arrays in ray order with their ray index; local=True: origins already
+    re-centred (camera.primary_rays(origin=vis.offset)) give the same hits as world origins."""
+    g = sphere_geometry(3)
+    far = Geometry(g.vertices + 1e5, g.faces, g.vertex_normals, g.uv, g.face_part, g.part_names,
+                   g.face_material, g.material_names)
+    vis = Visibility(far, threads=2)
+    assert np.any(vis.offset != 0)
+    cam = orbit_camera(far.bounds, "three_quarter", height_px=48, spp=4)
+    world_o, world_d = primary_rays(cam, dtype=np.float64)
+    dense = vis.gbuffer(world_o, world_d)
+    o, d = primary_rays(cam, origin=vis.offset)
+    assert o.dtype == np.float32 and np.abs(o).max() < 10       # local: near the mesh centre
+    compact = vis.gbuffer(o, d, local=True, compact=True)
+    np.testing.assert_array_equal(compact["index"], np.flatnonzero(dense["hit"]))
+    np.testing.assert_array_equal(compact["hit"], dense["hit"])
+    for k in GBUFFER_KEYS:
+        if k == "hit":
+            continue
+        a, b = dense[k][compact["index"]], compact[k]
+        if k in ("face_id", "part", "material"):
+            assert np.mean(a == b) > 0.99, k                    # float32 origin rounding may switch a face on an edge
+        else:
+            assert np.abs(np.asarray(a, float) - np.asarray(b, float)).max() < 1e-3, k
+    assert compact["normal"].shape == (len(compact["index"]), 3)
+    assert compact["normal"][:, 0].flags.c_contiguous           # column-major: each component contiguous
+    np.testing.assert_allclose(compact["position"].mean(axis=0), far.vertices.mean(axis=0), atol=0.6)

@@ -1,0 +1,48 @@
+"""Independent work over contiguous chunks of N items, on a shared thread pool.
+
+embreex and numpy's elementwise loops release the GIL, so the rays of a visibility query and the
+samples of a shading pass split across threads. Every item is independent, so results do not
+depend on the number of threads or on the chunking.
+"""
+from __future__ import annotations
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+_pools: dict[int, ThreadPoolExecutor] = {}
+_lock = threading.Lock()
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    with _lock:
+        pool = _pools.get(threads)
+        if pool is None:
+            pool = _pools[threads] = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="reference_shading")
+        return pool
+
+
+def spans(n: int, chunk: int) -> list[tuple[int, int]]:
+    """[(start, stop), ...] covering range(n) in pieces of `chunk` items (the last may be shorter)."""
+    chunk = max(1, int(chunk))
+    return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+
+
+def balanced_spans(n: int, threads: int, min_chunk: int) -> list[tuple[int, int]]:
+    """range(n) in `threads` near-equal pieces, fewer when a piece would hold less than min_chunk."""
+    parts = max(1, min(int(threads), n // max(1, int(min_chunk))))
+    bounds = [n * i // parts for i in range(parts + 1)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def run(fn, pieces: list[tuple[int, int]], threads: int) -> None:
+    """fn(start, stop) for every piece: inline for one thread or one piece, else on the pool;
+    the first exception raised by a piece is re-raised here after every piece has finished."""
+    if threads <= 1 or len(pieces) <= 1:
+        for a, b in pieces:
+            fn(a, b)
+        return
+    futures = [_pool(int(threads)).submit(fn, a, b) for a, b in pieces]
+    for f in futures:
+        f.exception()
+    for f in futures:
+        f.result()
