@@ -18,6 +18,9 @@ COMMANDS = {
 
 
 def main(argv=None) -> int:
+    from reference_shading.memory import keep_freed_memory
+
+    keep_freed_memory()        # reuse freed numpy temporaries instead of page-faulting fresh ones
     parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

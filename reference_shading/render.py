@@ -16,17 +16,19 @@ import time
 
 import numpy as np
 
+from . import parallel
 from .camera import look_at_basis, primary_rays
 from .plan import Needs, Plan, make_plan
 from .result import Render
 from .scene import Light, Material, Scene
 from .shading import get_model
-from .shading.common import LightSample, Surface, dot, normalize
+from .shading.common import LightSample, Surface, dot, gather_rows, normalize
 from .shading.ramps import sample_texture
 from .visibility import Visibility
 
 _DISCRETE = {"face_id", "part", "material"}          # G-buffer names = AOV names
 _CONTINUOUS_GB = {"depth", "position", "geometric_normal", "normal", "uv"}
+_SHADE_CHUNK = 1 << 15   # samples shaded at a time: the ~100 temporaries stay in cache (2.5x faster than 320k at once)
 
 
 class _Clock:
@@ -56,37 +58,35 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
 
     cam = scene.camera
     h, w, spp = cam.height, cam.width, max(1, cam.spp)
-    origins, dirs = primary_rays(cam, dtype=np.float64)   # float64: Visibility re-centres far meshes before float32
+    origins, dirs = primary_rays(cam, origin=vis.offset)   # float32, re-centred like the Embree scene
     clock.lap("rays")
 
-    want = {"hit"} | _gbuffer_wants(needs)
-    gb = vis.gbuffer(origins, dirs, want=want)
-    hit = gb["hit"]
-    idx = np.flatnonzero(hit)
-    pix = idx // spp
+    gb = vis.gbuffer(origins, dirs, want=_gbuffer_wants(needs), local=True, compact=True)
+    pix = gb["index"] // spp                   # pixel of every covered sample, non-decreasing
     hits_per_pixel = np.bincount(pix, minlength=h * w)
     coverage = (hits_per_pixel / spp).astype(np.float32)
+    runs = _pixel_runs(pix)
     clock.lap("visibility")
 
     aovs: dict[str, np.ndarray] = {"coverage": coverage.reshape(h, w)}
     linear = None
     samples = {}
     if needs.shading or {"albedo", "ndotl", "ndotv", "shadow"} & set(needs.aovs):
-        samples = _shade_samples(scene, plan, vis, gb, idx, dirs, needs, clock)
+        samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock)
     if needs.shading:
-        linear = _resolve(samples["rgb"], pix, hits_per_pixel, h, w)
+        linear = _resolve(samples["rgb"], runs, h, w)
     for name in needs.aovs:
         if name in ("coverage",):
             continue
         if name == "mask":
             aovs["mask"] = aovs["coverage"] >= 0.5
         elif name in _DISCRETE:
-            aovs[name] = _first_sample(gb[name][idx], pix, h, w)
+            aovs[name] = _first_sample(gb[name], runs, h, w)
         elif name in _CONTINUOUS_GB:
-            value = _view_depth(cam, gb["position"][idx]) if name == "depth" else gb[name][idx]
-            aovs[name] = _resolve(value, pix, hits_per_pixel, h, w)
+            value = _view_depth(cam, gb["position"]) if name == "depth" else gb[name]
+            aovs[name] = _resolve(value, runs, h, w)
         elif name in samples:
-            aovs[name] = _resolve(samples[name], pix, hits_per_pixel, h, w)
+            aovs[name] = _resolve(samples[name], runs, h, w)
     clock.lap("resolve")
     return Render(linear=linear, coverage=aovs["coverage"], aovs=aovs, part_names=list(scene.geometry.part_names),
                   plan=plan, timings=clock.timings)
@@ -107,10 +107,12 @@ def validate_scene(scene: Scene) -> None:
 
 
 def _gbuffer_wants(needs: Needs) -> set[str]:
-    want = {"position"}  # depth AOV and shading both need it; cheap relative to the ray cast
     aovs = set(needs.aovs)
+    want = {"hit"}
     if needs.shading or aovs & {"albedo", "ndotl", "ndotv", "shadow"}:
-        want |= {"geometric_normal", "normal", "uv", "material"}
+        want |= {"position", "geometric_normal", "normal", "uv", "material"}
+    if "depth" in aovs:
+        want.add("position")
     want |= aovs & (_CONTINUOUS_GB - {"depth"})
     want |= aovs & _DISCRETE
     return want
@@ -121,29 +123,33 @@ def _view_depth(cam, p):
     return dot(p - np.asarray(cam.position), np.asarray(forward, dtype=p.dtype)[None, :])
 
 
-def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, idx, dirs, needs: Needs, clock) -> dict:
-    """Per covered sample: rgb (when shading) and the light-dependent AOVs asked for."""
-    n_s = len(idx)
-    p = gb["position"][idx].astype(np.float64)
-    ng = gb["geometric_normal"][idx].astype(np.float64)
-    n = normalize(gb["normal"][idx].astype(np.float64), fallback=ng)
-    uv = gb["uv"][idx].astype(np.float64)
-    mat_id = gb["material"][idx]
+def _columns(n: int, c: int, dtype=np.float32) -> np.ndarray:
+    """An empty (n, c) column-major array: each channel contiguous, the layout the shading reads."""
+    return np.empty((n, c), dtype=dtype, order="F")
+
+
+def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock) -> dict:
+    """Per covered sample (the compact G-buffer `gb`): rgb (when shading) and the light-dependent
+    AOVs asked for. Positions, light directions and shadow rays in float64; shading in float32."""
+    n_s = len(gb["index"])
+    p = gb["position"]                           # float64 (M,3)
+    ng = gb["geometric_normal"]                  # float32, unit, facing the eye
+    n = gb["normal"]                             # float32, unit (Visibility falls back to ng)
+    mat_id = gb["material"]
     cam = scene.camera
     if cam.projection == "orthographic":
-        v = np.broadcast_to(-np.asarray(dirs[idx[:1]] if n_s else [[0, 0, 1]], np.float64)[0], (n_s, 3)).copy()
+        v = _columns(n_s, 3)
+        v[:] = -np.asarray(dirs[0] if len(dirs) else (0.0, 0.0, 1.0), np.float32)
     else:
-        v = normalize(np.asarray(cam.position, np.float64)[None, :] - p)
-    depth = _view_depth(cam, p)
+        v = normalize(np.asarray(cam.position, np.float64)[None, :] - p).astype(np.float32)
+    depth = _view_depth(cam, p).astype(np.float32)
 
-    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, uv)
-    lights = []
+    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"])
+    lights = []                                  # (l (M,3) float64, colour x attenuation (M,3), visibility or None)
     for i, light in enumerate(scene.lights):
         l, c = _light_at(light, p)
-        if i in plan.shadow_lights and n_s:
-            lights.append((l, c, _visibility(vis, p, ng, l, light, clock)))
-        else:
-            lights.append((l, c, None))
+        s = _visibility(vis, p, ng, l, light) if (i in plan.shadow_lights and n_s) else None
+        lights.append((l, c, s))
     out: dict[str, np.ndarray] = {}
     if "albedo" in needs.aovs:
         out["albedo"] = k_d
@@ -158,46 +164,84 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, idx, dir
     if not needs.shading:
         return out
 
-    # Shading runs in float32: every input is a unit vector, a colour or a mask (positions, light
-    # directions and shadow rays were settled in float64 above), and float32 halves its time.
-    rgb = np.zeros((n_s, 3))
+    # Shading runs in float32 on column-major arrays: every input is a unit vector, a colour or a
+    # mask (positions, light directions and shadow rays were settled in float64 above). Samples are
+    # independent, so each material's are shaded in cache-sized pieces, unless its model says that
+    # its result depends on the set shaded together (model.per_sample(material) is False). Threads
+    # do not pay here: on pieces this size numpy's per-call overhead under the GIL dominates.
+    rgb = _columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
-    f32 = np.float32
-    for m_index in np.unique(mat_id):
+    materials = np.unique(mat_id)
+    for m_index in materials:
         material = scene.materials[m_index]
-        sel = np.flatnonzero(mat_id == m_index)
-        surface = Surface(n=n[sel].astype(f32), ng=ng[sel].astype(f32), v=v[sel].astype(f32), p=p[sel].astype(f32),
-                          uv=uv[sel].astype(f32), depth=depth[sel].astype(f32), k_d=k_d[sel].astype(f32),
-                          k_s=k_s[sel].astype(f32), k_spec=k_spec[sel].astype(f32), k_r=k_r[sel].astype(f32))
-        samples = [LightSample(l=l[sel].astype(f32), c=(c[sel] * (1.0 if s is None else s[sel, None])).astype(f32))
-                   for l, c, s in lights]
+        model = get_model(material.model)
         terms = frozenset(plan.terms.get(material.name, ()))
-        rgb[sel] = get_model(material.model).shade(surface, samples, ambient, up, material, terms)
+        rows = None if len(materials) == 1 else np.flatnonzero(mat_id == m_index)
+        count = n_s if rows is None else len(rows)
+        per_sample = getattr(model, "per_sample", None)
+        pieces = (parallel.spans(count, _SHADE_CHUNK) if per_sample is None or per_sample(material)
+                  else [(0, count)])
+
+        def shade_piece(a, b, rows=rows, model=model, material=material, terms=terms):
+            if rows is None:
+                pick = (lambda x: x[a:b])
+            else:
+                sel = rows[a:b]
+                pick = (lambda x: gather_rows(x, sel))
+            surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p).astype(np.float32), uv=pick(gb["uv"]),
+                              depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r))
+            samples = [LightSample(l=pick(l).astype(np.float32),
+                                   c=_light_colour(pick(c), None if s is None else pick(s)))
+                       for l, c, s in lights]
+            shaded = model.shade(surface, samples, ambient, up, material, terms)
+            for ch in range(3):
+                if rows is None:
+                    rgb[a:b, ch] = shaded[:, ch]
+                else:
+                    rgb[:, ch][sel] = shaded[:, ch]
+
+        for a, b in pieces:
+            shade_piece(a, b)
     out["rgb"] = rgb
     clock.lap("shade")
     return out
 
 
+def _light_colour(c, visible) -> np.ndarray:
+    """c x shadow visibility (1 lit, 0 shadowed; None = no shadow rays) as float32 columns."""
+    out = _columns(len(c), 3)
+    for ch in range(3):
+        out[:, ch] = c[:, ch] if visible is None else c[:, ch] * visible
+    return out
+
+
 def _material_inputs(materials: list[Material], mat_id, uv):
-    """k_d, k_s, k_spec, k_r per sample, from constants or textures (SHADING.md §2 for the exponent map)."""
+    """k_d (M,3), k_s, k_spec, k_r (M,) float32 per sample, from constants or textures (SHADING.md §2
+    for the exponent map)."""
     n_s = len(mat_id)
-    k_d = np.zeros((n_s, 3))
-    k_s = np.zeros(n_s)
-    k_spec = np.ones(n_s)
-    k_r = np.zeros(n_s)
-    for m_index in np.unique(mat_id):
+    k_d = _columns(n_s, 3)
+    k_s = np.zeros(n_s, np.float32)
+    k_spec = np.ones(n_s, np.float32)
+    k_r = np.zeros(n_s, np.float32)
+    used = np.unique(mat_id)
+    for m_index in used:
         m = materials[m_index]
-        sel = np.flatnonzero(mat_id == m_index)
-        tuv = uv[sel]
+        sel = slice(None) if len(used) == 1 else np.flatnonzero(mat_id == m_index)
+        tuv = uv[sel] if isinstance(sel, slice) else gather_rows(uv, sel)
         if m.albedo_texture is not None:
             tex = _texels(m.albedo_texture, tuv)
-            k_d[sel] = tex[:, :3] if tex.shape[1] >= 3 else tex[:, :1]   # grey (+alpha): the grey as RGB
+            albedo = [tex[:, ch] for ch in range(3)] if tex.shape[1] >= 3 else [tex[:, 0]] * 3   # grey (+alpha): the grey as RGB
         else:
-            k_d[sel] = np.asarray(m.albedo, float)[None, :]
+            albedo = [float(x) for x in m.albedo]
+        for ch in range(3):
+            if isinstance(sel, slice):
+                k_d[:, ch] = albedo[ch]
+            else:
+                k_d[:, ch][sel] = albedo[ch]
         k_s[sel] = (_texels(m.specular_mask_texture, tuv)[:, 0] if m.specular_mask_texture is not None
                     else m.specular_mask)
-        rim = np.full(len(sel), m.rim_mask)
+        rim = np.full(len(tuv), m.rim_mask, np.float32)
         if m.exponent_texture is not None:
             tex = _texels(m.exponent_texture, tuv)
             k_spec[sel] = 1.0 + 149.0 * tex[:, 0]           # exponent = 1 + 149 R (range 1..150)
@@ -216,11 +260,14 @@ def _texels(tex, uv) -> np.ndarray:
 
 
 def _light_at(light: Light, p):
-    """Unit direction to the light and c = colour x intensity x attenuation, per sample."""
+    """Unit direction to the light and c = colour x intensity x attenuation, per sample ((M,3) float64)."""
     colour = np.asarray(light.colour, float) * light.intensity
     if light.kind == "directional":
-        l = np.broadcast_to(normalize(np.asarray(light.direction, float)[None, :]), p.shape).copy()
-        return l, np.broadcast_to(colour, p.shape).copy()
+        l = _columns(len(p), 3, np.float64)
+        l[:] = normalize(np.asarray(light.direction, float)[None, :])[0]
+        c = _columns(len(p), 3, np.float64)
+        c[:] = colour
+        return l, c
     to_light = np.asarray(light.position, float)[None, :] - p
     d = np.sqrt(dot(to_light, to_light))
     a0, a1, a2 = light.attenuation
@@ -229,9 +276,9 @@ def _light_at(light: Light, p):
     return l, colour[None, :] * att[:, None]
 
 
-def _visibility(vis: Visibility, p, ng, l, light: Light, clock) -> np.ndarray:
+def _visibility(vis: Visibility, p, ng, l, light: Light) -> np.ndarray:
     """1 where the light is visible, 0 where something lies between; only where ng faces the light."""
-    s = np.ones(len(p))
+    s = np.ones(len(p), np.float32)
     facing = np.flatnonzero(dot(ng, l) > 0)
     if len(facing) == 0:
         return s
@@ -246,20 +293,28 @@ def _visibility(vis: Visibility, p, ng, l, light: Light, clock) -> np.ndarray:
     return s
 
 
-def _resolve(values, pix, hits_per_pixel, h, w):
+def _pixel_runs(pix):
+    """(starts, pixels, counts) of the runs of equal values in the non-decreasing pixel index of
+    the covered samples: samples starts[k] .. starts[k+1]-1 belong to pixel pixels[k]."""
+    starts = np.flatnonzero(np.diff(pix, prepend=-1)) if len(pix) else np.zeros(0, np.intp)
+    counts = np.diff(np.append(starts, len(pix)))
+    return starts, pix[starts], counts
+
+
+def _resolve(values, runs, h, w):
     """Mean over each pixel's covered samples (0 where none), shaped (h, w[, c]), float32."""
-    values = np.asarray(values, np.float64)
-    denom = np.maximum(hits_per_pixel, 1)
-    if values.ndim == 1:
-        out = np.bincount(pix, weights=values, minlength=h * w) / denom
-        return out.reshape(h, w).astype(np.float32)
-    c = values.shape[1]
-    out = np.stack([np.bincount(pix, weights=values[:, k], minlength=h * w) / denom for k in range(c)], axis=-1)
-    return out.reshape(h, w, c).astype(np.float32)
+    starts, pixels, counts = runs
+    values = np.asarray(values)
+    out = np.zeros((h * w,) + values.shape[1:], np.float32)
+    if len(starts):
+        sums = np.add.reduceat(values, starts, axis=0, dtype=np.float64)
+        out[pixels] = sums / (counts if values.ndim == 1 else counts[:, None])
+    return out.reshape((h, w) + values.shape[1:])
 
 
-def _first_sample(values, pix, h, w):
+def _first_sample(values, runs, h, w):
+    """The value of each pixel's first covered sample in stratum order (-1 where none)."""
+    starts, pixels, _ = runs
     out = np.full(h * w, -1, np.int32)
-    uniq, first = np.unique(pix, return_index=True)
-    out[uniq] = values[first]
+    out[pixels] = np.asarray(values)[starts]
     return out.reshape(h, w)

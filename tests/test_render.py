@@ -196,3 +196,29 @@ def test_shadowed_half_is_darker_with_a_blocker():
     assert top_of_target.sum() > 10
     assert np.all(shadowed.linear[..., 0][top_of_target] == 0)       # the blocker hides the key light
     assert np.all(shadowed.aovs["shadow"][..., 0][top_of_target] == 0)
+
+
+def test_shading_in_chunks_changes_no_pixel(sphere_geometry, sphere_vis, monkeypatch):
+    """Samples are shaded in cache-sized pieces: pieces of 97 samples give the same bits as one piece."""
+    import reference_shading.render as render_module
+
+    whole = render(_scene(sphere_geometry, spp=4), visibility=sphere_vis)
+    monkeypatch.setattr(render_module, "_SHADE_CHUNK", 97)
+    pieces = render(_scene(sphere_geometry, spp=4), visibility=sphere_vis)
+    assert np.array_equal(whole.linear, pieces.linear)
+
+
+def test_xtoon_default_depth_range_is_taken_over_all_samples_not_per_chunk(sphere_geometry, sphere_vis, monkeypatch):
+    """X-Toon's default z_min is the nearest sample of the material: chunking must not move it."""
+    import reference_shading.render as render_module
+    from reference_shading.shading import xtoon
+
+    mat = Material(name="m", model="xtoon", albedo=(0.6, 0.3, 0.2), params={"detail": "depth", "r": 1.5})
+    assert not xtoon.per_sample(mat)
+    assert xtoon.per_sample(Material(name="m", model="xtoon", params={"detail": "depth", "z_min": 1.0}))
+    whole = render(_scene(sphere_geometry, material=mat), visibility=sphere_vis)
+    monkeypatch.setattr(render_module, "_SHADE_CHUNK", 97)
+    chunked = render(_scene(sphere_geometry, material=mat), visibility=sphere_vis)
+    assert np.array_equal(whole.linear, chunked.linear)
+    # and the nearest point of the sphere (z = 1, pixel centre) has detail D = 1, the far rim D < 1
+    assert whole.linear[20, 20].sum() != whole.linear[20, 2].sum()

@@ -1,7 +1,9 @@
 """The shading models: one module each, registered by name (SHADING.md; contract in shading/common.py).
 
 Each model module has NAME, TERMS, terms_needed(material, lights), shade(surface, lights, ambient,
-up, material, terms) and validate_material(material).
+up, material, terms) and validate_material(material); optionally per_sample(material) -> bool,
+False when a material's result depends on the set of samples shaded together (the renderer then
+shades them in one piece instead of in cache-sized chunks).
 """
 from __future__ import annotations
 

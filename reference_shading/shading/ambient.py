@@ -22,9 +22,19 @@ def ambient_cube(x, colours) -> np.ndarray:
     if c.shape != (6, 3):
         raise ValueError(f"ambient cube colours: expected shape (6,3) in order {FACE_ORDER}, got {c.shape}")
     x = x.astype(dtype, copy=False)
-    out = np.zeros(x.shape, dtype=dtype)
+    # channel by channel over contiguous 1-D columns (the result is column-major). The weight
+    # x_axis^2 is split into its + and - face parts (one of them exactly 0), which selects the face
+    # without a per-element branch: w+ C[+axis] + w- C[-axis] = x_axis^2 C[face] exactly.
+    out = np.zeros(x.shape, dtype=dtype, order="F")
+    parts = []
     for axis in range(3):
         comp = x[:, axis]
-        face = np.where((comp >= 0)[:, None], c[2 * axis], c[2 * axis + 1])
-        out += (comp * comp)[:, None] * face
+        w = comp * comp
+        w_plus = w * (comp >= 0)
+        parts.append((w_plus, w - w_plus, c[2 * axis], c[2 * axis + 1]))
+    for ch in range(3):
+        acc = out[:, ch]
+        for w_plus, w_minus, c_plus, c_minus in parts:
+            acc += w_plus * c_plus[ch]
+            acc += w_minus * c_minus[ch]
     return out

@@ -57,3 +57,13 @@ def normalize(x, fallback=None):
     if fallback is not None:
         out = np.where(ok, out, fallback)
     return out
+
+
+def gather_rows(table, idx) -> np.ndarray:
+    """table[idx] for an (M,) or (M,C) table; (N,C) results come column-major (each channel
+    contiguous), the layout in which elementwise numpy over channels runs at full speed (a
+    row-major (N,3) array broadcast against (N,1) or (3,) runs an inner loop of length 3)."""
+    t = np.asarray(table)
+    if t.ndim == 1:
+        return t.take(idx)
+    return t.T.take(idx, axis=1).T

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .common import gather_rows
+
 FILTERS = ("linear", "nearest")
 
 
@@ -48,18 +50,18 @@ def ramp_lookup(ramp, t, filter: str = "linear") -> np.ndarray:
     dtype = t.dtype if t.dtype in (np.float32, np.float64) else np.dtype(np.float64)
     ramp = ramp.astype(dtype, copy=False)
     m = ramp.shape[0]
-    tc = np.clip(np.nan_to_num(t.astype(dtype, copy=False), nan=0.0), 0.0, 1.0)
+    tc = np.fmax(np.minimum(t.astype(dtype, copy=False), dtype.type(1)), dtype.type(0))   # [0,1], NaN -> 0
     if m == 1:
         return np.broadcast_to(ramp[0], tc.shape + ramp.shape[1:]).copy()
     idx = tc * (m - 1)
     if filter == "nearest":
         i = np.minimum(np.floor(idx + 0.5).astype(np.intp), m - 1)
-        return ramp[i]
+        return gather_rows(ramp, i)
     i0 = np.minimum(np.floor(idx).astype(np.intp), m - 2)
     frac = idx - i0.astype(dtype)
     if ramp.ndim == 2:
         frac = frac[..., None]
-    return ramp[i0] * (1.0 - frac) + ramp[i0 + 1] * frac
+    return gather_rows(ramp, i0) * (1.0 - frac) + gather_rows(ramp, i0 + 1) * frac
 
 
 def ramp_from_stops(stops, size: int = 256) -> np.ndarray:

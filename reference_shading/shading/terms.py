@@ -98,8 +98,22 @@ def lobe(base, exponent) -> np.ndarray:
     """sat(base)^exponent: the base is clamped to [0,1] first, so a negative base under a fractional
     exponent gives 0, never NaN (SHADING.md section 5). exponent > 0 (scalar or (N,)); large exponents
     underflow to 0 quietly."""
-    with np.errstate(under="ignore"):
-        return np.power(sat(base), exponent)
+    return lobe_from_log(log_lobe_base(base), exponent)
+
+
+def log_lobe_base(base) -> np.ndarray:
+    """ln sat(base) (-inf where base <= 0): the part of sat(base)^k shared by every exponent k."""
+    with np.errstate(divide="ignore"):
+        return np.log(sat(base))
+
+
+def lobe_from_log(log_base, exponent) -> np.ndarray:
+    """exp(exponent ln sat(base)) = sat(base)^exponent for exponent > 0; -inf gives exactly 0 and
+    0 (base 1) exactly 1, as the power does. numpy's SIMD exp and log together are ~2x faster than
+    its scalar-loop power."""
+    with np.errstate(under="ignore", over="ignore", invalid="ignore"):
+        x = np.multiply(log_base, exponent)
+        return np.exp(x, out=x)
 
 
 def light_luminance_weight(c) -> np.ndarray:

@@ -36,7 +36,7 @@ from .ambient import ambient_cube
 from .common import dot, normalize, sat
 from .ramps import ramp_lookup
 from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
-                    lobe, reflect_dot, rim_fresnel, shading_normal, view_fresnel)
+                    lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, shading_normal, view_fresnel)
 
 NAME = "tf2"
 TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
@@ -99,20 +99,28 @@ def terms_needed(material, lights) -> frozenset:
 # ---------------------------------------------------------------- terms shared by both variants
 
 class LightGeometry(NamedTuple):
-    """One light as the terms see it: c (N,3), n.l (N,), and l.r_v = v.r_l (N,) (None if not needed)."""
+    """One light as the terms see it: c (N,3), n.l (N,), l.r_v = v.r_l (N,), and from them the
+    shared parts of the spec and rim lobes, lit = sat(n.l) and log_base = ln sat(l.r_v), so that
+    sat(n.l) sat(l.r_v)^k = lit exp(k log_base) costs one exp per exponent (None if not needed)."""
 
     c: np.ndarray
     ndotl: np.ndarray
     ldotr: np.ndarray | None
+    lit: np.ndarray | None = None
+    log_base: np.ndarray | None = None
 
 
 def light_geometry(n, v, lights, ndotv, reflection=True) -> list:
     """Per light the dot products every term shares, computed once: n.l and, with `reflection`,
-    l.r_v = 2 (n.l)(n.v) - v.l (equal to v.r_l, SHADING.md section 2)."""
+    l.r_v = 2 (n.l)(n.v) - v.l (equal to v.r_l, SHADING.md section 2), sat(n.l) and ln sat(l.r_v)."""
     out = []
     for l, c in lights:
         ndotl = dot(n, l)
-        out.append(LightGeometry(c, ndotl, reflect_dot(ndotl, ndotv, dot(v, l)) if reflection else None))
+        if not reflection:
+            out.append(LightGeometry(c, ndotl, None))
+            continue
+        ldotr = reflect_dot(ndotl, ndotv, dot(v, l))
+        out.append(LightGeometry(c, ndotl, ldotr, sat(ndotl), log_lobe_base(ldotr)))
     return out
 
 
@@ -143,8 +151,16 @@ def _masked_lobe_sum(geometry, exponent):
     """sum_i c_i sat(n.l_i) sat(l_i.r_v)^exponent, (N,3)."""
     total = None
     for g in geometry:
-        term = g.c * (sat(g.ndotl) * lobe(g.ldotr, exponent))[:, None]
-        total = term if total is None else total + term
+        if g.log_base is None:
+            weight = sat(g.ndotl) * lobe(g.ldotr, exponent)
+        else:
+            weight = lobe_from_log(g.log_base, exponent)
+            weight *= g.lit
+        term = g.c * weight[:, None]
+        if total is None:
+            total = term
+        else:
+            total += term
     return total
 
 

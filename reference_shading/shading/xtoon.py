@@ -160,6 +160,13 @@ def diffuse_xtoon(n, v, depth, lights, k_d, p) -> np.ndarray:
     return default_toon(x, d, k_d, p["shadow"], p["background"])
 
 
+def per_sample(material) -> bool:
+    """False when the default z_min (the smallest depth among the samples shaded together) applies:
+    then the renderer must shade the material's samples in one piece, not in cache-sized chunks."""
+    p = params(material)
+    return not (p["detail"] == "depth" and p["z_min"] is None)
+
+
 def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     """(N,3) linear RGB; only the terms in `terms`."""
     terms, dtype, n, amb, ls, k_d = prepare(surface, lights, ambient, terms, TERMS, NAME)
