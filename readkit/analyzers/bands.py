@@ -13,6 +13,8 @@ Every function here returns which method was used so a finding can say so.
 """
 from __future__ import annotations
 
+import math
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,11 +45,40 @@ class Bands:
 
 def figure_mask(frame: Frame) -> np.ndarray:
     """Covered pixels (alpha >= 0.5) whose colour is finite (NaN/inf pixels are dropped)."""
-    rgb = np.asarray(frame.rgb, float)
-    alpha = np.nan_to_num(np.asarray(frame.alpha, float), nan=0.0)
+    rgb = np.asarray(frame.rgb)
+    if rgb.dtype not in (np.float32, np.float64):
+        rgb = np.asarray(rgb, float)
+    alpha = np.asarray(frame.alpha, float)          # NaN alpha compares False: not covered
     if rgb.ndim != 3 or rgb.shape[-1] != 3 or rgb.shape[:2] != alpha.shape:
         raise ValueError(f"frame rgb {rgb.shape} / alpha {alpha.shape}: expected (H,W,3) and (H,W)")
-    return (alpha >= 0.5) & np.all(np.isfinite(rgb), axis=-1)
+    return finite_rows(rgb) & (alpha >= 0.5)
+
+
+def finite_rows(a: np.ndarray) -> np.ndarray:
+    """(...) bool: all three channels of a (...,3) array finite. Channel by channel: np.all(axis=-1)
+    over a length-3 last axis is ~10x slower on a frame."""
+    return np.isfinite(a[..., 0]) & np.isfinite(a[..., 1]) & np.isfinite(a[..., 2])
+
+
+def take_rows(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """a[idx] for an (N,k) array and integer indices: the same rows, gathered ~5x faster than fancy
+    indexing of a 2-D array (np.take along axis 0)."""
+    return np.take(a, idx, axis=0)
+
+
+def _row_view(a: np.ndarray) -> np.ndarray:
+    """(N,) view of a C-contiguous (N,k) array, one opaque item per row (row copies become memcpy)."""
+    return a.view(np.dtype((np.void, a.shape[1] * a.itemsize))).reshape(-1)
+
+
+def put_rows(out: np.ndarray, idx: np.ndarray, values: np.ndarray) -> None:
+    """out[idx] = values for a C-contiguous (N,k) array `out` (rows written as whole items, ~8x faster
+    than fancy assignment into a 2-D array)."""
+    if not out.flags.c_contiguous:
+        out[idx] = values
+        return
+    values = np.ascontiguousarray(values, dtype=out.dtype).reshape(-1, out.shape[1])
+    _row_view(out)[idx] = _row_view(values)
 
 
 def height_fraction_rows(mask: np.ndarray) -> np.ndarray | None:
@@ -103,9 +134,10 @@ def perceptual_on_mask(rgb: np.ndarray, mask: np.ndarray, space: str) -> np.ndar
 
     Converting only the pixels read keeps the cost to the figure (ANALYZERS.md: ~1 µs/pixel); the
     conversion goes through `perceptual_pixels`, so analyzers reading the same frame share it."""
-    out = np.zeros(np.shape(mask) + (3,))
-    if np.any(mask):
-        out[np.asarray(mask, bool)] = perceptual_pixels(rgb, mask, space)
+    mask = np.asarray(mask, bool)
+    out = np.zeros(mask.shape + (3,))
+    if mask.any():
+        put_rows(out.reshape(-1, 3), np.flatnonzero(mask), perceptual_pixels(rgb, mask, space))
     return out
 
 
@@ -168,44 +200,118 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
     have = done[idx]
     if have.any():
         old = idx[have]
-        same = np.all((snap[old] == flat[old]) | (np.isnan(snap[old]) & np.isnan(flat[old])), axis=-1)
-        if not same.all():                         # edited in place since: forget those pixels
-            done[old[~same]] = False
-            have = done[idx]
+        s, f = take_rows(snap, old).reshape(-1), take_rows(flat, old).reshape(-1)
+        eq = s == f
+        if not eq.all():
+            eq |= np.isnan(s) & np.isnan(f)         # NaN == NaN: unchanged
+            if not eq.all():                        # edited in place since: forget those pixels
+                e3 = eq.reshape(-1, 3)
+                same = e3[:, 0] & e3[:, 1] & e3[:, 2]
+                done[old[~same]] = False
+                have = done[idx]
     todo = idx[~have]
     if todo.size:
-        jab[todo] = to_perceptual(flat[todo], space)
-        snap[todo] = flat[todo]
+        px = take_rows(flat, todo)
+        put_rows(jab, todo, to_perceptual(px, space))
+        put_rows(snap, todo, px)
         done[todo] = True
-    return jab[idx]
+    return take_rows(jab, idx)
 
 
 def half_resolution(frame: Frame) -> Frame | None:
     """The frame at half resolution (2x2 box mean of colour, alpha and float AOVs; nearest for labels).
 
     Used for the cheap accuracy estimate "change at half resolution" (issue 6 refines it).
-    None when the frame is smaller than 2x2."""
+    None when the frame is smaller than 2x2. The chest, shadow-hue and rim analyzers all halve the
+    same frames: the half frame is kept while `frame` lives and handed out again as long as the frame's
+    fields are the same objects with the same values, so its colours are converted once
+    (`perceptual_pixels`) for all of them. Treat the result as read-only."""
     h, w = np.asarray(frame.alpha).shape
     if h < 2 or w < 2:
         return None
-    h2, w2 = h // 2 * 2, w // 2 * 2
+    key = id(frame)
+    hit = _HALVES.get(key)
+    if hit is not None and hit[0]() is frame and _same_fields(frame, hit[1]):
+        return hit[2]
+    half = _halve(frame, h // 2 * 2, w // 2 * 2)
+    fields = _fields_snapshot(frame)
+    if fields is not None:
+        try:
+            ref = weakref.ref(frame, lambda _r, key=key: _HALVES.pop(key, None))
+        except TypeError:
+            return half
+        _HALVES[key] = (ref, fields, half)
+    return half
 
-    def box(a):
-        a = np.asarray(a)[:h2, :w2]
-        if a.dtype.kind in "iub":
-            return a[::2, ::2]
-        a = np.nan_to_num(a.astype(float), nan=0.0)
-        return 0.25 * (a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2])
 
-    return Frame(rgb=box(frame.rgb), alpha=box(frame.alpha),
-                 labels=None if frame.labels is None else box(frame.labels),
+def _box(a, h2: int, w2: int) -> np.ndarray:
+    """2x2 box mean (float; NaN as 0, +-inf as +-max float, as np.nan_to_num) or the top-left pixel
+    of each block (integer and bool arrays) of a[:h2, :w2]."""
+    a = np.asarray(a)[:h2, :w2]
+    if a.dtype.kind in "iub":
+        return a[::2, ::2]
+    a = a.astype(float)
+    if not np.isfinite(a).all():
+        a = np.nan_to_num(a, nan=0.0)
+    return 0.25 * (a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2])
+
+
+def _halve(frame: Frame, h2: int, w2: int) -> Frame:
+    return Frame(rgb=_box(frame.rgb, h2, w2), alpha=_box(frame.alpha, h2, w2),
+                 labels=None if frame.labels is None else _box(frame.labels, h2, w2),
                  label_names=list(frame.label_names), roles=dict(frame.roles),
-                 aovs={k: box(v) for k, v in frame.aovs.items()}, source=frame.source,
+                 aovs={k: _box(v, h2, w2) for k, v in frame.aovs.items()}, source=frame.source,
                  key_light=frame.key_light)
+
+
+# id(frame) -> (weak reference to the frame, snapshot of its fields, its half_resolution Frame)
+_HALVES: dict[int, tuple] = {}
+
+
+def _frame_arrays(frame: Frame) -> list:
+    return [frame.rgb, frame.alpha, frame.labels, *frame.aovs.values()]
+
+
+def _fields_snapshot(frame: Frame):
+    """What half_resolution read: the array objects (identity), copies of their values, and the plain
+    fields; None when an array field is not an ndarray (nothing is cached then)."""
+    arrays = _frame_arrays(frame)
+    if not all(a is None or isinstance(a, np.ndarray) for a in arrays):
+        return None
+    return (arrays, [None if a is None else a.copy() for a in arrays], list(frame.aovs),
+            list(frame.label_names), {k: list(v) for k, v in frame.roles.items()}, frame.source, frame.key_light)
+
+
+def _same_values(a: np.ndarray, b: np.ndarray) -> bool:
+    if a.shape != b.shape or a.dtype != b.dtype:
+        return False
+    if np.array_equal(a, b):
+        return True
+    return a.dtype.kind in "fc" and np.array_equal(a, b, equal_nan=True)
+
+
+def _same_fields(frame: Frame, snap) -> bool:
+    arrays, copies, aov_names, label_names, roles, source, key_light = snap
+    now = _frame_arrays(frame)
+    if len(now) != len(arrays) or any(x is not y for x, y in zip(now, arrays)):
+        return False
+    if (list(frame.aovs) != aov_names or list(frame.label_names) != label_names or frame.source != source
+            or frame.key_light != key_light or {k: list(v) for k, v in frame.roles.items()} != roles):
+        return False
+    return all(a is None or _same_values(a, c) for a, c in zip(now, copies))
 
 
 def clean(obj):
     """A JSON-able copy of `obj`: numpy scalars/arrays to Python, non-finite floats to None."""
+    t = type(obj)                                  # the common exact types first (same results)
+    if t is float:
+        return obj if math.isfinite(obj) else None
+    if t is str or t is int or t is bool or obj is None:
+        return obj
+    if t is dict:
+        return {str(k): clean(v) for k, v in obj.items()}
+    if t is list:
+        return [clean(v) for v in obj]
     if isinstance(obj, dict):
         return {str(k): clean(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

@@ -79,7 +79,13 @@ class Frame:
             return None
         names = self.roles.get(role, [role])
         ids = [i for i, n in enumerate(self.label_names) if n in names]
-        return np.isin(self.labels, ids) & self.mask
+        labels = np.asarray(self.labels)
+        if labels.dtype.kind in "iu" and len(ids) <= 8:
+            hit = np.zeros(labels.shape, bool)      # np.isin for a few integer ids, one == per id
+            for i in ids:
+                hit |= labels == i
+            return hit & self.mask
+        return np.isin(labels, ids) & self.mask
 
 
 @dataclass

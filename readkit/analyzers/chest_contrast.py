@@ -23,7 +23,7 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
 from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
-                                     half_resolution, perceptual_on_mask)
+                                     half_resolution, perceptual_on_mask, take_rows)
 from readkit.colour import SPACE_LABEL, delta_e
 
 ID = "chest_contrast"
@@ -81,7 +81,9 @@ def weapon_contrast(jab, mask, weapon, height) -> dict | None:
     if not ring.any():
         return {"ring_px": 0, "radius_px": r, "delta_J": None, "delta_E": None,
                 "note": "no figure pixels around the weapon"}
-    w_mean, r_mean = jab[weapon].mean(axis=0), jab[ring].mean(axis=0)
+    flat = np.asarray(jab).reshape(-1, 3)        # the rows of jab[weapon] / jab[ring], gathered faster
+    w_mean = take_rows(flat, np.flatnonzero(weapon)).mean(axis=0)
+    r_mean = take_rows(flat, np.flatnonzero(ring)).mean(axis=0)
     return {"ring_px": int(ring.sum()), "weapon_px": int(weapon.sum()), "radius_px": r,
             "delta_J": float(w_mean[0] - r_mean[0]), "delta_E": float(delta_e(w_mean, r_mean))}
 

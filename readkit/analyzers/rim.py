@@ -85,6 +85,34 @@ def outward_up(frame, mask) -> tuple[np.ndarray, np.ndarray, str]:
     return oy_up, angle, "mask gradient"
 
 
+def outward_up_at(frame, mask, at) -> tuple[np.ndarray, np.ndarray, str]:
+    """outward_up's (up, angle) at the pixels `at` only ((N,) each, in row-major order): the same values
+    as outward_up(frame, mask)[0][at] and [1][at], with the per-pixel arithmetic on those pixels only."""
+    from scipy.ndimage import gaussian_filter
+
+    b = gaussian_filter(mask.astype(float), 1.5)
+    g_row, g_col = np.gradient(b)
+    ox, oy_up = -g_col[at], g_row[at]
+    norm = np.hypot(ox, oy_up)
+    ox, oy_up = np.where(norm > 0, ox / np.maximum(norm, 1e-12), 0.0), np.where(norm > 0, oy_up / np.maximum(norm, 1e-12), 0.0)
+    angle = np.degrees(np.arctan2(oy_up, ox)) % 360.0
+    n = frame.aovs.get("normal")
+    if n is not None and np.asarray(n).shape == mask.shape + (3,):
+        up = np.clip(np.nan_to_num(np.asarray(np.asarray(n)[..., 1][at], float)), -1.0, 1.0)
+        return up, angle, "aov normal (+Y up)"
+    return oy_up, angle, "mask gradient"
+
+
+def bin_means(values: np.ndarray, idx: np.ndarray, n_bins: int) -> list:
+    """[values[idx == i].mean() or None when bin i is empty, for i < n_bins]: each bin's values are one
+    slice of a stable sort by bin (the same values in the same order, so the same means)."""
+    order = np.argsort(idx, kind="stable")
+    bounds = np.searchsorted(idx[order], np.arange(n_bins + 1))
+    v = values[order]
+    return [float(v[bounds[i]:bounds[i + 1]].mean()) if bounds[i + 1] > bounds[i] else None
+            for i in range(n_bins)]
+
+
 def analyse(frame, space):
     """Bands, per-pixel differences and the summary numbers; (result, None) or (None, reason)."""
     mask = figure_mask(frame)
@@ -92,7 +120,7 @@ def analyse(frame, space):
         return None, f"only {int(mask.sum())} covered pixels"
     # the silhouette (coverage) places the bands; pixels with non-finite colour are left out of them
     # rather than opening holes with edges of their own
-    shape = np.nan_to_num(np.asarray(frame.alpha, float), nan=0.0) >= 0.5
+    shape = np.asarray(frame.alpha, float) >= 0.5      # NaN compares False (not covered)
     w = band_width(shape)
     d = boundary_distance(shape)
     rim_band = mask & (d > 0) & (d <= w)
@@ -109,19 +137,18 @@ def analyse(frame, space):
     dv = diff[judged]
     rim = float(np.mean(dv > DELTA))
     outline = float(np.mean(dv < -DELTA))
-    up, angle, source = outward_up(frame, shape)
+    up_j, a, source = outward_up_at(frame, shape, judged)
     wts = np.maximum(dv, 0.0)
-    weighted_up = float(np.sum(wts * up[judged]) / wts.sum()) if wts.sum() > 0 else None
+    weighted_up = float(np.sum(wts * up_j) / wts.sum()) if wts.sum() > 0 else None
     rows = np.flatnonzero(shape.any(axis=1))
     mid = 0.5 * (rows[0] + rows[-1])
     rr = np.nonzero(judged)[0]
     top, bottom = dv[rr < mid], dv[rr >= mid]
     tmb = float(top.mean() - bottom.mean()) if top.size and bottom.size else None
     # evidence: mean ΔJ' per outward-direction bin (90° = up)
-    a = angle[judged]
     edges = np.linspace(0.0, 360.0, N_ANGLE_BINS + 1)
     idx = np.clip(np.digitize(a, edges) - 1, 0, N_ANGLE_BINS - 1)
-    prof = [float(dv[idx == i].mean()) if np.any(idx == i) else None for i in range(N_ANGLE_BINS)]
+    prof = bin_means(dv, idx, N_ANGLE_BINS)
     return {"value": rim, "rim_minus_outline": rim - outline, "rim_fraction": rim, "outline_fraction": outline, "width_px": w,
             "band_px": int(judged.sum()), "band_J": float(J[rim_band].mean()), "interior_J": float(J[interior].mean()),
             "band_delta_J": float(J[rim_band].mean() - J[interior].mean()), "mean_delta_J": float(dv.mean()),

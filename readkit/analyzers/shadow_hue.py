@@ -48,7 +48,8 @@ import numpy as np
 
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
-from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_pixels
+from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
+                                     perceptual_pixels, take_rows)
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
                             luminance, to_perceptual, warmth)
 
@@ -91,7 +92,11 @@ def darkened(albedo: np.ndarray, shaded: np.ndarray) -> np.ndarray:
     """Plain darkening: albedo (N,3) scaled to each shaded pixel's luminance (0 where Y(albedo) = 0)."""
     ya, ys = luminance(albedo), luminance(shaded)
     s = np.where(ya > 1e-12, ys / np.maximum(ya, 1e-12), 0.0)
-    return np.clip(np.nan_to_num(albedo), 0.0, None) * s[:, None]
+    a = np.clip(np.nan_to_num(albedo), 0.0, None)
+    out = np.empty(a.shape, np.result_type(a, s))
+    for c in range(3):                      # per channel: (N,3) * (N,1) runs a length-3 inner loop
+        np.multiply(a[:, c], s, out=out[:, c])
+    return out
 
 
 def residual(jab_s: np.ndarray, jab_d: np.ndarray) -> np.ndarray:
@@ -109,8 +114,8 @@ def _pool_stats(jab_s, jab_a, res, space):
     hs, spread, n_chrom = circular_mean_hue(jab_s)
     out = {"n": int(len(jab_s)), "J": float(jab_s[:, 0].mean()), "chroma": float(chroma(jab_s).mean()),
            "hue": finite_or_none(hs), "hue_spread": finite_or_none(spread), "n_chromatic": n_chrom,
-           "cool_shift": _along(res, hue_axis(COOL_POLE, space)), "red_shift": _along(res, hue_axis(RED, space)),
-           "warm_shift": _along(res, warm_axis(space))}
+           "cool_shift": _along(res, _hue_axis(COOL_POLE, space)), "red_shift": _along(res, _hue_axis(RED, space)),
+           "warm_shift": _along(res, _warm_axis(space))}
     if jab_a is not None:
         ha, _, _ = circular_mean_hue(jab_a)
         out["albedo_J"] = float(jab_a[:, 0].mean())
@@ -124,12 +129,17 @@ def bin_stats(jab_s, jab_a, res, ndotl, space) -> list[dict]:
     """Per n·l bin (8 over [-1,1]): centre, n and the pool statistics (only centre and n below MIN_BIN px)."""
     edges = np.linspace(-1.0, 1.0, N_BINS + 1)
     idx = np.clip(np.digitize(ndotl, edges) - 1, 0, N_BINS - 1)
+    # pixels grouped by bin, each bin in pixel order (stable sort): every bin is one contiguous slice
+    # holding the same rows, in the same order, as the boolean selection idx == b
+    order = np.argsort(idx, kind="stable")
+    bounds = np.searchsorted(idx[order], np.arange(N_BINS + 1))
+    js, ja, rs = take_rows(jab_s, order), take_rows(jab_a, order), take_rows(res, order)
     out = []
     for b in range(N_BINS):
-        sel = idx == b
-        row = {"center": float(0.5 * (edges[b] + edges[b + 1])), "n": int(sel.sum())}
-        if sel.sum() >= MIN_BIN:
-            row.update(_pool_stats(jab_s[sel], jab_a[sel], res[sel], space))
+        lo, hi = int(bounds[b]), int(bounds[b + 1])
+        row = {"center": float(0.5 * (edges[b] + edges[b + 1])), "n": hi - lo}
+        if hi - lo >= MIN_BIN:
+            row.update(_pool_stats(js[lo:hi], ja[lo:hi], rs[lo:hi], space))
         out.append(row)
     return out
 
@@ -174,14 +184,16 @@ def analyse_render(frame, space):
     if alb.shape != np.asarray(frame.rgb).shape:
         raise ValueError(f"frame aov 'albedo' {alb.shape}: expected {np.asarray(frame.rgb).shape}")
     nk = ndl[..., k]
-    mask = figure_mask(frame) & np.isfinite(nk) & np.all(np.isfinite(alb), axis=-1)
-    if mask.sum() < 2 * MIN_POOL:
-        return None, f"only {int(mask.sum())} covered pixels with n·l and albedo"
-    n = np.clip(nk[mask], -1.0, 1.0)
-    rgb = np.asarray(frame.rgb, float)[mask]
+    mask = figure_mask(frame) & np.isfinite(nk) & finite_rows(alb)
+    sel = np.flatnonzero(mask)
+    if sel.size < 2 * MIN_POOL:
+        return None, f"only {int(sel.size)} covered pixels with n·l and albedo"
+    n = np.clip(nk.reshape(-1)[sel], -1.0, 1.0)
+    rgb = take_rows(np.asarray(frame.rgb, float).reshape(-1, 3), sel)
+    alb_m = take_rows(alb.reshape(-1, 3), sel)
     jab_s = perceptual_pixels(frame.rgb, mask, space)          # shared with the other analyzers
     # albedo and its plain darkening in one conversion (per pixel, so the same values as two calls)
-    jab_ad = to_perceptual(np.concatenate([alb[mask], darkened(alb[mask], rgb)]), space)
+    jab_ad = to_perceptual(np.concatenate([alb_m, darkened(alb_m, rgb)]), space)
     jab_a, jab_d = jab_ad[:len(rgb)], jab_ad[len(rgb):]
     res = residual(jab_s, jab_d)
     shadow = _pick(n, lambda x: x < -0.25, lambda x: x < 0.0)
@@ -190,9 +202,12 @@ def analyse_render(frame, space):
     if shadow.sum() < MIN_POOL or lit.sum() < MIN_POOL:
         return None, (f"too few pixels face away from ({int(shadow.sum())}) or toward ({int(lit.sum())}) the "
                       "key light; use a view where the key light leaves a shadow side")
-    ps = _pool_stats(jab_s[shadow], jab_a[shadow], res[shadow], space)
-    pl = _pool_stats(jab_s[lit], jab_a[lit], res[lit], space)
-    pt = _pool_stats(jab_s[term], jab_a[term], res[term], space) if term.sum() >= MIN_BIN else None
+
+    def pool(p):
+        return _pool_stats(*(np.compress(p, x, axis=0) for x in (jab_s, jab_a, res)), space)
+
+    ps, pl = pool(shadow), pool(lit)
+    pt = pool(term) if term.sum() >= MIN_BIN else None
     if pl["J"] <= 1e-6:
         return None, "the lit side is black too: nothing to compare the shadows with"
     bins = bin_stats(jab_s, jab_a, res, n, space)

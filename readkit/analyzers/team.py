@@ -33,7 +33,7 @@ import numpy as np
 from reference_shading.colour import linear_to_srgb8
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Frame, Inputs, Measurement, Threshold, incomplete, measure
-from readkit.analyzers.bands import perceptual_pixels
+from readkit.analyzers.bands import finite_rows, perceptual_pixels, take_rows
 from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, grayscale, hue_difference,
                             simulate_cvd, to_perceptual, warmth)
 
@@ -61,7 +61,7 @@ def valid_pixels(frame: Frame) -> np.ndarray:
     if rgb.ndim != 3 or rgb.shape[-1] != 3 or alpha.shape != rgb.shape[:2]:
         raise ValueError(f"frame: expected rgb (H,W,3) and alpha (H,W), got {rgb.shape} and {alpha.shape}")
     with np.errstate(invalid="ignore"):
-        return (alpha >= 0.5) & np.isfinite(rgb).all(axis=-1)
+        return (alpha >= 0.5) & finite_rows(rgb)
 
 
 def downsample_frame(frame: Frame, factor: int) -> Frame:
@@ -76,12 +76,19 @@ def downsample_frame(frame: Frame, factor: int) -> Frame:
     if factor <= 1 or h == 0 or w == 0:
         return frame
     rgb, alpha = rgb[:h, :w], alpha[:h, :w]
-    ok = np.isfinite(rgb).all(axis=-1) & np.isfinite(alpha)
+    ok = finite_rows(rgb) & np.isfinite(alpha)
     a = np.where(ok, np.clip(np.nan_to_num(alpha), 0.0, 1.0), 0.0)
-    pm = np.where(ok[..., None], np.nan_to_num(rgb) * a[..., None], 0.0)
+    # per channel (a length-3 broadcast is ~10x slower), into the same (h, w, 3) layout for the sums
+    rgb0 = np.nan_to_num(rgb)
+    pm = np.empty((h, w, 3))
+    for c in range(3):
+        pm[..., c] = np.where(ok, rgb0[..., c] * a, 0.0)
     a_sum = a.reshape(h // factor, factor, w // factor, factor).sum(axis=(1, 3))
     pm_sum = pm.reshape(h // factor, factor, w // factor, factor, 3).sum(axis=(1, 3))
-    out_rgb = np.where(a_sum[..., None] > 0, pm_sum / np.maximum(a_sum, 1e-12)[..., None], 0.0)
+    pos, den = a_sum > 0, np.maximum(a_sum, 1e-12)
+    out_rgb = np.empty(pm_sum.shape)
+    for c in range(3):
+        out_rgb[..., c] = np.where(pos, pm_sum[..., c] / den, 0.0)
     return Frame(rgb=out_rgb, alpha=a_sum / factor ** 2, source=frame.source)
 
 
@@ -118,12 +125,17 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
     region = np.zeros(aligned.shape, bool)
     region[aligned] = sel
     return {"aligned": aligned, "de": de, "region_a": region, "region_b": region, "source": src,
-            "jab_a": jab_a[sel], "jab_b": jab_b[sel]}
+            "jab_a": np.compress(sel, jab_a, axis=0), "jab_b": np.compress(sel, jab_b, axis=0)}
 
 
 def mean_linear(frame: Frame, region: np.ndarray) -> np.ndarray:
     """Mean linear RGB (3,) of the region's pixels (NaN-free: region pixels are finite)."""
-    px = np.asarray(frame.rgb, float)[region]
+    rgb = np.asarray(frame.rgb, float)
+    region = np.asarray(region, bool)
+    if rgb.ndim != 3 or rgb.shape[:2] != region.shape:
+        px = rgb[region]
+    else:                                    # the same (N, 3) rows as rgb[region], gathered faster
+        px = take_rows(rgb.reshape(-1, 3), np.flatnonzero(region))
     return px.mean(axis=0) if px.size else np.full(3, np.nan)
 
 
@@ -134,15 +146,35 @@ def _cvd(rgb, kind: str, severity: float) -> np.ndarray:
         return simulate_cvd(rgb, kind, severity)
 
 
+_CVD_PAIRS: dict = {}
+
+
+def cvd_pairs(mean_a, mean_b) -> list[tuple[np.ndarray, np.ndarray]]:
+    """[(_cvd(mean_a, k, s), _cvd(mean_b, k, s)) for each CVD_VARIANTS k, s], both colours simulated
+    in one call per variant (the simulation is per colour, so the same values). Kept for the last few
+    pairs: compare_means and _swatches simulate the same team means."""
+    a, b = np.asarray(mean_a, float), np.asarray(mean_b, float)
+    if a.shape != (3,) or b.shape != (3,):
+        return [(_cvd(mean_a, k, s), _cvd(mean_b, k, s)) for k in CVD_KINDS for s in CVD_SEVERITIES]
+    key = (a.tobytes(), b.tobytes())
+    hit = _CVD_PAIRS.get(key)
+    if hit is None:
+        both = np.stack([a, b])
+        hit = [tuple(_cvd(both, k, s)) for k in CVD_KINDS for s in CVD_SEVERITIES]
+        if len(_CVD_PAIRS) >= 16:
+            _CVD_PAIRS.clear()
+        _CVD_PAIRS[key] = hit
+    return [(x.copy(), y.copy()) for x, y in hit]
+
+
 def compare_means(mean_a, mean_b, space: str) -> dict:
     """ΔE of two mean linear colours in normal vision, under each CVD simulation, and in grayscale."""
     # every variant of both colours in one conversion (per colour, so the same values as one call each):
     # rows 2i, 2i+1 = variant i of mean_a, mean_b; variants: normal, each CVD_VARIANTS, grayscale
     names = ["normal", *CVD_VARIANTS]
     rows = [np.asarray(mean_a, float), np.asarray(mean_b, float)]
-    for kind in CVD_KINDS:
-        for s in CVD_SEVERITIES:
-            rows += [_cvd(mean_a, kind, s), _cvd(mean_b, kind, s)]
+    for va, vb in cvd_pairs(mean_a, mean_b):
+        rows += [va, vb]
     rows += [grayscale(mean_a), grayscale(mean_b)]
     jab = to_perceptual(np.stack(rows), space)
     out = {name: float(delta_e(jab[2 * i], jab[2 * i + 1])) for i, name in enumerate(names)}
@@ -167,10 +199,7 @@ def _hex(mean_rgb) -> str | None:
 
 def _swatches(mean_a, mean_b, px: int = 12) -> np.ndarray:
     """(rows*px, 2*px, 3) uint8 sRGB: rows normal, each CVD variant, grayscale; columns warm, cool team."""
-    rows = [(np.asarray(mean_a), np.asarray(mean_b))]
-    for kind in CVD_KINDS:
-        for s in CVD_SEVERITIES:
-            rows.append((_cvd(mean_a, kind, s), _cvd(mean_b, kind, s)))
+    rows = [(np.asarray(mean_a), np.asarray(mean_b)), *cvd_pairs(mean_a, mean_b)]
     rows.append((grayscale(mean_a), grayscale(mean_b)))
     img = np.zeros((len(rows) * px, 2 * px, 3), np.uint8)
     for i, (a, b) in enumerate(rows):

@@ -14,8 +14,6 @@ when present, height bands of the mask otherwise (readkit.analyzers.bands; the f
 """
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from reference_shading.plan import Needs
@@ -48,16 +46,36 @@ def row_profile(J: np.ndarray, mask: np.ndarray, frac: np.ndarray) -> tuple[list
     return [float(frac[r]) for r in rows], [float(sums[r] / counts[r]) for r in rows]
 
 
+def average_ranks(x: np.ndarray) -> np.ndarray:
+    """1-based ranks of a 1-D array, tied values sharing the mean of their ranks (scipy.stats.rankdata's
+    "average" method): a tie over sorted positions i..j (1-based) ranks (i + j) / 2, a half-integer,
+    so the values are exact."""
+    x = np.asarray(x, float)
+    n = x.size
+    order = np.argsort(x, kind="stable")
+    xs = x[order]
+    starts = np.flatnonzero(np.concatenate(([True], xs[1:] != xs[:-1])))
+    ends = np.append(starts[1:], n)
+    ranks = np.empty(n)
+    ranks[order] = np.repeat(0.5 * (starts + 1 + ends), ends - starts)
+    return ranks
+
+
 def rank_correlation(heights, values) -> float | None:
-    """Spearman's ρ of values against heights; None for fewer than 3 points or constant input."""
+    """Spearman's ρ of values against heights; None for fewer than 3 points, constant input or NaN.
+
+    ρ is Pearson's correlation of the average ranks, computed as scipy.stats.spearmanr does
+    (np.corrcoef of the two rank columns, with the same array layout, so the same float), without
+    importing scipy.stats (~0.3 s) or computing its p-value."""
     h, v = np.asarray(heights, float), np.asarray(values, float)
     if h.size < 3 or np.ptp(h) == 0 or np.ptp(v) < 1e-9:
         return None
-    from scipy.stats import spearmanr
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rho = spearmanr(h, v).statistic
+    if (h[0] == h).all() or (v[0] == v).all() or np.isnan(h).any() or np.isnan(v).any():
+        return None
+    ranked = np.empty((2, h.size))       # spearmanr's ranks: an (n, 2) view of (2, n) rows
+    ranked[0], ranked[1] = average_ranks(h), average_ranks(v)
+    with np.errstate(all="ignore"):
+        rho = np.corrcoef(ranked.T, rowvar=False)[1, 0]
     return finite_or_none(rho)
 
 
