@@ -9,6 +9,7 @@ as the command does):
 - ray floor: every primary-ray batch (Visibility.gbuffer / intersect) and every shadow-ray batch
   (Visibility.occluded) the audit casts is also handed, right before the audit's own call, to the
   raw embreex scene of that Visibility (`vis._scene.run(o, d, output=1)` for primary rays,
+  `run(o, d, query="OCCLUDED")` for coverage-only ones, as gbuffer(want={"hit"}) casts them,
   `run(o, d, dists=tmax, query="OCCLUDED")` for shadow rays), on the same float32 rays, split in
   contiguous parts over the same number of threads. The sum of those raw calls is the floor: the
   time Embree alone needs for exactly the rays of this audit. It is subtracted from the audit's
@@ -68,12 +69,17 @@ def _split_run(threads, n, call):
             f.result()
 
 
-def _raw_primary(vis, origins, dirs):
+def _raw_primary(vis, origins, dirs, local=False, coverage_only=False):
+    """The same query as Visibility.gbuffer: closest hit with hit data, or (coverage alone) the
+    occlusion query it uses then."""
     t_all = time.perf_counter()
-    o = vis._local_origins(origins)
+    o = np.ascontiguousarray(origins, np.float32) if local else vis._local_origins(origins)
     d = vis._dirs(dirs, len(o))
     t0 = time.perf_counter()
-    _split_run(vis.threads, len(o), lambda a, b: vis._scene.run(o[a:b], d[a:b], output=1))
+    if coverage_only:
+        _split_run(vis.threads, len(o), lambda a, b: vis._scene.run(o[a:b], d[a:b], query="OCCLUDED"))
+    else:
+        _split_run(vis.threads, len(o), lambda a, b: vis._scene.run(o[a:b], d[a:b], output=1))
     t1 = time.perf_counter()
     f = floor[state["phase"]]
     f["primary"] += t1 - t0
@@ -99,9 +105,9 @@ def _raw_shadow(vis, origins, dirs, tmax):
 _gbuffer, _intersect, _occluded = Visibility.gbuffer, Visibility.intersect, Visibility.occluded
 
 
-def gbuffer(self, origins, dirs, want=None):
-    _raw_primary(self, origins, dirs)
-    return _gbuffer(self, origins, dirs, want)
+def gbuffer(self, origins, dirs, want=None, **kw):
+    _raw_primary(self, origins, dirs, kw.get("local", False), want is not None and set(want) <= {"hit"})
+    return _gbuffer(self, origins, dirs, want, **kw)
 
 
 def intersect(self, origins, dirs):
@@ -169,6 +175,9 @@ for name, module in list(sys.modules.items()):
 def main(roster=ROSTER) -> None:
     from readkit.commands.audit import page_html
     from readkit.report_json import dumps_report, write_atomic
+    from reference_shading.memory import keep_freed_memory
+
+    keep_freed_memory()                             # as the readkit command does at start-up
 
     run_audit(roster, only="value_gradient")        # warm-up: meshes generated/loaded, imports, caches
     for f in floor.values():

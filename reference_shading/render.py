@@ -12,6 +12,7 @@ characters are not self-shadowed by their own back faces.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -172,12 +173,15 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     rgb = _columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
-    materials = np.unique(mat_id)
-    for m_index in materials:
-        material = scene.materials[m_index]
+    materials = _used(mat_id)
+    for material, terms, ids in _shading_groups(scene.materials, materials, plan):
         model = get_model(material.model)
-        terms = frozenset(plan.terms.get(material.name, ()))
-        rows = None if len(materials) == 1 else np.flatnonzero(mat_id == m_index)
+        if len(ids) == len(materials):
+            rows = None
+        else:
+            member = np.zeros(int(materials[-1]) + 1, bool)
+            member[ids] = True
+            rows = np.flatnonzero(member[mat_id])
         count = n_s if rows is None else len(rows)
         per_sample = getattr(model, "per_sample", None)
         pieces = (parallel.spans(count, _SHADE_CHUNK) if per_sample is None or per_sample(material)
@@ -208,6 +212,44 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     return out
 
 
+# Material fields that reach the models per sample (Surface k_d, k_s, k_spec, k_r via _material_inputs):
+# materials that differ only in these (and in name) are shaded in one call.
+_PER_SAMPLE_FIELDS = frozenset({"name", "albedo", "albedo_texture", "specular_mask", "specular_mask_texture",
+                                "exponent", "exponent_texture", "rim_mask", "rim_mask_amount"})
+
+
+def _value_key(v):
+    if isinstance(v, np.ndarray):
+        return ("array", v.shape, v.dtype.str, v.tobytes())
+    if isinstance(v, dict):
+        return ("dict", tuple(sorted((str(k), _value_key(x)) for k, x in v.items())))
+    if isinstance(v, (list, tuple)):
+        return ("seq", tuple(_value_key(x) for x in v))
+    return ("value", repr(v))
+
+
+def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[Material, frozenset, list[int]]]:
+    """(material, terms, material ids) per set of used materials with the same shading parameters
+    and the same planned terms: every field but _PER_SAMPLE_FIELDS equal, so one model call with
+    the first material of the set shades all of them (each sample carries its own k_d, k_s, ...).
+    A material whose model is not per_sample (X-Toon's default depth range) stays alone. Fewer calls: the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000."""
+    groups: dict = {}
+    for m_index in used:
+        m = materials[m_index]
+        terms = frozenset(plan.terms.get(m.name, ()))
+        per_sample = getattr(get_model(m.model), "per_sample", None)
+        alone = per_sample is not None and not per_sample(m)     # its result depends on its own sample set
+        key = (terms, int(m_index) if alone else None) + tuple(
+            (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in _PER_SAMPLE_FIELDS)
+        groups.setdefault(key, (m, terms, []))[2].append(int(m_index))
+    return list(groups.values())
+
+
+def _used(ids) -> np.ndarray:
+    """The distinct non-negative ids present, ascending (a bincount: no sort or hash)."""
+    return np.flatnonzero(np.bincount(ids)) if len(ids) else np.zeros(0, np.intp)
+
+
 def _light_colour(c, visible) -> np.ndarray:
     """c x shadow visibility (1 lit, 0 shadowed; None = no shadow rays) as float32 columns."""
     out = _columns(len(c), 3)
@@ -224,7 +266,7 @@ def _material_inputs(materials: list[Material], mat_id, uv):
     k_s = np.zeros(n_s, np.float32)
     k_spec = np.ones(n_s, np.float32)
     k_r = np.zeros(n_s, np.float32)
-    used = np.unique(mat_id)
+    used = _used(mat_id)
     for m_index in used:
         m = materials[m_index]
         sel = slice(None) if len(used) == 1 else np.flatnonzero(mat_id == m_index)

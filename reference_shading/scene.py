@@ -44,7 +44,12 @@ class Geometry:
     @property
     def bounds(self) -> np.ndarray:
         """(2,3) axis-aligned min and max corner of the used vertices."""
-        used = self.vertices[np.unique(self.faces)] if len(self.faces) else self.vertices
+        if len(self.faces):
+            mask = np.zeros(len(self.vertices), bool)
+            mask[np.asarray(self.faces).ravel()] = True
+            used = self.vertices[mask]
+        else:
+            used = self.vertices
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
 

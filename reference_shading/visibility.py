@@ -279,14 +279,20 @@ class Visibility:
         o = _writable_f32(self._checked_origins(origins)) if local else self._local_origins(origins)
         n = len(o)
         d = self._dirs(dirs, n)
-        face, u, v, t = self._cast(o, d, "t" in want)
-        hit = face >= 0
-        index = np.flatnonzero(hit)
-        hits = self._hit_attributes(want, face.take(index), u.take(index), v.take(index), d, index)
-        if "t" in want:
-            hits["t"] = t.take(index)
-        if "face_id" in want:
-            hits["face_id"] = face.take(index)
+        if want <= {"hit"}:                     # coverage alone: any hit will do (Embree's occlusion query)
+            hit = self._any_hit(o, d)
+            index = np.flatnonzero(hit)
+            hits = {}
+        else:
+            face, u, v, t = self._cast(o, d, "t" in want)
+            hit = face >= 0
+            index = np.flatnonzero(hit)
+            f = face.take(index)
+            hits = self._hit_attributes(want, f, u.take(index), v.take(index), d, index)
+            if "t" in want:
+                hits["t"] = t.take(index)
+            if "face_id" in want:
+                hits["face_id"] = f
         if compact:
             return {"hit": hit, "index": index, **{k: x for k, x in hits.items() if k in want}}
         out = {"hit": hit} if "hit" in want else {}
@@ -323,6 +329,17 @@ class Visibility:
 
         self._map(work, n)
         return face, u, v, t
+
+    def _any_hit(self, o, d) -> np.ndarray:
+        """bool (N,): the ray hits something (Embree's occlusion query; embreex's default tfar, 1e37)."""
+        n = len(o)
+        hit = np.empty(n, bool)
+
+        def work(a, b):
+            hit[a:b] = self._scene.run(o[a:b], d[a:b], query="OCCLUDED") >= 0
+
+        self._map(work, n)
+        return hit
 
     def _hit_attributes(self, want, f, u, v, d, index) -> dict:
         """The per-hit attributes in `want` for hits on faces f (M,) at barycentrics u, v; d the

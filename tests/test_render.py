@@ -222,3 +222,38 @@ def test_xtoon_default_depth_range_is_taken_over_all_samples_not_per_chunk(spher
     assert np.array_equal(whole.linear, chunked.linear)
     # and the nearest point of the sphere (z = 1, pixel centre) has detail D = 1, the far rim D < 1
     assert whole.linear[20, 20].sum() != whole.linear[20, 2].sum()
+
+
+def _two_material_sphere(sphere_geometry):
+    import dataclasses
+
+    centres = sphere_geometry.vertices[sphere_geometry.faces].mean(axis=1)
+    return dataclasses.replace(sphere_geometry, face_material=(centres[:, 0] > 0).astype(np.int32),
+                               material_names=["left", "right"])
+
+
+@pytest.mark.parametrize("differ,calls", [({"albedo": (0.1, 0.5, 0.8), "specular_mask": 0.3, "exponent": 20.0}, 1),
+                                          ({"phong_boost": 3.0}, 2)])
+def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometry, monkeypatch, differ, calls):
+    """Albedo, masks and exponent reach the model per sample, so such materials are shaded in one
+    call; any other difference (phong_boost) keeps them apart. Pixels are the same either way."""
+    import reference_shading.render as render_module
+
+    geometry = _two_material_sphere(sphere_geometry)
+    left = Material(**{**MATERIAL.__dict__, "name": "left"})
+    right = Material(**{**left.__dict__, "name": "right", **differ})
+    scene = Scene(geometry=geometry, materials=[left, right], lights=list(LIGHTS), ambient=AmbientCube(np.array(CUBE)),
+                  camera=_camera(2), up=(0, 1, 0))
+    seen = []
+    real = tf2.shade
+    monkeypatch.setattr(tf2, "shade", lambda surface, *a, **k: seen.append(len(surface)) or real(surface, *a, **k))
+    grouped = render(scene).linear
+    assert len(seen) == calls
+    monkeypatch.setattr(render_module, "_shading_groups", lambda materials, used, plan: [
+        (materials[i], frozenset(plan.terms.get(materials[i].name, ())), [int(i)]) for i in used])
+    seen.clear()
+    apart = render(scene).linear
+    assert len(seen) == 2
+    assert np.array_equal(grouped, apart)
+    # and the two halves really differ where the materials do
+    assert np.abs(apart[20, 10] - apart[20, 29]).max() > 1e-3

@@ -242,3 +242,26 @@ def test_compact_gbuffer_is_the_dense_one_at_the_hits_and_local_origins_match_wo
     assert compact["normal"].shape == (len(compact["index"]), 3)
     assert compact["normal"][:, 0].flags.c_contiguous           # column-major: each component contiguous
     np.testing.assert_allclose(compact["position"].mean(axis=0), far.vertices.mean(axis=0), atol=0.6)
+
+
+def test_coverage_alone_uses_any_hit_and_agrees_with_closest_hit(monkeypatch):
+    """want={"hit"} asks Embree's occlusion query (any hit): the same rays hit as with closest hit."""
+    g = sphere_geometry(3)
+    vis = Visibility(g, threads=2)
+    cam = orbit_camera(g.bounds, "side", height_px=40, spp=4)
+    o, d = primary_rays(cam)
+    closest = vis.gbuffer(o, d, want={"hit", "face_id"}, compact=True)
+    queries = []
+    run = vis._scene.run
+
+    class Spy:
+        def run(self, *a, **k):
+            queries.append(k.get("query", "INTERSECT"))
+            return run(*a, **k)
+
+    monkeypatch.setattr(vis, "_scene", Spy())
+    alone = vis.gbuffer(o, d, want={"hit"}, compact=True)
+    assert set(queries) == {"OCCLUDED"}
+    np.testing.assert_array_equal(alone["hit"], closest["hit"])
+    np.testing.assert_array_equal(alone["index"], closest["index"])
+    assert 0.3 < closest["hit"].mean() < 0.9
