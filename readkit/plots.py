@@ -34,6 +34,9 @@ DPI = 80
 SUPERSAMPLE = 3                 # drawn at 3x, box-reduced: antialiased lines and text
 LINE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 PNG_METADATA = {"Software": None}
+# zlib level of every PNG: 1 writes the report's ~700 images in ~60 % of the time of Pillow's default 6
+# for ~4 % more bytes (lossless either way: the same pixels)
+PNG_COMPRESS_LEVEL = 1
 GRID_COLOUR = "#dddddd"
 MINUS = "\u2212"
 # matplotlib's dash patterns (on, off, ... in units of the line width)
@@ -175,6 +178,7 @@ class _Canvas:
             self.draw.line(pts, fill=colour, width=w, joint="curve")
             return
         pattern = [d * pt_px(width_pt) * self.s for d in dash]
+        piece = self._segment_drawer(colour, w)
         i, left, on = 0, pattern[0], True
         for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
             seg = math.hypot(xb - xa, yb - ya)
@@ -183,13 +187,26 @@ class _Canvas:
                 step = min(left, seg - pos)
                 if on:
                     t0, t1 = pos / seg, (pos + step) / seg
-                    self.draw.line([(xa + (xb - xa) * t0, ya + (yb - ya) * t0),
-                                    (xa + (xb - xa) * t1, ya + (yb - ya) * t1)], fill=colour, width=w)
+                    piece([(xa + (xb - xa) * t0, ya + (yb - ya) * t0),
+                           (xa + (xb - xa) * t1, ya + (yb - ya) * t1)])
                 pos += step
                 left -= step
                 if left <= 1e-9:
                     i = (i + 1) % len(pattern)
                     left, on = pattern[i], not on
+
+    def _segment_drawer(self, colour, width: int):
+        """draw(points): ImageDraw.line(points, fill=colour, width=width) for the many short pieces of a
+        dashed line, the colour resolved once: the same call Pillow's line() makes (draw_lines with the
+        ink) without resolving the colour per piece. Falls back to ImageDraw.line when this Pillow has
+        no such internals."""
+        core, getink = getattr(self.draw, "draw", None), getattr(self.draw, "_getink", None)
+        if core is None or getink is None or not hasattr(core, "draw_lines") or width == 0:
+            return lambda points: self.draw.line(points, fill=colour, width=width)
+        ink = getink(colour)[0]
+        if ink is None:
+            return lambda points: None
+        return lambda points: core.draw_lines(points, ink, width)
 
     def marker(self, x, y, kind, colour, size_pt):
         """A filled marker ("o", "s", "^", "v", "D") of diameter size_pt at output pixel (x, y)."""
@@ -295,7 +312,7 @@ class _Canvas:
     def uri(self) -> str:
         img = self.img.reduce(self.s) if self.s > 1 else self.img
         buf = io.BytesIO()
-        img.save(buf, format="PNG", optimize=False)
+        img.save(buf, format="PNG", optimize=False, compress_level=PNG_COMPRESS_LEVEL)
         return png_bytes_uri(buf.getvalue())
 
 
@@ -507,5 +524,5 @@ def image_uri(img: np.ndarray, max_px: int | None = None) -> str:
         s = max_px / max(pil.size)
         pil = pil.resize((max(1, round(pil.size[0] * s)), max(1, round(pil.size[1] * s))), Image.LANCZOS)
     buf = io.BytesIO()
-    pil.save(buf, format="PNG", optimize=False)
+    pil.save(buf, format="PNG", optimize=False, compress_level=PNG_COMPRESS_LEVEL)
     return png_bytes_uri(buf.getvalue())

@@ -1,0 +1,68 @@
+"""readkit.plots speed paths: dashed-line pieces drawn through Pillow's core call give the pixels of
+ImageDraw.line, and the fast zlib level is still lossless PNG."""
+import base64
+import io
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from readkit import plots
+
+
+def _decode(uri: str) -> np.ndarray:
+    assert uri.startswith("data:image/png;base64,")
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))))
+
+
+def test_segment_drawer_draws_what_imagedraw_line_draws():
+    cv = plots._Canvas((1.0, 1.0))
+    ref = Image.new("RGB", cv.img.size, "white")
+    ref_draw = ImageDraw.Draw(ref)
+    pieces = [[(3.5, 4.25), (60.0, 30.5)], [(10, 70), (11, 71)], [(70.2, 5.0), (20.0, 65.7)]]
+    for colour, width in (("#1f77b4", 4), ("red", 1), ((10, 200, 30), 7)):
+        draw = cv._segment_drawer(colour, width)
+        for p in pieces:
+            draw(p)
+            ref_draw.line(p, fill=colour, width=width)
+    np.testing.assert_array_equal(np.asarray(cv.img), np.asarray(ref))
+    assert np.asarray(ref).min() < 255                    # something was drawn
+
+
+def test_dashed_line_matches_a_piecewise_imagedraw_reference():
+    cv = plots._Canvas((1.0, 1.0))
+    cv.line([(5, 5), (70, 40), (10, 75)], "#d62728", 1.1, "--")
+    # the same dash walk written out with ImageDraw.line per piece (3.7 on, 1.6 off, in line widths)
+    ref = Image.new("RGB", cv.img.size, "white")
+    d = ImageDraw.Draw(ref)
+    s, w_px = cv.s, plots.pt_px(1.1)
+    pts = [(x * s, y * s) for x, y in [(5, 5), (70, 40), (10, 75)]]
+    pattern = [3.7 * w_px * s, 1.6 * w_px * s]
+    width = max(1, round(w_px * s))
+    i, left, on = 0, pattern[0], True
+    for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
+        seg = float(np.hypot(xb - xa, yb - ya))
+        pos = 0.0
+        while pos < seg:
+            step = min(left, seg - pos)
+            if on:
+                t0, t1 = pos / seg, (pos + step) / seg
+                d.line([(xa + (xb - xa) * t0, ya + (yb - ya) * t0), (xa + (xb - xa) * t1, ya + (yb - ya) * t1)],
+                       fill="#d62728", width=width)
+            pos += step
+            left -= step
+            if left <= 1e-9:
+                i = (i + 1) % 2
+                left, on = pattern[i], not on
+    np.testing.assert_array_equal(np.asarray(cv.img), np.asarray(ref))
+
+
+def test_png_is_lossless_at_the_fast_level():
+    assert 1 <= plots.PNG_COMPRESS_LEVEL <= 9
+    rng = np.random.default_rng(0)
+    rgba = rng.integers(0, 256, (37, 23, 4), dtype=np.uint8)
+    np.testing.assert_array_equal(_decode(plots.image_uri(rgba)), rgba)
+    mask = rng.random((20, 30)) < 0.5
+    np.testing.assert_array_equal(_decode(plots.image_uri(mask)), mask.astype(np.uint8) * 255)
+    uri = plots.plot_uri({"x": [0, 1, 2, 3], "y": [1.0, 3.0, 2.0, 4.0], "xlabel": "x", "ylabel": "y"})
+    img = _decode(uri)
+    assert img.shape == (208, 320, 3) and img.min() < 100 and img.max() == 255   # dark line on white
