@@ -9,9 +9,11 @@ subdivision 6). Each at 512^2 and 1024^2, orthographic front view framed by orbi
 Measured, best of 3 interleaved runs each (READKIT_BENCH_REPEATS overrides), wall-clock:
 - raw:      embreex `scene.run(origins, dirs, output=1)` on a scene built directly with embreex
             (float32 vertices, one TriangleMesh), 1 thread; and the same split over all threads;
-- gbuffer:  Visibility.gbuffer(origins, dirs, want={hit, t, face_id, normal, uv, part}) -
-            interpolated normalized shading normals, interpolated uv and part labels - 1 thread and
-            all threads; plus the full G-buffer (every key, incl. float64 positions) for reference.
+- gbuffer:  Visibility.gbuffer(origins, dirs, want={hit, t, face_id, normal, uv, part}, compact=True)
+            - interpolated normalized shading normals, interpolated uv and part labels for every hit,
+            with the ray index of each hit: the G-buffer the renderer reads - 1 thread and all
+            threads; for reference the same scattered into per-ray arrays (dense, compact=False)
+            and the full G-buffer (every key, incl. float64 positions), 1 thread.
 The ratios at the end are over the sum of the four cases (a throughput ratio):
   gbuffer_vs_embreex_1thread          = raw 1-thread / gbuffer 1-thread            (target >= 0.9)
   gbuffer_threads_vs_embreex_1thread  = raw 1-thread / gbuffer all threads         (target >= 1.6 on 2 cores)
@@ -31,6 +33,7 @@ from embreex import rtcore_scene  # noqa: E402
 from embreex.mesh_construction import TriangleMesh  # noqa: E402
 
 from reference_shading.camera import orbit_camera, primary_rays  # noqa: E402
+from reference_shading.memory import keep_freed_memory  # noqa: E402
 from reference_shading.meshio import geometry_from_trimesh, merge_geometries  # noqa: E402
 from reference_shading.visibility import Visibility  # noqa: E402
 
@@ -113,6 +116,7 @@ def shading_ratio():
 
 
 def main():
+    keep_freed_memory()                    # as the readkit command does at start-up
     load0 = os.getloadavg()[0]
     subjects = {"figure": figure_geometry(), "blob": blob_geometry()}
     pool = ThreadPoolExecutor(THREADS)
@@ -123,15 +127,16 @@ def main():
         for size in (512, 1024):
             cam = orbit_camera(g.bounds, "front", height_px=size, width_px=size)
             o, d = primary_rays(cam)
-            v1.gbuffer(o[:1000], d[:1000], WANT)   # build the per-face tables outside the timing
+            v1.gbuffer(o[:1000], d[:1000], WANT, compact=True)   # build the per-face tables outside the timing
             v1.gbuffer(o[:1000], d[:1000])
             vn.gbuffer(o[:1000], d[:1000], WANT)
-            t = {k: np.inf for k in ("raw1", "rawN", "gb1", "gbN", "full1")}
+            t = {k: np.inf for k in ("raw1", "rawN", "gb1", "gbN", "dense1", "full1")}
             for _ in range(REPEATS):
                 t["raw1"] = min(t["raw1"], timed(lambda: raw.run(o, d, output=1)))
-                t["gb1"] = min(t["gb1"], timed(lambda: v1.gbuffer(o, d, WANT)))
+                t["gb1"] = min(t["gb1"], timed(lambda: v1.gbuffer(o, d, WANT, compact=True)))
                 t["rawN"] = min(t["rawN"], timed(lambda: raw_threaded(raw, pool, o, d, THREADS)))
-                t["gbN"] = min(t["gbN"], timed(lambda: vn.gbuffer(o, d, WANT)))
+                t["gbN"] = min(t["gbN"], timed(lambda: vn.gbuffer(o, d, WANT, compact=True)))
+                t["dense1"] = min(t["dense1"], timed(lambda: v1.gbuffer(o, d, WANT)))
                 t["full1"] = min(t["full1"], timed(lambda: v1.gbuffer(o, d)))
             cover = float(np.mean(raw.run(o, d) >= 0))
             cases.append((sname, len(g.faces), size, cover, t))
@@ -142,10 +147,10 @@ def main():
     print(f"visibility benchmark: {THREADS} threads available, OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
           f"best of {REPEATS}; 1-min load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at end "
           f"(other processes on the machine distort both the times and the thread scaling)")
-    print(f"{'subject':8} {'tris':>7} {'px':>5} {'cover':>6} | {'raw 1t':>8} {'raw Nt':>8} | {'gbuf 1t':>8} {'gbuf Nt':>8} {'full 1t':>8} | {'raw1/gb1':>8} {'raw1/gbN':>8}")
+    print(f"{'subject':8} {'tris':>7} {'px':>5} {'cover':>6} | {'raw 1t':>8} {'raw Nt':>8} | {'gbuf 1t':>8} {'gbuf Nt':>8} {'dense 1t':>8} {'full 1t':>8} | {'raw1/gb1':>8} {'raw1/gbN':>8}")
     for sname, nf, size, cover, t in cases:
         print(f"{sname:8} {nf:7d} {size:5d} {cover:6.2f} | {t['raw1']*1e3:7.1f}ms {t['rawN']*1e3:7.1f}ms | "
-              f"{t['gb1']*1e3:7.1f}ms {t['gbN']*1e3:7.1f}ms {t['full1']*1e3:7.1f}ms | "
+              f"{t['gb1']*1e3:7.1f}ms {t['gbN']*1e3:7.1f}ms {t['dense1']*1e3:7.1f}ms {t['full1']*1e3:7.1f}ms | "
               f"{t['raw1']/t['gb1']:8.3f} {t['raw1']/t['gbN']:8.3f}")
     tot = {k: sum(c[4][k] for c in cases) for k in cases[0][4]}
     shade, note = shading_ratio()

@@ -27,9 +27,13 @@ def spans(n: int, chunk: int) -> list[tuple[int, int]]:
     return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
 
 
-def balanced_spans(n: int, threads: int, min_chunk: int) -> list[tuple[int, int]]:
-    """range(n) in `threads` near-equal pieces, fewer when a piece would hold less than min_chunk."""
-    parts = max(1, min(int(threads), n // max(1, int(min_chunk))))
+def balanced_spans(n: int, threads: int, max_chunk: int, min_chunk: int = 4096) -> list[tuple[int, int]]:
+    """range(n) in near-equal pieces of at most max_chunk items, as many as a multiple of `threads`
+    (so that no thread is left with a short last piece), fewer when pieces would hold < min_chunk."""
+    threads = max(1, int(threads))
+    parts = -(-n // max(1, int(max_chunk)))              # ceil: pieces no larger than max_chunk
+    parts = -(-parts // threads) * threads               # a multiple of the threads
+    parts = max(1, min(parts, n // max(1, int(min_chunk))))
     bounds = [n * i // parts for i in range(parts + 1)]
     return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 

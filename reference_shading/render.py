@@ -146,7 +146,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     depth = _view_depth(cam, p).astype(np.float32)
 
     k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"])
-    lights = []                                  # (l (M,3) float64, colour x attenuation (M,3), visibility or None)
+    lights = []                                  # (l (M,3), colour x attenuation (M,3), visibility or None)
     for i, light in enumerate(scene.lights):
         l, c = _light_at(light, p)
         s = _visibility(vis, p, ng, l, light) if (i in plan.shadow_lights and n_s) else None
@@ -193,9 +193,9 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             else:
                 sel = rows[a:b]
                 pick = (lambda x: gather_rows(x, sel))
-            surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p).astype(np.float32), uv=pick(gb["uv"]),
+            surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p), uv=pick(gb["uv"]),   # p stays float64
                               depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r))
-            samples = [LightSample(l=pick(l).astype(np.float32),
+            samples = [LightSample(l=pick(l).astype(np.float32, copy=False),
                                    c=_light_colour(pick(c), None if s is None else pick(s)))
                        for l, c, s in lights]
             shaded = model.shade(surface, samples, ambient, up, material, terms)
@@ -302,12 +302,13 @@ def _texels(tex, uv) -> np.ndarray:
 
 
 def _light_at(light: Light, p):
-    """Unit direction to the light and c = colour x intensity x attenuation, per sample ((M,3) float64)."""
+    """Unit direction to the light and c = colour x intensity x attenuation, per sample (M,3):
+    float32 for a directional light, float64 for a point light (computed from float64 positions)."""
     colour = np.asarray(light.colour, float) * light.intensity
-    if light.kind == "directional":
-        l = _columns(len(p), 3, np.float64)
+    if light.kind == "directional":       # the same for every sample: float32 straight away
+        l = _columns(len(p), 3)
         l[:] = normalize(np.asarray(light.direction, float)[None, :])[0]
-        c = _columns(len(p), 3, np.float64)
+        c = _columns(len(p), 3)
         c[:] = colour
         return l, c
     to_light = np.asarray(light.position, float)[None, :] - p

@@ -220,8 +220,9 @@ class Visibility:
         return d
 
     def _map(self, fn, n: int) -> None:
-        """Run fn(start, stop) over contiguous chunks of _CHUNK items, on the pool when threads > 1."""
-        parallel.run(fn, parallel.spans(n, _CHUNK), self.threads)
+        """Run fn(start, stop) over contiguous near-equal chunks of at most _CHUNK items, on the pool
+        when threads > 1."""
+        parallel.run(fn, parallel.balanced_spans(n, self.threads, _CHUNK), self.threads)
 
     def close(self) -> None:
         """Nothing to release (the thread pool is shared, reference_shading.parallel); kept so that

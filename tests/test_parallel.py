@@ -15,13 +15,19 @@ def test_spans_cover_the_range_once(n, chunk):
     assert all(b - a <= chunk for a, b in s)
 
 
-@pytest.mark.parametrize("n,threads,min_chunk,parts", [(100, 2, 10, 2), (15, 2, 10, 1), (0, 2, 1, 0), (7, 4, 1, 4)])
-def test_balanced_spans(n, threads, min_chunk, parts):
-    s = parallel.balanced_spans(n, threads, min_chunk)
+@pytest.mark.parametrize("n,threads,max_chunk,min_chunk,parts", [
+    (100, 2, 1000, 10, 2),      # two threads: two pieces although one would fit
+    (100, 2, 30, 10, 4),        # ceil(100/30) = 4 pieces, already a multiple of 2
+    (100, 2, 40, 10, 4),        # ceil(100/40) = 3 -> 4 (a multiple of the threads)
+    (15, 2, 1000, 10, 1),       # too small to split
+    (0, 2, 10, 1, 0),
+    (7, 4, 1000, 1, 4)])
+def test_balanced_spans(n, threads, max_chunk, min_chunk, parts):
+    s = parallel.balanced_spans(n, threads, max_chunk, min_chunk)
     assert len(s) == parts and [i for a, b in s for i in range(a, b)] == list(range(n))
     if s:
         sizes = [b - a for a, b in s]
-        assert max(sizes) - min(sizes) <= 1
+        assert max(sizes) - min(sizes) <= 1 and max(sizes) <= max(max_chunk, 1)
 
 
 @pytest.mark.parametrize("threads", [1, 2, 3])
