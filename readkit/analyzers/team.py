@@ -109,8 +109,10 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
         return {"aligned": None, "de": np.zeros(0), "region_a": ra, "region_b": rb, "source": src,
                 "jab_a": perceptual_pixels(fa.rgb, ra, space), "jab_b": perceptual_pixels(fb.rgb, rb, space)}
     aligned = va & vb
-    jab_a = perceptual_pixels(fa.rgb, aligned, space)       # each frame's pixels converted once, shared
-    jab_b = perceptual_pixels(fb.rgb, aligned, space)       # with the other analyzers (bands.py)
+    # each frame's covered pixels converted once (one call), shared with the other analyzers, which
+    # read the same pixels (bands.figure_mask == valid_pixels); the aligned ones are a subset of them
+    jab_a = np.compress(aligned[va], perceptual_pixels(fa.rgb, va, space), axis=0)
+    jab_b = np.compress(aligned[vb], perceptual_pixels(fb.rgb, vb, space), axis=0)
     de = delta_e(jab_a, jab_b)
     if roles:
         sel = (fa.role_mask("team") & fb.role_mask("team"))[aligned]
@@ -161,8 +163,8 @@ def cvd_pairs(mean_a, mean_b) -> list[tuple[np.ndarray, np.ndarray]]:
     if hit is None:
         both = np.stack([a, b])
         hit = [tuple(_cvd(both, k, s)) for k in CVD_KINDS for s in CVD_SEVERITIES]
-        if len(_CVD_PAIRS) >= 16:
-            _CVD_PAIRS.clear()
+        if len(_CVD_PAIRS) >= 8:
+            _CVD_PAIRS.pop(next(iter(_CVD_PAIRS)))      # the oldest pair
         _CVD_PAIRS[key] = hit
     return [(x.copy(), y.copy()) for x, y in hit]
 
