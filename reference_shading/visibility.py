@@ -289,7 +289,9 @@ class Visibility:
             hit = face >= 0
             index = np.flatnonzero(hit)
             f = face.take(index)
-            hits = self._hit_attributes(want, f, u.take(index), v.take(index), d, index)
+            interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
+            hits = self._hit_attributes(want, f, u.take(index) if interpolated else None,
+                                        v.take(index) if interpolated else None, d, index)
             if "t" in want:
                 hits["t"] = t.take(index)
             if "face_id" in want:
@@ -378,7 +380,8 @@ class Visibility:
                 dst[a:b, j] = x
 
         def work(a, b):
-            fc, uc, vc = f[a:b], u[a:b], v[a:b]
+            fc = f[a:b]
+            uc, vc = (None, None) if u is None else (u[a:b], v[a:b])
             ng = None
             if postab is not None:            # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
                 store("position", a, b, _interpolate(postab, 0, 3, fc, uc, vc))

@@ -265,3 +265,15 @@ def test_coverage_alone_uses_any_hit_and_agrees_with_closest_hit(monkeypatch):
     np.testing.assert_array_equal(alone["hit"], closest["hit"])
     np.testing.assert_array_equal(alone["index"], closest["index"])
     assert 0.3 < closest["hit"].mean() < 0.9
+
+
+@pytest.mark.parametrize("want", [{"geometric_normal"}, {"part", "t"}, {"uv"}, {"position", "material"}])
+def test_any_subset_of_keys_equals_the_full_gbuffer(want):
+    g = sphere_geometry(3)
+    vis = Visibility(g, threads=2)
+    o, d = primary_rays(orbit_camera(g.bounds, "front", height_px=32, spp=2))
+    full = vis.gbuffer(o, d)
+    part = vis.gbuffer(o, d, want=want)
+    assert set(part) == want
+    for k in want:
+        np.testing.assert_array_equal(part[k], full[k])
