@@ -18,9 +18,10 @@ margins are those of the matplotlib figures they replace (4.0 × 2.6 in at 80 dp
 from __future__ import annotations
 
 import base64
-import io
 import math
+import struct
 import textwrap
+import zlib
 from functools import lru_cache
 
 import matplotlib
@@ -34,14 +35,37 @@ DPI = 80
 SUPERSAMPLE = 3                 # drawn at 3x, box-reduced: antialiased lines and text
 LINE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 PNG_METADATA = {"Software": None}
-# zlib level of every PNG: 1 writes the report's ~700 images in ~60 % of the time of Pillow's default 6
-# for ~4 % more bytes (lossless either way: the same pixels)
+# zlib level of every PNG (png_bytes): level 1 without row filters writes the report's ~700 images in
+# under half the time of Pillow's encoder at its default level 6 for ~8 % more bytes (lossless either way)
 PNG_COMPRESS_LEVEL = 1
+_PNG_COLOUR_TYPE = {1: 0, 3: 2, 4: 6}          # channels -> PNG colour type: grey, RGB, RGBA
 GRID_COLOUR = "#dddddd"
 MINUS = "\u2212"
 # matplotlib's dash patterns (on, off, ... in units of the line width)
 DASHES = {"-": None, "solid": None, "--": (3.7, 1.6), "dashed": (3.7, 1.6), ":": (1.0, 1.65),
           "dotted": (1.0, 1.65), "-.": (6.4, 1.6, 1.0, 1.6), "dashdot": (6.4, 1.6, 1.0, 1.6)}
+
+
+def _png_chunk(tag: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+
+def png_bytes(img) -> bytes:
+    """A PNG file (ISO/IEC 15948: signature, IHDR, one IDAT, IEND; no metadata) of a uint8 (H,W) grey,
+    (H,W,3) RGB or (H,W,4) RGBA array or a Pillow image in mode L, RGB or RGBA: 8 bits per channel,
+    filter type 0 on every row, zlib at PNG_COMPRESS_LEVEL. Lossless; the same bytes for the same
+    pixels. Written here because Pillow's encoder spends most of its time choosing row filters."""
+    a = np.asarray(img)
+    if a.dtype != np.uint8 or a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] not in (3, 4)) or a.size == 0:
+        raise ValueError(f"png_bytes: expected a non-empty uint8 (H,W), (H,W,3) or (H,W,4) image, "
+                         f"got {a.dtype} {a.shape}")
+    h, w = a.shape[:2]
+    ch = 1 if a.ndim == 2 else a.shape[2]
+    raw = np.zeros((h, w * ch + 1), np.uint8)        # a leading 0 per row: filter "None"
+    raw[:, 1:] = a.reshape(h, w * ch)
+    ihdr = struct.pack(">IIBBBBB", w, h, 8, _PNG_COLOUR_TYPE[ch], 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + _png_chunk(b"IHDR", ihdr)
+            + _png_chunk(b"IDAT", zlib.compress(raw.tobytes(), PNG_COMPRESS_LEVEL)) + _png_chunk(b"IEND", b""))
 
 
 def png_bytes_uri(data: bytes) -> str:
@@ -74,6 +98,19 @@ def pt_px(points: float) -> float:
 def _font(size_px: int) -> ImageFont.FreeTypeFont:
     path = f"{matplotlib.get_data_path()}/fonts/ttf/DejaVuSans.ttf"
     return ImageFont.truetype(path, size_px)
+
+
+@lru_cache(maxsize=256)
+def _rotated_text(text: str, font_px: int, angle: float) -> Image.Image:
+    """The coverage mask ("L") of `text` drawn on its own tile and rotated by `angle` degrees
+    (bicubic, expanded): the same for every plot it appears on (axis labels repeat across the report's
+    plots), so it is drawn once. Read-only: callers paste through it."""
+    font = _font(font_px)
+    probe = ImageDraw.Draw(Image.new("L", (1, 1)))
+    l, t, r, b = probe.multiline_textbbox((0, 0), text, font=font, align="center")
+    tile = Image.new("L", (math.ceil(r - l) + 2, math.ceil(b - t) + 2), 0)
+    ImageDraw.Draw(tile).multiline_text((1 - l, 1 - t), text, fill=255, font=font, align="center")
+    return tile.rotate(angle, expand=True, resample=Image.BICUBIC)
 
 
 def nice_ticks(lo: float, hi: float, max_ticks: int = 6) -> list[float]:
@@ -156,11 +193,7 @@ class _Canvas:
             self.draw.multiline_text(self._p(x, y), str(text), fill=fill, font=font, anchor=anchor,
                                      align="center", spacing=round(0.2 * pt_px(size_pt) * self.s))
             return
-        probe = ImageDraw.Draw(Image.new("L", (1, 1)))
-        l, t, r, b = probe.multiline_textbbox((0, 0), str(text), font=font, align="center")
-        tile = Image.new("L", (math.ceil(r - l) + 2, math.ceil(b - t) + 2), 0)
-        ImageDraw.Draw(tile).multiline_text((1 - l, 1 - t), str(text), fill=255, font=font, align="center")
-        rot = tile.rotate(angle, expand=True, resample=Image.BICUBIC)
+        rot = _rotated_text(str(text), max(1, round(pt_px(size_pt) * self.s)), float(angle))
         ox, oy = self._p(x, y)
         ax, ay = anchor[0], anchor[1]
         dx = {"l": 0, "m": rot.width / 2, "r": rot.width}[ax]
@@ -311,9 +344,7 @@ class _Canvas:
 
     def uri(self) -> str:
         img = self.img.reduce(self.s) if self.s > 1 else self.img
-        buf = io.BytesIO()
-        img.save(buf, format="PNG", optimize=False, compress_level=PNG_COMPRESS_LEVEL)
-        return png_bytes_uri(buf.getvalue())
+        return png_bytes_uri(png_bytes(img))
 
 
 def _segments(pts):
@@ -523,6 +554,4 @@ def image_uri(img: np.ndarray, max_px: int | None = None) -> str:
     if max_px is not None and max(pil.size) > max_px:
         s = max_px / max(pil.size)
         pil = pil.resize((max(1, round(pil.size[0] * s)), max(1, round(pil.size[1] * s))), Image.LANCZOS)
-    buf = io.BytesIO()
-    pil.save(buf, format="PNG", optimize=False, compress_level=PNG_COMPRESS_LEVEL)
-    return png_bytes_uri(buf.getvalue())
+    return png_bytes_uri(png_bytes(pil))

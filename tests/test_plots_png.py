@@ -1,9 +1,10 @@
 """readkit.plots speed paths: dashed-line pieces drawn through Pillow's core call give the pixels of
-ImageDraw.line, and the fast zlib level is still lossless PNG."""
+ImageDraw.line, rotated labels are drawn once, and the PNGs written by hand are lossless."""
 import base64
 import io
 
 import numpy as np
+import pytest
 from PIL import Image, ImageDraw
 
 from readkit import plots
@@ -66,3 +67,30 @@ def test_png_is_lossless_at_the_fast_level():
     uri = plots.plot_uri({"x": [0, 1, 2, 3], "y": [1.0, 3.0, 2.0, 4.0], "xlabel": "x", "ylabel": "y"})
     img = _decode(uri)
     assert img.shape == (208, 320, 3) and img.min() < 100 and img.max() == 255   # dark line on white
+
+
+def test_png_bytes_structure_and_modes():
+    import struct
+    import zlib
+
+    rng = np.random.default_rng(1)
+    for shape, mode in (((5, 7), "L"), ((3, 4, 3), "RGB"), ((1, 1, 4), "RGBA")):
+        a = rng.integers(0, 256, shape, dtype=np.uint8)
+        data = plots.png_bytes(a)
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR" and data.endswith(b"IEND\xaeB`\x82")
+        w, h, depth, colour_type = struct.unpack(">IIBB", data[16:26])
+        assert (h, w, depth, colour_type) == (shape[0], shape[1], 8, {"L": 0, "RGB": 2, "RGBA": 6}[mode])
+        # IDAT by hand: each row is filter byte 0 followed by the row's bytes
+        n = struct.unpack(">I", data[33:37])[0]
+        assert data[37:41] == b"IDAT"
+        raw = zlib.decompress(data[41:41 + n])
+        row = a.reshape(shape[0], -1)
+        assert raw == b"".join(b"\x00" + r.tobytes() for r in row)
+        im = Image.open(io.BytesIO(data))
+        assert im.mode == mode
+        np.testing.assert_array_equal(np.asarray(im), a)
+        assert plots.png_bytes(a) == data                    # deterministic
+    with pytest.raises(ValueError, match="png_bytes"):
+        plots.png_bytes(np.zeros((4, 4, 2), np.uint8))
+    with pytest.raises(ValueError, match="png_bytes"):
+        plots.png_bytes(np.zeros((4, 4), np.float32))
