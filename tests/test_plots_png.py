@@ -94,3 +94,22 @@ def test_png_bytes_structure_and_modes():
         plots.png_bytes(np.zeros((4, 4, 2), np.uint8))
     with pytest.raises(ValueError, match="png_bytes"):
         plots.png_bytes(np.zeros((4, 4), np.float32))
+
+
+def test_rotated_text_is_the_rotated_tile_pasted():
+    cv = plots._Canvas((1.0, 1.0))
+    for _ in range(2):                                   # the second time from the kept tile
+        cv.text(40.0, 40.0, "J' by height", angle=90.0, fill="#1f77b4")
+    # written out: the tile drawn at its own origin, rotated bicubic, pasted centred ("mm")
+    ref = Image.new("RGB", cv.img.size, "white")
+    font = plots._font(max(1, round(plots.pt_px(7.0) * cv.s)))
+    l, t, r, b = ImageDraw.Draw(Image.new("L", (1, 1))).multiline_textbbox((0, 0), "J' by height", font=font,
+                                                                           align="center")
+    tile = Image.new("L", (int(np.ceil(r - l)) + 2, int(np.ceil(b - t)) + 2), 0)
+    ImageDraw.Draw(tile).multiline_text((1 - l, 1 - t), "J' by height", fill=255, font=font, align="center")
+    rot = tile.rotate(90.0, expand=True, resample=Image.BICUBIC)
+    pos = (round(40.0 * cv.s - rot.width / 2), round(40.0 * cv.s - rot.height / 2))
+    for _ in range(2):
+        ref.paste(Image.new("RGB", rot.size, "#1f77b4"), pos, rot)
+    np.testing.assert_array_equal(np.asarray(cv.img), np.asarray(ref))
+    assert rot.height > rot.width                        # upright text turned on its side
