@@ -18,13 +18,14 @@ margins are those of the matplotlib figures they replace (4.0 × 2.6 in at 80 dp
 from __future__ import annotations
 
 import base64
+import importlib.util
 import math
+import os
 import struct
 import textwrap
 import zlib
 from functools import lru_cache
 
-import matplotlib
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
@@ -94,9 +95,23 @@ def pt_px(points: float) -> float:
     return points * DPI / 72.0
 
 
+@lru_cache(maxsize=1)
+def _mpl_data_path() -> str:
+    """matplotlib.get_data_path() (the mpl-data folder beside the package) without importing matplotlib
+    (~0.2 s): the plots only need its font; its colour maps are imported when a map is drawn."""
+    spec = importlib.util.find_spec("matplotlib")
+    if spec is not None and spec.origin:
+        path = os.path.join(os.path.dirname(spec.origin), "mpl-data")
+        if os.path.isfile(os.path.join(path, "fonts", "ttf", "DejaVuSans.ttf")):
+            return path
+    import matplotlib
+
+    return matplotlib.get_data_path()
+
+
 @lru_cache(maxsize=16)
 def _font(size_px: int) -> ImageFont.FreeTypeFont:
-    path = f"{matplotlib.get_data_path()}/fonts/ttf/DejaVuSans.ttf"
+    path = f"{_mpl_data_path()}/fonts/ttf/DejaVuSans.ttf"
     return ImageFont.truetype(path, size_px)
 
 
@@ -506,6 +521,8 @@ def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
     out = np.full(v.shape + (3,), 128, np.uint8)
     if not finite.any():
         return out
+    import matplotlib
+
     lo, hi = float(v[finite].min()), float(v[finite].max())
     if lo < 0.0:
         m = max(abs(lo), abs(hi)) or 1.0
