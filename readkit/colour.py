@@ -17,6 +17,8 @@ differences such as RED vs BLU, ANALYZERS.md).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from reference_shading.colour import linear_to_srgb, srgb_to_linear  # noqa: F401  (re-exported)
@@ -43,7 +45,8 @@ def _matrix_rows(rgb: np.ndarray, m: np.ndarray) -> np.ndarray:
 
 def linear_rgb_to_xyz(rgb) -> np.ndarray:
     """Linear sRGB (...,3) -> CIE XYZ with Y(white) = 1; negatives and NaN clipped to 0 first."""
-    rgb = np.clip(np.nan_to_num(np.asarray(rgb, dtype=np.float64), nan=0.0, posinf=1e6), 0.0, None)
+    rgb = np.fmax(np.asarray(rgb, dtype=np.float64), 0.0)        # NaN and negatives -> 0
+    rgb[rgb == np.inf] = 1e6
     return _matrix_rows(rgb, _M_RGB_TO_XYZ)
 
 
@@ -107,22 +110,28 @@ def circular_mean_hue(jab, weights=None, chroma_floor: float = 2.0):
 
     Pixels with chroma below `chroma_floor` are dropped (hue undefined near the achromatic axis).
     Returns (mean, spread, n_used); mean and spread are NaN when no pixel is chromatic — the caller
-    reports that as "incomplete".
+    reports that as "incomplete". With chroma c = |(a, b)|, c cos h = a and c sin h = b, so the
+    chroma-weighted mean direction is (sum w a, sum w b) / sum w c without any trigonometry.
     """
     jab = np.asarray(jab, float).reshape(-1, 3)
-    c = chroma(jab)
-    w = c if weights is None else c * np.asarray(weights, float).reshape(-1)
-    keep = c >= chroma_floor
-    if not np.any(keep) or w[keep].sum() <= 0:
+    a, b = jab[:, 1], jab[:, 2]
+    c = np.hypot(a, b)
+    keep = np.flatnonzero(c >= chroma_floor)
+    if len(keep) == 0:
         return float("nan"), float("nan"), 0
-    h = np.radians(hue_angle(jab[keep]))
-    wk = w[keep]
-    x = np.sum(wk * np.cos(h)) / wk.sum()
-    y = np.sum(wk * np.sin(h)) / wk.sum()
+    a, b, c = a.take(keep), b.take(keep), c.take(keep)
+    if weights is not None:
+        wt = np.asarray(weights, float).reshape(-1).take(keep)
+        a, b, c = a * wt, b * wt, c * wt
+    total = c.sum()
+    if not total > 0:
+        return float("nan"), float("nan"), 0
+    x = a.sum() / total
+    y = b.sum() / total
     r = np.hypot(x, y)
     mean = float(np.degrees(np.arctan2(y, x)) % 360.0)
     spread = float(np.degrees(np.sqrt(max(-2.0 * np.log(max(r, 1e-12)), 0.0))))
-    return mean, spread, int(keep.sum())
+    return mean, spread, len(keep)
 
 
 def hue_difference(h1, h2) -> np.ndarray:
@@ -164,11 +173,18 @@ def simulate_cvd(rgb, kind: str, severity: float = 1.0) -> np.ndarray:
     """Machado et al. 2009 colour-vision-deficiency simulation, applied in linear RGB, clipped to [0,1]."""
     if kind not in _MACHADO:
         raise ValueError(f"cvd kind {kind!r}: expected one of {', '.join(CVD_KINDS)}")
-    import colour
-
-    m = colour.matrix_cvd_Machado2009(_MACHADO[kind], float(severity))
+    m = _cvd_matrix(kind, float(severity))
     rgb = np.clip(np.nan_to_num(np.asarray(rgb, float)), 0.0, None)
     return np.clip(_matrix_rows(rgb, m), 0.0, 1.0)
+
+
+@lru_cache(maxsize=64)
+def _cvd_matrix(kind: str, severity: float) -> np.ndarray:
+    import colour
+
+    m = np.array(colour.matrix_cvd_Machado2009(_MACHADO[kind], severity), dtype=np.float64)
+    m.setflags(write=False)
+    return m
 
 
 def grayscale(rgb) -> np.ndarray:

@@ -1,0 +1,48 @@
+"""readkit.colour helpers with answers worked out by hand: circular hue mean, XYZ clean-up, CVD."""
+import math
+
+import numpy as np
+import pytest
+
+from readkit.colour import _M_RGB_TO_XYZ, circular_mean_hue, linear_rgb_to_xyz, simulate_cvd
+
+
+def _jab(chroma, hue_deg, j=50.0):
+    h = math.radians(hue_deg)
+    return [j, chroma * math.cos(h), chroma * math.sin(h)]
+
+
+def test_circular_mean_wraps_around_zero_and_gives_the_spread():
+    mean, spread, n = circular_mean_hue(np.array([_jab(5, 10), _jab(5, 350)]))
+    assert n == 2 and min(mean, 360 - mean) < 1e-9
+    # resultant length r = cos(10 deg); circular spread = sqrt(-2 ln r) in degrees
+    assert spread == pytest.approx(math.degrees(math.sqrt(-2 * math.log(math.cos(math.radians(10))))), rel=1e-9)
+
+
+def test_circular_mean_is_chroma_weighted_and_drops_achromatic_pixels():
+    # chroma 4 at 0 deg and chroma 2 at 90 deg: weighted direction (4, 2) -> atan2(2, 4); the grey is dropped
+    jab = np.array([_jab(4, 0), _jab(2, 90), _jab(1.0, 200)])
+    mean, _, n = circular_mean_hue(jab, chroma_floor=2.0)
+    assert n == 2 and mean == pytest.approx(math.degrees(math.atan2(2, 4)), abs=1e-9)
+    # extra weights multiply the chroma: weight 0 on the first leaves the second's hue
+    mean, _, _ = circular_mean_hue(jab, weights=np.array([0.0, 1.0, 1.0]))
+    assert mean == pytest.approx(90.0, abs=1e-9)
+    assert all(math.isnan(x) for x in circular_mean_hue(np.array([_jab(1, 30)]))[:2])
+    assert circular_mean_hue(np.array([_jab(1, 30)]))[2] == 0
+
+
+def test_linear_rgb_to_xyz_cleans_nan_negative_and_infinite_input():
+    xyz = linear_rgb_to_xyz(np.array([[np.nan, -1.0, 0.5], [np.inf, 0.0, 0.0], [-np.inf, 0.25, 0.0]]))
+    np.testing.assert_allclose(xyz[0], 0.5 * _M_RGB_TO_XYZ[:, 2])
+    np.testing.assert_allclose(xyz[1], 1e6 * _M_RGB_TO_XYZ[:, 0])
+    np.testing.assert_allclose(xyz[2], 0.25 * _M_RGB_TO_XYZ[:, 1])
+    assert np.all(np.isfinite(xyz))
+
+
+def test_simulate_cvd_severity_zero_is_identity_and_full_deutan_merges_red_and_green():
+    rgb = np.array([[0.8, 0.1, 0.1], [0.1, 0.6, 0.1]])
+    np.testing.assert_allclose(simulate_cvd(rgb, "deutan", 0.0), rgb, atol=1e-6)
+    red, green = simulate_cvd(rgb, "deutan", 1.0)
+    # full deuteranopia: red and green move towards each other (their distance shrinks by > 2x)
+    assert np.linalg.norm(red - green) < 0.5 * np.linalg.norm(rgb[0] - rgb[1])
+    np.testing.assert_array_equal(simulate_cvd(rgb, "deutan", 1.0), np.stack([red, green]))   # cached matrix, same answer
