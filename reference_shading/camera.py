@@ -125,14 +125,26 @@ def primary_rays(camera: Camera, dtype=np.float32, origin=None) -> tuple[np.ndar
         dirs = grid(forward + (t * sy)[..., None] * up, (t * sx)[..., None] * right)
         inv = 1.0 / np.sqrt(1.0 + (t * sy)[:, None, :] ** 2 + (t * sx)[None, :, :] ** 2)   # (H,W,S)
         dirs *= inv.reshape(n, 1).astype(dtype)
-        origins = np.empty((n, 3), dtype=dtype)
-        origins[:] = base
+        origins = repeated_rows(base, n, dtype)
     else:
         half = float(camera.ortho_height) / 2.0
         origins = grid(base + (half * sy)[..., None] * up, (half * sx)[..., None] * right)
-        dirs = np.empty((n, 3), dtype=dtype)
-        dirs[:] = forward
+        dirs = repeated_rows(forward, n, dtype)
     return origins, dirs
+
+
+def repeated_rows(row, n: int, dtype=np.float32) -> np.ndarray:
+    """(n, k) array whose every row is `row`, written by doubling copies of the filled prefix
+    (a[:] = row broadcasts with an inner loop of k elements, ~9x slower for k = 3)."""
+    row = np.asarray(row, dtype=dtype).ravel()
+    flat = np.empty(n * len(row), dtype=dtype)
+    filled = min(len(row), len(flat))
+    flat[:filled] = row[:filled]
+    while filled < len(flat):
+        step = min(filled, len(flat) - filled)
+        flat[filled:filled + step] = flat[:step]
+        filled += step
+    return flat.reshape(n, len(row))
 
 
 def _view_yaw(view) -> float:

@@ -175,3 +175,12 @@ def test_rays_relative_to_an_origin_are_world_rays_minus_it_exactly_enough():
     np.testing.assert_allclose(loc, w - centre, atol=2e-6)
     np.testing.assert_allclose(dl, dw, atol=2e-7)
     np.testing.assert_allclose(np.linalg.norm(dw, axis=1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 7, 1000])
+def test_repeated_rows(n):
+    from reference_shading.camera import repeated_rows
+
+    out = repeated_rows([1.5, -2.0, 3.25], n)
+    assert out.shape == (n, 3) and out.dtype == np.float32
+    np.testing.assert_array_equal(out, np.tile(np.float32([1.5, -2.0, 3.25]), (n, 1)))
