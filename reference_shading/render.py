@@ -174,7 +174,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
     materials = _used(mat_id)
-    for material, terms, ids in _shading_groups(scene.materials, materials, plan):
+    for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan):
         model = get_model(material.model)
         if len(ids) == len(materials):
             rows = None
@@ -187,7 +187,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
         pieces = (parallel.spans(count, _SHADE_CHUNK) if per_sample is None or per_sample(material)
                   else [(0, count)])
 
-        def shade_piece(a, b, rows=rows, model=model, material=material, terms=terms):
+        def shade_piece(a, b, rows=rows, model=model, material=material, terms=terms, varying=varying):
             if rows is None:
                 pick = (lambda x: x[a:b])
             else:
@@ -198,7 +198,8 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             samples = [LightSample(l=pick(l).astype(np.float32, copy=False),
                                    c=_light_colour(pick(c), None if s is None else pick(s)))
                        for l, c, s in lights]
-            shaded = model.shade(surface, samples, ambient, up, material, terms)
+            shaded = model.shade(surface, samples, ambient, up, _per_sample_params(material, varying, pick(mat_id)),
+                                 terms)
             for ch in range(3):
                 if rows is None:
                     rgb[a:b, ch] = shaded[:, ch]
@@ -228,21 +229,52 @@ def _value_key(v):
     return ("value", repr(v))
 
 
-def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[Material, frozenset, list[int]]]:
-    """(material, terms, material ids) per set of used materials with the same shading parameters
-    and the same planned terms: every field but _PER_SAMPLE_FIELDS equal, so one model call with
-    the first material of the set shades all of them (each sample carries its own k_d, k_s, ...).
-    A material whose model is not per_sample (X-Toon's default depth range) stays alone. Fewer calls: the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000."""
+def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[Material, frozenset, list[int], dict]]:
+    """(material, terms, material ids, varying) per set of used materials with the same shading
+    parameters and the same planned terms, so that one model call with the first material of the
+    set shades all of them: every field equal but _PER_SAMPLE_FIELDS (which reach the model per
+    sample through the Surface) and the model's PER_SAMPLE_PARAMS (Material fields it also takes
+    per sample); varying maps each of the latter that differs within the set to {material id: value}.
+    A material whose model is not per_sample (X-Toon's default depth range) stays alone. Fewer calls:
+    the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000."""
     groups: dict = {}
     for m_index in used:
         m = materials[m_index]
+        model = get_model(m.model)
         terms = frozenset(plan.terms.get(m.name, ()))
-        per_sample = getattr(get_model(m.model), "per_sample", None)
+        per_sample = getattr(model, "per_sample", None)
         alone = per_sample is not None and not per_sample(m)     # its result depends on its own sample set
+        free = _PER_SAMPLE_FIELDS | set(getattr(model, "PER_SAMPLE_PARAMS", ()))
         key = (terms, int(m_index) if alone else None) + tuple(
-            (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in _PER_SAMPLE_FIELDS)
+            (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
         groups.setdefault(key, (m, terms, []))[2].append(int(m_index))
-    return list(groups.values())
+    out = []
+    for m, terms, ids in groups.values():
+        varying = {}
+        for name in getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()):
+            values = {i: getattr(materials[i], name) for i in ids}
+            if len({_value_key(v) for v in values.values()}) > 1:
+                varying[name] = values
+        out.append((m, terms, ids, varying))
+    return out
+
+
+def _per_sample_params(material: Material, varying: dict, mat_id) -> Material:
+    """`material` with each varying field replaced by its per-sample values for samples of material
+    ids `mat_id`: a number becomes an (N,) float32 array, a tuple of numbers a tuple of them."""
+    if not varying:
+        return material
+    top = int(max(max(v) for v in varying.values())) + 1
+    changes = {}
+    for name, values in varying.items():
+        rows = {i: np.atleast_1d(np.asarray(v, np.float64)) for i, v in values.items()}
+        width = len(next(iter(rows.values())))
+        table = np.zeros((width, top), np.float32)
+        for i, v in rows.items():
+            table[:, i] = v
+        cols = [table[j].take(mat_id) for j in range(width)]
+        changes[name] = cols[0] if np.ndim(getattr(material, name)) == 0 else tuple(cols)
+    return dataclasses.replace(material, **changes)
 
 
 def _used(ids) -> np.ndarray:

@@ -233,10 +233,12 @@ def _two_material_sphere(sphere_geometry):
 
 
 @pytest.mark.parametrize("differ,calls", [({"albedo": (0.1, 0.5, 0.8), "specular_mask": 0.3, "exponent": 20.0}, 1),
-                                          ({"phong_boost": 3.0}, 2)])
+                                          ({"phong_boost": 3.0, "fresnel_ranges": (0.1, 0.6, 0.9)}, 1),
+                                          ({"rim_boost": 0.5}, 2)])
 def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometry, monkeypatch, differ, calls):
-    """Albedo, masks and exponent reach the model per sample, so such materials are shaded in one
-    call; any other difference (phong_boost) keeps them apart. Pixels are the same either way."""
+    """Albedo, masks and exponent reach the model per sample, and TF2 takes phong_boost and the
+    Fresnel ranges per sample too (PER_SAMPLE_PARAMS), so such materials are shaded in one call;
+    any other difference (rim_boost) keeps them apart. Pixels are the same either way."""
     import reference_shading.render as render_module
 
     geometry = _two_material_sphere(sphere_geometry)
@@ -250,10 +252,10 @@ def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometr
     grouped = render(scene).linear
     assert len(seen) == calls
     monkeypatch.setattr(render_module, "_shading_groups", lambda materials, used, plan: [
-        (materials[i], frozenset(plan.terms.get(materials[i].name, ())), [int(i)]) for i in used])
+        (materials[i], frozenset(plan.terms.get(materials[i].name, ())), [int(i)], {}) for i in used])
     seen.clear()
     apart = render(scene).linear
     assert len(seen) == 2
-    assert np.array_equal(grouped, apart)
+    np.testing.assert_allclose(grouped, apart, rtol=1e-6, atol=1e-7)   # float32 ranges vs Python floats
     # and the two halves really differ where the materials do
     assert np.abs(apart[20, 10] - apart[20, 29]).max() > 1e-3

@@ -85,8 +85,9 @@ def fresnel_ranges(ndotv, ranges=(0.0, 0.5, 1.0)) -> np.ndarray:
 
     g = f^2 with f = sat(1 - n.v); f_s = lerp(min, mid, 2g) for g < 0.5, lerp(mid, max, 2g - 1)
     otherwise. The default (0, 0.5, 1) gives f_s = (1 - n.v)^2. Values in [min(ranges), max(ranges)].
+    Each of min, mid, max may be a number or an (N,) array (one value per sample).
     """
-    lo, mid, hi = (float(x) for x in ranges)
+    lo, mid, hi = (x if isinstance(x, np.ndarray) else float(x) for x in ranges)   # floats or (N,) each
     f = view_fresnel(ndotv)
     g = f * f
     low = lo + (mid - lo) * (2.0 * g)

@@ -40,6 +40,9 @@ from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_
 
 NAME = "tf2"
 TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
+# Material fields `shade` also takes per sample: phong_boost as an (N,) array, fresnel_ranges as three
+# (N,) arrays. The renderer uses this to shade materials that differ only there in one call.
+PER_SAMPLE_PARAMS = ("phong_boost", "fresnel_ranges")
 
 
 # ---------------------------------------------------------------- validation and the plan's view
@@ -270,11 +273,16 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     return view * tint + diffuse
 
 
+def _per_sample_or_float(x):
+    """A PER_SAMPLE_PARAMS value: an (N,) array as it is, anything else as a float."""
+    return x if isinstance(x, np.ndarray) else float(x)
+
+
 def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms):
     s = r = None
     if "specular" in terms and geometry:
         s = specular_engine(geometry, ndotv, k_s, k_spec, tuple(material.fresnel_ranges),
-                            float(material.phong_boost))
+                            _per_sample_or_float(material.phong_boost))
     if "rim" in terms and geometry:
         r = rim_engine(geometry, ndotv, k_r, k_rim)
     view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
@@ -291,7 +299,7 @@ def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material
         f_s = fresnel_paper(ndotv) if want_s else None
         f_r = rim_fresnel(ndotv) if want_r else None
         for g in geometry:
-            s = specular_paper(g.ldotr, f_s, k_s, k_spec, float(material.phong_boost)) if want_s else None
+            s = specular_paper(g.ldotr, f_s, k_s, k_spec, _per_sample_or_float(material.phong_boost)) if want_s else None
             r = rim_paper(g.ldotr, f_r, k_r, k_rim) if want_r else None
             m = np.maximum(s, r) if (want_s and want_r) else (s if want_s else r)
             term = g.c * m[:, None]
