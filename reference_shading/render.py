@@ -198,8 +198,8 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             samples = [LightSample(l=pick(l).astype(np.float32, copy=False),
                                    c=_light_colour(pick(c), None if s is None else pick(s)))
                        for l, c, s in lights]
-            shaded = model.shade(surface, samples, ambient, up, _per_sample_params(material, varying, pick(mat_id)),
-                                 terms)
+            shaded = model.shade(surface, samples, ambient, up,
+                                 _per_sample_params(material, varying, pick(mat_id)) if varying else material, terms)
             for ch in range(3):
                 if rows is None:
                     rgb[a:b, ch] = shaded[:, ch]

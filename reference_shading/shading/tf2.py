@@ -177,10 +177,11 @@ def rim_engine(geometry, ndotv, k_r, k_rim) -> np.ndarray:
     return _masked_lobe_sum(geometry, k_rim) * (k_r * rim_fresnel(ndotv))[:, None]
 
 
-def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
-    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3)"""
-    weight = rim_boost * sat(rim_fresnel(dot(n, v)) * k_r * dot(n, up[None, :]))
-    return ambient_cube(v, ambient) * weight[:, None]
+def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None) -> np.ndarray:
+    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3); ndotv: n.v if already known."""
+    f_r = rim_fresnel(dot(n, v) if ndotv is None else ndotv)
+    weight = rim_boost * sat(f_r * k_r * dot(n, up[None, :]))
+    return _view_ambient(v, ambient, weight)
 
 
 # ---------------------------------------------------------------- paper terms
@@ -216,6 +217,18 @@ def rim_paper(vdotr, f_r, k_r, k_rim) -> np.ndarray:
 def dedicated_rim_paper(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
     """Paper dedicated rim: sat(n.u) f_r k_r a(v) (times rim_boost, 1 in the paper). (N,3)"""
     weight = rim_boost * sat(dot(n, up[None, :])) * rim_fresnel(dot(n, v)) * k_r
+    return _view_ambient(v, ambient, weight)
+
+
+def _view_ambient(v, ambient, weight) -> np.ndarray:
+    """a(v) weight, (N,3) column-major. An orthographic camera has one v for every sample: then the
+    cube is read once (a check of N rows costs a tenth of the lookup)."""
+    if len(v) > 1 and bool(np.all(v == v[:1])):
+        row = ambient_cube(v[:1], ambient)[0]
+        out = np.empty(v.shape, dtype=np.result_type(weight, row), order="F")
+        for ch in range(3):
+            np.multiply(weight, row[ch], out=out[:, ch])
+        return out
     return ambient_cube(v, ambient) * weight[:, None]
 
 
@@ -287,7 +300,7 @@ def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, materia
         r = rim_engine(geometry, ndotv, k_r, k_rim)
     view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
     if "dedicated_rim" in terms:
-        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost))
+        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost), ndotv)
         view = dr if view is None else view + dr
     return view
 
