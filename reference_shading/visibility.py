@@ -54,6 +54,18 @@ def _unit_rows(a: np.ndarray) -> np.ndarray:
     return out
 
 
+def _join_rows(parts: list[np.ndarray]) -> np.ndarray:
+    """Concatenate along axis 0; (.,k) results column-major like the parts."""
+    if parts[0].ndim == 1:
+        return np.concatenate(parts)
+    out = np.empty((sum(len(p) for p in parts), parts[0].shape[1]), parts[0].dtype, order="F")
+    row = 0
+    for p in parts:
+        out[row:row + len(p)] = p
+        row += len(p)
+    return out
+
+
 def _writable_f32(a: np.ndarray) -> np.ndarray:
     """C-contiguous float32, copied only when needed (embreex rejects read-only buffers)."""
     a = np.ascontiguousarray(a, dtype=np.float32)
@@ -285,17 +297,7 @@ class Visibility:
             index = np.flatnonzero(hit)
             hits = {}
         else:
-            face, u, v, t = self._cast(o, d, "t" in want)
-            hit = face >= 0
-            index = np.flatnonzero(hit)
-            f = face.take(index)
-            interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
-            hits = self._hit_attributes(want, f, u.take(index) if interpolated else None,
-                                        v.take(index) if interpolated else None, d, index)
-            if "t" in want:
-                hits["t"] = t.take(index)
-            if "face_id" in want:
-                hits["face_id"] = f
+            hit, index, hits = self._closest_hits(o, d, want)
         if compact:
             return {"hit": hit, "index": index, **{k: x for k, x in hits.items() if k in want}}
         out = {"hit": hit} if "hit" in want else {}
@@ -310,28 +312,51 @@ class Visibility:
             out[k] = dense
         return out
 
-    def _cast(self, o, d, want_t: bool):
-        """Closest-hit query for every ray: face (N,) int32 (-1 on a miss), u, v (N,) float32
-        barycentrics and t (N,) float32 (Embree's tfar; None unless want_t)."""
+    def _closest_hits(self, o, d, want) -> tuple[np.ndarray, np.ndarray, dict]:
+        """hit (N,), index (M,) of the rays that hit, and the per-hit attributes in `want`.
+
+        On one thread: every ray in one Embree call, then the hits' attributes chunk by chunk (the
+        temporaries stay in cache). On more: each chunk of rays is cast and its hits' attributes
+        computed in one work item, so that one thread's numpy work (which holds the GIL between
+        calls) overlaps the other's Embree call (which releases it); the hits are joined in ray order.
+        """
         n = len(o)
+        interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
+
+        def hits_of(r, d_rays, first_ray=0):
+            face = r["primID"]
+            h = face >= 0
+            idx = np.flatnonzero(h)
+            f = face.take(idx)
+            u = r["u"].take(idx) if interpolated else None
+            v = r["v"].take(idx) if interpolated else None
+            chunks = []
+            for a, b in parallel.spans(len(idx), _CHUNK) or [(0, 0)]:
+                attrs = self._hit_attributes(want, f[a:b], None if u is None else u[a:b],
+                                             None if v is None else v[a:b], d_rays, idx[a:b])
+                if "t" in want:
+                    attrs["t"] = r["tfar"].take(idx[a:b])
+                if "face_id" in want:
+                    attrs["face_id"] = f[a:b]
+                chunks.append(attrs)
+            attrs = chunks[0] if len(chunks) == 1 else {k: _join_rows([c[k] for c in chunks]) for k in chunks[0]}
+            return h, (idx + first_ray if first_ray else idx), attrs
+
         if self.threads == 1 or n <= _CHUNK:
-            r = self._scene.run(o, d, output=1)
-            return r["primID"], r["u"], r["v"], (r["tfar"] if want_t else None)
-        face = np.empty(n, np.int32)
-        u = np.empty(n, np.float32)
-        v = np.empty(n, np.float32)
-        t = np.empty(n, np.float32) if want_t else None
+            return hits_of(self._scene.run(o, d, output=1), d)
+        hit = np.empty(n, bool)
+        pieces = parallel.balanced_spans(n, self.threads, _CHUNK)
+        parts: dict[int, tuple] = {}
 
         def work(a, b):
-            r = self._scene.run(o[a:b], d[a:b], output=1)
-            face[a:b] = r["primID"]
-            u[a:b] = r["u"]
-            v[a:b] = r["v"]
-            if t is not None:
-                t[a:b] = r["tfar"]
+            h, idx, attrs = hits_of(self._scene.run(o[a:b], d[a:b], output=1), d[a:b], a)
+            hit[a:b] = h
+            parts[a] = (idx, attrs)
 
-        self._map(work, n)
-        return face, u, v, t
+        parallel.run(work, pieces, self.threads)
+        ordered = [parts[a] for a, _ in pieces]
+        index = np.concatenate([i for i, _ in ordered])
+        return hit, index, {k: _join_rows([attrs[k] for _, attrs in ordered]) for k in ordered[0][1]}
 
     def _any_hit(self, o, d) -> np.ndarray:
         """bool (N,): the ray hits something (Embree's occlusion query; embreex's default tfar, 1e37)."""
@@ -345,8 +370,8 @@ class Visibility:
         return hit
 
     def _hit_attributes(self, want, f, u, v, d, index) -> dict:
-        """The per-hit attributes in `want` for hits on faces f (M,) at barycentrics u, v; d the
-        (N,3) ray directions, index (M,) the rays that hit. Computed over chunks of hits, on the pool."""
+        """The per-hit attributes in `want` for hits on faces f (M,) at barycentrics u, v (None when
+        no interpolated attribute is wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
         m = len(f)
         want_n, want_ng = "normal" in want, "geometric_normal" in want
         want_uv = "uv" in want and self.geometry.uv is not None
@@ -404,7 +429,7 @@ class Visibility:
                 store("uv", a, b, _interpolate(uvtab, 0, 2, fc, uc, vc))
 
         if m and (postab is not None or want_ng or ntab is not None or uvtab is not None):
-            self._map(work, m)
+            work(0, m)
         if "uv" in want and "uv" not in out:
             out["uv"] = np.zeros((m, 2), np.float32, order="F")
         return out
