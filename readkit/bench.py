@@ -33,7 +33,9 @@ verdict cannot change, only counts its move inside the graded range. The value e
 max_abs, max_over_tolerance) are reported beside it: on the example roster they show that rim and
 silhouette values are not converged at the defaults even where no verdict moves.
 
-Recommendations: CI = the fastest setting within tolerance (including a "combined" run of the
+Recommendations (among the runs in the reference's colour space: another space is a different
+measurement, shown for its cost, not a cheaper way to the same one): CI = the fastest setting within
+tolerance (including a "combined" run of the
 cheapest in-tolerance value of every numeric axis, run when it differs from the one-factor rows);
 review = the most accurate (smallest worst max_over_tolerance of the values, then time) within
 REVIEW_TIME_FACTOR (4x) the CI time. Output: DIR/bench.json, DIR/index.html (time-against-error plots per check,
@@ -232,9 +234,13 @@ def recommendation_note(rows: list[dict], i: int) -> str:
             f"({r['time_s']:.1f} s), is off by {err:.1f} score points on {cid}")
 
 
-def recommend(rows: list[dict]) -> dict:
-    """{"ci": row index or None, "review": row index or None} (module docstring)."""
-    ok = [i for i, r in enumerate(rows) if within_tolerance(r)]
+def recommend(rows: list[dict], colour_space: str | None = None) -> dict:
+    """{"ci": row index or None, "review": row index or None} (module docstring). With
+    `colour_space` (the reference's), rows in another space are shown but never recommended: a
+    colour space defines what is measured (thresholds are calibrated in CAM16-UCS, and
+    readkit.accuracy holds it fixed for the same reason), it is not a precision setting."""
+    ok = [i for i, r in enumerate(rows) if within_tolerance(r)
+          and (colour_space is None or r.get("config", {}).get("colour_space", colour_space) == colour_space)]
     if not ok:
         return {"ci": None, "review": None}
     ci = min(ok, key=lambda i: (rows[i]["time_s"], worst_ratio(rows[i], "max_score_error")))
@@ -322,7 +328,7 @@ def run_bench(roster_path, out_dir, *, quick: bool = False, levels: dict | None 
     if combined not in [c for _, _, c in plan]:
         rows.append(make_row("combined", "cheapest in tolerance per axis", combined, *run(combined), ref_report))
 
-    rec = recommend(rows)
+    rec = recommend(rows, plan[0][2].colour_space)
     doc = {
         "schema": "readkit.bench/1",
         "roster": roster.name,

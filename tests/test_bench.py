@@ -96,6 +96,14 @@ def test_recommend_fastest_in_tolerance_and_most_accurate_within_4x():
     assert recommend([_row(1.0, {"a": 2.0})]) == {"ci": None, "review": None}
 
 
+def test_another_colour_space_is_never_recommended():
+    rows = [_row(40.0, {"a": 0.0}), _row(8.0, {"a": 0.5}), _row(2.0, {"a": 0.1})]
+    for r, space in zip(rows, ("cam16ucs", "cam16ucs", "cielab")):
+        r["config"] = {"colour_space": space}
+    assert recommend(rows)["ci"] == 2                  # without the rule the cheap CIELAB run would win
+    assert recommend(rows, "cam16ucs") == {"ci": 1, "review": 1}
+
+
 def test_pareto_front_by_hand():
     pts = [(1.0, 5.0), (2.0, 1.0), (3.0, 1.0), (0.5, 9.0), (2.5, 4.0), (4.0, 0.0)]
     assert pareto_front(pts) == [3, 0, 1, 5]
