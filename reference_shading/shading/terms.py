@@ -140,7 +140,9 @@ def active_lights(lights) -> list:
 
 def check_exponent(value, what: str) -> None:
     """ValueError unless every exponent is finite and > 0 (SHADING.md section 5)."""
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.size and not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+    arr = np.asarray(value)
+    if arr.dtype.kind != "f":
+        arr = arr.astype(np.float64)
+    if arr.size and not (np.all(arr > 0) and np.all(arr < np.inf)):       # NaN fails both comparisons
         bad = arr[~(np.isfinite(arr) & (arr > 0))].ravel()[0]
         raise ValueError(f"{what}: exponent must be finite and > 0, got {bad!r}")

@@ -143,9 +143,10 @@ def diffuse_engine(geometry, warp=None) -> np.ndarray:
     """sum_i c_i w_i, w_i = 2 ramp(h_i) with a warp ramp (ramp value 0.5 -> x1), else h_i^2;
     h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d. `geometry`: list of LightGeometry."""
     total = None
+    warp2 = None if warp is None else 2.0 * np.asarray(warp)      # 2 ramp(h) = ramp2(h) exactly (x2 is exact)
     for g in geometry:
         h = half_lambert(g.ndotl)
-        w = 2.0 * ramp_lookup(warp, h, "linear") if warp is not None else (h * h)[:, None]
+        w = ramp_lookup(warp2, h, "linear") if warp is not None else (h * h)[:, None]
         total = g.c * w if total is None else total + g.c * w
     return total
 
