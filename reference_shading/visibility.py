@@ -7,11 +7,15 @@ Embree works in float32. Two things keep that exact enough (SHADING.md section 5
 - shadow rays start on the surface offset along the geometric normal by `shadow_eps`, scaled to
   the mesh size and to the float32 spacing of the re-centred coordinates.
 
-Rays are split into contiguous chunks over a thread pool (embreex and numpy release the GIL);
-every ray is independent, so results do not depend on the number of threads. The Embree scene is
-committed once, in the constructor, before any thread touches it.
+Rays are split into contiguous chunks over a shared thread pool (reference_shading.parallel;
+embreex and numpy release the GIL); every ray is independent, so results do not depend on the
+number of threads. The Embree scene is committed once, in the constructor, before any thread
+touches it.
 
-Hit attributes use Embree's barycentrics: p = (1 - u - v) v0 + u v1 + v v2 for face (v0, v1, v2).
+Hit attributes use Embree's barycentrics: p = (1 - u - v) v0 + u v1 + v v2 for face (v0, v1, v2),
+gathered from transposed per-face tables (one contiguous take per component) into column-major
+arrays; `gbuffer(compact=True)` keeps them per hit (what the renderer reads). Coverage alone
+(want={"hit"}) asks Embree's occlusion query: any hit decides it.
 """
 from __future__ import annotations
 
