@@ -57,11 +57,15 @@ def ramp_lookup(ramp, t, filter: str = "linear") -> np.ndarray:
     if filter == "nearest":
         i = np.minimum(np.floor(idx + 0.5).astype(np.intp), m - 1)
         return gather_rows(ramp, i)
-    i0 = np.minimum(np.floor(idx).astype(np.intp), m - 2)
+    i0 = np.minimum(idx.astype(np.intp), m - 2)        # idx >= 0: truncation is floor
     frac = idx - i0.astype(dtype)
     if ramp.ndim == 2:
         frac = frac[..., None]
-    return gather_rows(ramp, i0) * (1.0 - frac) + gather_rows(ramp, i0 + 1) * frac
+    slope = ramp[1:] - ramp[:-1]                         # per texel pair: value = ramp[i0] + slope[i0] frac
+    out = gather_rows(slope, i0)
+    out *= frac
+    out += gather_rows(ramp, i0)
+    return out
 
 
 def ramp_from_stops(stops, size: int = 256) -> np.ndarray:
