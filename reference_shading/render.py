@@ -166,10 +166,10 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
         return out
 
     # Shading runs in float32 on column-major arrays: every input is a unit vector, a colour or a
-    # mask (positions, light directions and shadow rays were settled in float64 above). Samples are
-    # independent, so each material's are shaded in cache-sized pieces, unless its model says that
-    # its result depends on the set shaded together (model.per_sample(material) is False). Threads
-    # do not pay here: on pieces this size numpy's per-call overhead under the GIL dominates.
+    # mask (positions, light directions and shadow rays were settled in float64 above). Materials
+    # that differ only per sample share one model call (_shading_groups); samples are independent,
+    # so each group's are shaded in cache-sized pieces unless _per_sample says otherwise. Threads do
+    # not pay here: on pieces this size numpy's per-call overhead under the GIL dominates.
     rgb = _columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
@@ -183,9 +183,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             member[ids] = True
             rows = np.flatnonzero(member[mat_id])
         count = n_s if rows is None else len(rows)
-        per_sample = getattr(model, "per_sample", None)
-        pieces = (parallel.spans(count, _SHADE_CHUNK) if per_sample is None or per_sample(material)
-                  else [(0, count)])
+        pieces = parallel.spans(count, _SHADE_CHUNK) if _per_sample(material) else [(0, count)]
 
         def shade_piece(a, b, rows=rows, model=model, material=material, terms=terms, varying=varying):
             if rows is None:
@@ -240,11 +238,9 @@ def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[M
     groups: dict = {}
     for m_index in used:
         m = materials[m_index]
-        model = get_model(m.model)
         terms = frozenset(plan.terms.get(m.name, ()))
-        per_sample = getattr(model, "per_sample", None)
-        alone = per_sample is not None and not per_sample(m)     # its result depends on its own sample set
-        free = _PER_SAMPLE_FIELDS | set(getattr(model, "PER_SAMPLE_PARAMS", ()))
+        alone = not _per_sample(m)                  # its result depends on its own sample set
+        free = _PER_SAMPLE_FIELDS | set(getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()))
         key = (terms, int(m_index) if alone else None) + tuple(
             (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
         groups.setdefault(key, (m, terms, []))[2].append(int(m_index))
@@ -257,6 +253,13 @@ def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[M
                 varying[name] = values
         out.append((m, terms, ids, varying))
     return out
+
+
+def _per_sample(material: Material) -> bool:
+    """True unless the material's model says its result depends on the set of samples shaded
+    together (model.per_sample(material) is False: X-Toon's default depth range)."""
+    per_sample = getattr(get_model(material.model), "per_sample", None)
+    return per_sample is None or bool(per_sample(material))
 
 
 def _per_sample_params(material: Material, varying: dict, mat_id) -> Material:
