@@ -182,3 +182,19 @@ def test_registry():
     assert get_model("gooch").NAME == "gooch"
     with pytest.raises(ValueError, match="'phong'.*expected one of"):
         get_model("phong")
+
+
+@pytest.mark.parametrize("up,expected_ndotu", [((0.0, 1.0, 0.0), 0.6), ((0.0, -1.0, 0.0), -0.6),
+                                              ((0.0, 0.6, 0.8), 0.6 * 0.6 + 0.8 * 0.8)])
+def test_dedicated_rim_takes_n_dot_up_for_axis_and_oblique_up(up, expected_ndotu):
+    """a(v) rim_boost sat(f_r k_r (n.u)) with n = (0, 0.6, 0.8), v = +Z: n.v = 0.8, f_r = 0.2^4."""
+    from reference_shading.shading import tf2
+
+    n = np.array([[0.0, 0.6, 0.8]] * 2)
+    v = np.array([[0.0, 0.0, 1.0]] * 2)
+    cube = np.tile([0.5, 0.25, 0.125], (6, 1))
+    out = tf2.dedicated_rim(n, v, np.array(up), cube, np.array([1.0, 0.5]), rim_boost=2.0)
+    f_r = 0.2 ** 4
+    for row, k_r in enumerate((1.0, 0.5)):
+        weight = 2.0 * min(max(f_r * k_r * expected_ndotu, 0.0), 1.0)
+        np.testing.assert_allclose(out[row], weight * np.array([0.5, 0.25, 0.125]), rtol=1e-12, atol=1e-15)

@@ -147,7 +147,10 @@ def diffuse_engine(geometry, warp=None) -> np.ndarray:
     for g in geometry:
         h = half_lambert(g.ndotl)
         w = ramp_lookup(warp2, h, "linear") if warp is not None else (h * h)[:, None]
-        total = g.c * w if total is None else total + g.c * w
+        if total is None:
+            total = g.c * w
+        else:
+            total += g.c * w
     return total
 
 
@@ -173,16 +176,27 @@ def specular_engine(geometry, ndotv, k_s, k_spec, ranges=(0.0, 0.5, 1.0), phong_
     return _masked_lobe_sum(geometry, k_spec) * (k_s * fresnel_ranges(ndotv, ranges) * phong_boost)[:, None]
 
 
-def rim_engine(geometry, ndotv, k_r, k_rim) -> np.ndarray:
-    """R = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_rim) k_r f_r, f_r = sat(1 - n.v)^4. (N,3)"""
-    return _masked_lobe_sum(geometry, k_rim) * (k_r * rim_fresnel(ndotv))[:, None]
+def rim_engine(geometry, ndotv, k_r, k_rim, f_r=None) -> np.ndarray:
+    """R = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_rim) k_r f_r, f_r = sat(1 - n.v)^4 (pass f_r if known). (N,3)"""
+    f_r = rim_fresnel(ndotv) if f_r is None else f_r
+    return _masked_lobe_sum(geometry, k_rim) * (k_r * f_r)[:, None]
 
 
-def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None) -> np.ndarray:
-    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3); ndotv: n.v if already known."""
-    f_r = rim_fresnel(dot(n, v) if ndotv is None else ndotv)
-    weight = rim_boost * sat(f_r * k_r * dot(n, up[None, :]))
+def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None, f_r=None) -> np.ndarray:
+    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3); ndotv, f_r: if already known."""
+    if f_r is None:
+        f_r = rim_fresnel(dot(n, v) if ndotv is None else ndotv)
+    weight = rim_boost * sat(f_r * k_r * _along(n, up))
     return _view_ambient(v, ambient, weight)
+
+
+def _along(n, axis) -> np.ndarray:
+    """n.axis per row; for a coordinate axis (the usual up) just that column (exact, no products)."""
+    nonzero = np.flatnonzero(axis)
+    if len(nonzero) == 1 and abs(float(axis[nonzero[0]])) == 1.0:
+        column = n[:, int(nonzero[0])]
+        return column if axis[nonzero[0]] > 0 else -column
+    return dot(n, axis[None, :])
 
 
 # ---------------------------------------------------------------- paper terms
@@ -217,7 +231,7 @@ def rim_paper(vdotr, f_r, k_r, k_rim) -> np.ndarray:
 
 def dedicated_rim_paper(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
     """Paper dedicated rim: sat(n.u) f_r k_r a(v) (times rim_boost, 1 in the paper). (N,3)"""
-    weight = rim_boost * sat(dot(n, up[None, :])) * rim_fresnel(dot(n, v)) * k_r
+    weight = rim_boost * sat(_along(n, up)) * rim_fresnel(dot(n, v)) * k_r
     return _view_ambient(v, ambient, weight)
 
 
@@ -284,7 +298,10 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
         view = _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms)
     if view is None:
         return diffuse
-    return view * tint + diffuse
+    if np.any(tint != 1):                 # white tint (the default): x 1 is exact, skip it
+        view = view * tint
+    view += diffuse
+    return view
 
 
 def _per_sample_or_float(x):
@@ -297,12 +314,16 @@ def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, materia
     if "specular" in terms and geometry:
         s = specular_engine(geometry, ndotv, k_s, k_spec, tuple(material.fresnel_ranges),
                             _per_sample_or_float(material.phong_boost))
+    f_r = rim_fresnel(ndotv) if ("rim" in terms and geometry) or "dedicated_rim" in terms else None
     if "rim" in terms and geometry:
-        r = rim_engine(geometry, ndotv, k_r, k_rim)
+        r = rim_engine(geometry, ndotv, k_r, k_rim, f_r)
     view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
     if "dedicated_rim" in terms:
-        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost), ndotv)
-        view = dr if view is None else view + dr
+        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost), ndotv, f_r)
+        if view is None:
+            view = dr
+        else:
+            view += dr
     return view
 
 
