@@ -1,8 +1,9 @@
 """Independent work over contiguous chunks of N items, on a shared thread pool.
 
-embreex and numpy's elementwise loops release the GIL, so the rays of a visibility query and the
-samples of a shading pass split across threads. Every item is independent, so results do not
-depend on the number of threads or on the chunking.
+embreex releases the GIL, so the rays of a visibility query (and the numpy work on each chunk's
+hits, which then overlaps the other thread's ray casting) split across threads. Shading does not
+use the pool: on chunks of its size numpy's GIL-held gaps make two threads slower than one. Every
+item is independent, so results do not depend on the number of threads or on the chunking.
 """
 from __future__ import annotations
 

@@ -387,13 +387,15 @@ class Visibility:
         labels = {k: self._labels(k) for k in ("part", "material") if k in want}
         shapes = {"position": ((m, 3), np.float64), "geometric_normal": ((m, 3), np.float32),
                   "normal": ((m, 3), np.float32), "uv": ((m, 2), np.float32)}
-        out = {k: np.zeros(*shapes[k], order="F") for k in want if k in shapes}
+        out = {k: np.empty(*shapes[k], order="F") for k in want if k in shapes}
+        if "uv" in out and uvtab is None:     # a mesh without uv: zeros
+            out["uv"][:] = 0
         for k, lab in labels.items():
             out[k] = lab.take(f)
 
-        def facing_normal(a, b, rows=None):   # unit face normal, flipped to face the ray
-            ff = f[a:b] if rows is None else f[a:b][rows]
-            dd = d.take(index[a:b] if rows is None else index[a:b][rows], axis=0)
+        def facing_normal(rows=None):         # unit face normal, flipped to face the ray
+            ff = f if rows is None else f[rows]
+            dd = d.take(index if rows is None else index[rows], axis=0)
             gn = [ngtab[j].take(ff) for j in range(3)]
             s = gn[0] * dd[:, 0]
             s += gn[1] * dd[:, 1]
@@ -403,39 +405,32 @@ class Visibility:
                 x *= flip
             return gn
 
-        def store(key, a, b, comps):
-            dst = out[key]
+        def store(key, comps):
             for j, x in enumerate(comps):
-                dst[a:b, j] = x
+                out[key][:, j] = x
 
-        def work(a, b):
-            fc = f[a:b]
-            uc, vc = (None, None) if u is None else (u[a:b], v[a:b])
-            ng = None
-            if postab is not None:            # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-                store("position", a, b, _interpolate(postab, 0, 3, fc, uc, vc))
-            if want_ng:
-                ng = facing_normal(a, b)
-                store("geometric_normal", a, b, ng)
-            if ntab is not None:              # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
-                nn = _interpolate(ntab, 0, 3, fc, uc, vc, normalize=True)
-                if risky is not None:         # zero-length or NaN -> geometric normal
-                    rows = np.flatnonzero(risky.take(fc))
+        if m == 0:
+            return out
+        ng = None
+        if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+            store("position", _interpolate(postab, 0, 3, f, u, v))
+        if want_ng:
+            ng = facing_normal()
+            store("geometric_normal", ng)
+        if ntab is not None:                  # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+            nn = _interpolate(ntab, 0, 3, f, u, v, normalize=True)
+            if risky is not None:             # zero-length or NaN -> geometric normal
+                rows = np.flatnonzero(risky.take(f))
+                if len(rows):
+                    ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
+                    rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
                     if len(rows):
-                        ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
-                        rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
-                        if len(rows):
-                            fb = [x[rows] for x in ng] if ng is not None else facing_normal(a, b, rows)
-                            for j in range(3):
-                                nn[j][rows] = fb[j]
-                store("normal", a, b, nn)
-            if uvtab is not None:             # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
-                store("uv", a, b, _interpolate(uvtab, 0, 2, fc, uc, vc))
-
-        if m and (postab is not None or want_ng or ntab is not None or uvtab is not None):
-            work(0, m)
-        if "uv" in want and "uv" not in out:
-            out["uv"] = np.zeros((m, 2), np.float32, order="F")
+                        fb = [x[rows] for x in ng] if ng is not None else facing_normal(rows)
+                        for j in range(3):
+                            nn[j][rows] = fb[j]
+            store("normal", nn)
+        if uvtab is not None:                 # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
+            store("uv", _interpolate(uvtab, 0, 2, f, u, v))
         return out
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:

@@ -3,7 +3,9 @@
 Each model module has NAME, TERMS, terms_needed(material, lights), shade(surface, lights, ambient,
 up, material, terms) and validate_material(material); optionally per_sample(material) -> bool,
 False when a material's result depends on the set of samples shaded together (the renderer then
-shades them in one piece instead of in cache-sized chunks).
+shades them in one piece instead of in cache-sized chunks), and PER_SAMPLE_PARAMS, the Material
+fields its shade() also accepts as per-sample arrays (the renderer then shades materials that differ
+only in those, and in the Surface's per-sample inputs, in one call).
 """
 from __future__ import annotations
 
