@@ -31,6 +31,10 @@ from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
 _CHUNK = 1 << 15          # rays (or hits) per work item: keeps the per-chunk numpy temporaries in cache
+# per-hit arrays of gbuffer(compact=True): key -> (components, 0 for a 1-D array; dtype)
+_PER_HIT = {"t": (0, np.float32), "face_id": (0, np.int32), "position": (3, np.float64),
+            "geometric_normal": (3, np.float32), "normal": (3, np.float32), "uv": (2, np.float32),
+            "part": (0, np.int32), "material": (0, np.int32)}
 
 
 @dataclass
@@ -58,50 +62,39 @@ def _unit_rows(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def _join_rows(parts: list[np.ndarray]) -> np.ndarray:
-    """Concatenate along axis 0; (.,k) results column-major like the parts."""
-    if parts[0].ndim == 1:
-        return np.concatenate(parts)
-    out = np.empty((sum(len(p) for p in parts), parts[0].shape[1]), parts[0].dtype, order="F")
-    row = 0
-    for p in parts:
-        out[row:row + len(p)] = p
-        row += len(p)
-    return out
-
-
 def _writable_f32(a: np.ndarray) -> np.ndarray:
     """C-contiguous float32, copied only when needed (embreex rejects read-only buffers)."""
     a = np.ascontiguousarray(a, dtype=np.float32)
     return a if a.flags.writeable else a.copy()
 
 
-def _interpolate(tab: np.ndarray, row: int, k: int, f: np.ndarray, u: np.ndarray, v: np.ndarray,
-                 normalize: bool = False) -> list[np.ndarray]:
-    """Components j < k of base + u e1 + v e2 for the faces f, where rows row+j, row+k+j and
-    row+2k+j of the transposed per-face table `tab` hold the base, edge-1 and edge-2 values
-    (take's "wrap" mode only skips the bounds check: f is never negative). Returns k contiguous 1-D arrays; normalize=True
-    scales each (x_0 .. x_k-1) to unit length (zero rows stay 0). Elementwise numpy, no matmul."""
-    comps = []
-    for j in range(k):
-        x = tab[row + k + j].take(f, mode="wrap")
+def _interpolate(tab: np.ndarray, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np.ndarray],
+                 normalize: bool = False) -> None:
+    """cols[j] = base_j + u e1_j + v e2_j for the faces f (intp), where rows j, k+j and 2k+j of the
+    transposed per-face table `tab` (k = len(cols)) hold the base, edge-1 and edge-2 values. cols are
+    contiguous 1-D arrays, written in place (take's "wrap" mode only skips the bounds check: f is
+    never negative). normalize=True scales each (x_0 .. x_k-1) to unit length (zero rows stay 0).
+    Elementwise numpy, no matmul."""
+    k = len(cols)
+    y = np.empty(len(f), cols[0].dtype)
+    for j, x in enumerate(cols):
+        tab[k + j].take(f, out=x, mode="wrap")
         x *= u
-        y = tab[row + 2 * k + j].take(f, mode="wrap")
+        tab[2 * k + j].take(f, out=y, mode="wrap")
         y *= v
         x += y
-        x += tab[row + j].take(f, mode="wrap")
-        comps.append(x)
+        tab[j].take(f, out=y, mode="wrap")
+        x += y
     if normalize:
-        inv = comps[0] * comps[0]
-        for x in comps[1:]:
-            y = x * x
+        inv = np.multiply(cols[0], cols[0])
+        for x in cols[1:]:
+            np.multiply(x, x, out=y)
             inv += y
         np.sqrt(inv, out=inv)
         np.maximum(inv, inv.dtype.type(1e-30), out=inv)
         np.divide(inv.dtype.type(1), inv, out=inv)
-        for x in comps:
+        for x in cols:
             x *= inv
-    return comps
 
 
 class Visibility:
@@ -319,48 +312,56 @@ class Visibility:
     def _closest_hits(self, o, d, want) -> tuple[np.ndarray, np.ndarray, dict]:
         """hit (N,), index (M,) of the rays that hit, and the per-hit attributes in `want`.
 
-        On one thread: every ray in one Embree call, then the hits' attributes chunk by chunk (the
-        temporaries stay in cache). On more: each chunk of rays is cast and its hits' attributes
-        computed in one work item, so that one thread's numpy work (which holds the GIL between
-        calls) overlaps the other's Embree call (which releases it); the hits are joined in ray order.
+        Rays are cast in chunks of _CHUNK, and each chunk's hits are read out of Embree's output and
+        interpolated while both are still in cache, into per-hit arrays sized for N hits (pages
+        that are never written are never touched). On one thread each chunk's hits follow the
+        previous chunk's. On more, one thread's numpy work (which holds the GIL between calls)
+        overlaps the other's Embree call (which releases it); a chunk starting at ray a writes its
+        hits from row a, and the rows are closed up in ray order at the end.
         """
         n = len(o)
         interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
+        hit = np.empty(n, bool)
+        index = np.empty(n, np.intp)
+        out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
+        rest = [k for k in out if k not in ("t", "face_id")]
 
-        def hits_of(r, d_rays, first_ray=0):
+        def cast(a, b, at) -> int:            # rays [a, b); their hits go to rows at, at + 1, ...
+            r = self._scene.run(o[a:b], d[a:b], output=1)
             face = r["primID"]
             h = face >= 0
+            hit[a:b] = h
             idx = np.flatnonzero(h)
-            f = face.take(idx)
-            u = r["u"].take(idx) if interpolated else None
-            v = r["v"].take(idx) if interpolated else None
-            chunks = []
-            for a, b in parallel.spans(len(idx), _CHUNK) or [(0, 0)]:
-                attrs = self._hit_attributes(want, f[a:b], None if u is None else u[a:b],
-                                             None if v is None else v[a:b], d_rays, idx[a:b])
-                if "t" in want:
-                    attrs["t"] = r["tfar"].take(idx[a:b])
-                if "face_id" in want:
-                    attrs["face_id"] = f[a:b]
-                chunks.append(attrs)
-            attrs = chunks[0] if len(chunks) == 1 else {k: _join_rows([c[k] for c in chunks]) for k in chunks[0]}
-            return h, (idx + first_ray if first_ray else idx), attrs
+            rows = slice(at, at + len(idx))
+            np.add(idx, a, out=index[rows])
+            if "t" in out:
+                r["tfar"].take(idx, out=out["t"][rows])
+            if "face_id" in out:
+                face.take(idx, out=out["face_id"][rows])
+            if rest and len(idx):
+                f = face.take(idx).astype(np.intp)      # take converts int32 indices to intp on every call: once here
+                self._hit_attributes({k: out[k][rows] for k in rest}, f,
+                                     r["u"].take(idx) if interpolated else None,
+                                     r["v"].take(idx) if interpolated else None, d, index[rows])
+            return len(idx)
 
         if self.threads == 1 or n <= _CHUNK:
-            return hits_of(self._scene.run(o, d, output=1), d)
-        hit = np.empty(n, bool)
-        pieces = parallel.balanced_spans(n, self.threads, _CHUNK)
-        parts: dict[int, tuple] = {}
-
-        def work(a, b):
-            h, idx, attrs = hits_of(self._scene.run(o[a:b], d[a:b], output=1), d[a:b], a)
-            hit[a:b] = h
-            parts[a] = (idx, attrs)
-
-        parallel.run(work, pieces, self.threads)
-        ordered = [parts[a] for a, _ in pieces]
-        index = np.concatenate([i for i, _ in ordered])
-        return hit, index, {k: _join_rows([attrs[k] for _, attrs in ordered]) for k in ordered[0][1]}
+            m = 0
+            for a, b in parallel.spans(n, _CHUNK):
+                m += cast(a, b, m)
+        else:
+            pieces = parallel.balanced_spans(n, self.threads, _CHUNK)
+            counts: dict[int, int] = {}
+            parallel.run(lambda a, b: counts.__setitem__(a, cast(a, b, a)), pieces, self.threads)
+            m = 0
+            for a, _ in pieces:               # close up: rows [a, a + k) -> [m, m + k), m <= a
+                k = counts[a]
+                if m != a:
+                    index[m:m + k] = index[a:a + k]
+                    for x in out.values():
+                        x[m:m + k] = x[a:a + k]
+                m += k
+        return hit, index[:m], {k: x[:m] for k, x in out.items()}
 
     def _any_hit(self, o, d) -> np.ndarray:
         """bool (N,): the ray hits something (Embree's occlusion query; embreex's default tfar, 1e37)."""
@@ -373,30 +374,24 @@ class Visibility:
         self._map(work, n)
         return hit
 
-    def _hit_attributes(self, want, f, u, v, d, index) -> dict:
-        """The per-hit attributes in `want` for hits on faces f (M,) at barycentrics u, v (None when
-        no interpolated attribute is wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
-        m = len(f)
-        want_n, want_ng = "normal" in want, "geometric_normal" in want
-        want_uv = "uv" in want and self.geometry.uv is not None
-        ntab = self._table("n") if want_n else None
-        uvtab = self._table("uv") if want_uv else None
-        ngtab = self._table("ng") if (want_n or want_ng) else None   # normals fall back to it
-        risky = self._risky_normals() if want_n else None
-        postab = self._table("pos", np.float64) if "position" in want else None
-        labels = {k: self._labels(k) for k in ("part", "material") if k in want}
-        shapes = {"position": ((m, 3), np.float64), "geometric_normal": ((m, 3), np.float32),
-                  "normal": ((m, 3), np.float32), "uv": ((m, 2), np.float32)}
-        out = {k: np.empty(*shapes[k], order="F") for k in want if k in shapes}
-        if "uv" in out and uvtab is None:     # a mesh without uv: zeros
-            out["uv"][:] = 0
-        for k, lab in labels.items():
-            out[k] = lab.take(f)
+    def _hit_attributes(self, out, f, u, v, d, index) -> None:
+        """Fill the per-hit arrays `out` (a subset of _PER_HIT's keys other than t and face_id) for
+        hits on faces f (M,) intp at barycentrics u, v (None when no interpolated attribute is
+        wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
+        if len(f) == 0:
+            return
+        want_n = "normal" in out
+        ngtab = self._table("ng") if (want_n or "geometric_normal" in out) else None   # normals fall back to it
 
-        def facing_normal(rows=None):         # unit face normal, flipped to face the ray
+        def cols(key):
+            return [out[key][:, j] for j in range(out[key].shape[1])]
+
+        def facing_normal(rows=None, into=None):   # unit face normal, flipped to face the ray
             ff = f if rows is None else f[rows]
             dd = d.take(index if rows is None else index[rows], axis=0)
-            gn = [ngtab[j].take(ff) for j in range(3)]
+            gn = into or [np.empty(len(ff), np.float32) for _ in range(3)]
+            for j in range(3):
+                ngtab[j].take(ff, out=gn[j], mode="wrap")
             s = gn[0] * dd[:, 0]
             s += gn[1] * dd[:, 1]
             s += gn[2] * dd[:, 2]
@@ -405,20 +400,16 @@ class Visibility:
                 x *= flip
             return gn
 
-        def store(key, comps):
-            for j, x in enumerate(comps):
-                out[key][:, j] = x
-
-        if m == 0:
-            return out
-        ng = None
-        if postab is not None:                # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-            store("position", _interpolate(postab, 0, 3, f, u, v))
-        if want_ng:
-            ng = facing_normal()
-            store("geometric_normal", ng)
-        if ntab is not None:                  # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
-            nn = _interpolate(ntab, 0, 3, f, u, v, normalize=True)
+        for k in ("part", "material"):
+            if k in out:
+                self._labels(k).take(f, out=out[k], mode="wrap")
+        if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+            _interpolate(self._table("pos", np.float64), f, u, v, cols("position"))
+        ng = facing_normal(into=cols("geometric_normal")) if "geometric_normal" in out else None
+        if want_n:                            # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+            nn = cols("normal")
+            _interpolate(self._table("n"), f, u, v, nn, normalize=True)
+            risky = self._risky_normals()
             if risky is not None:             # zero-length or NaN -> geometric normal
                 rows = np.flatnonzero(risky.take(f))
                 if len(rows):
@@ -428,10 +419,11 @@ class Visibility:
                         fb = [x[rows] for x in ng] if ng is not None else facing_normal(rows)
                         for j in range(3):
                             nn[j][rows] = fb[j]
-            store("normal", nn)
-        if uvtab is not None:                 # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0)
-            store("uv", _interpolate(uvtab, 0, 2, f, u, v))
-        return out
+        if "uv" in out:                       # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0); zeros without uv
+            if self.geometry.uv is None:
+                out["uv"][:] = 0
+            else:
+                _interpolate(self._table("uv"), f, u, v, cols("uv"))
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
         """bool (N,): True where something lies along the ray within (0, tmax).

@@ -93,10 +93,15 @@ def test_threads_give_bit_identical_results():
     cam = orbit_camera(g.bounds, "three_quarter", pitch=15, height_px=96, spp=16)   # 147k rays > 2 chunks
     o, d = primary_rays(cam)
     ref = Visibility(g, threads=1).gbuffer(o, d)
+    ref_compact = Visibility(g, threads=1).gbuffer(o, d, compact=True)
+    assert np.array_equal(ref_compact["index"], np.flatnonzero(ref["hit"]))
     for threads in (2, 3):
         out = Visibility(g, threads=threads).gbuffer(o, d)
         for k in GBUFFER_KEYS:
             assert np.array_equal(ref[k], out[k]), k
+        compact = Visibility(g, threads=threads).gbuffer(o, d, compact=True)   # per-chunk hits closed up in ray order
+        for k in ("index",) + GBUFFER_KEYS:
+            assert np.array_equal(ref_compact[k], compact[k]), k
     v1, v2 = Visibility(g, threads=1), Visibility(g, threads=2)
     h1, h2 = v1.intersect(o, d), v2.intersect(o, d)
     for k in ("hit", "t", "face", "u", "v"):
