@@ -138,28 +138,30 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     n = gb["normal"]                             # float32, unit (Visibility falls back to ng)
     mat_id = gb["material"]
     cam = scene.camera
+    view_dir = None                              # the v every sample shares (orthographic), for the models
     if cam.projection == "orthographic":
+        view_dir = -np.asarray(dirs[0] if len(dirs) else (0.0, 0.0, 1.0), np.float32)
         v = _columns(n_s, 3)
-        v[:] = -np.asarray(dirs[0] if len(dirs) else (0.0, 0.0, 1.0), np.float32)
+        v[:] = view_dir
     else:
         v = normalize(np.asarray(cam.position, np.float64)[None, :] - p).astype(np.float32)
     depth = _view_depth(cam, p).astype(np.float32)
 
     k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"])
-    lights = []                                  # (l (M,3), colour x attenuation (M,3), visibility or None)
+    lights = []           # (l (M,3), colour x attenuation (M,3), visibility or None, shared l (3,) or None)
     for i, light in enumerate(scene.lights):
         l, c = _light_at(light, p)
         s = _visibility(vis, p, ng, l, light) if (i in plan.shadow_lights and n_s) else None
-        lights.append((l, c, s))
+        lights.append((l, c, s, l[0].copy() if light.kind == "directional" and n_s else None))
     out: dict[str, np.ndarray] = {}
     if "albedo" in needs.aovs:
         out["albedo"] = k_d
     if "ndotl" in needs.aovs:
-        out["ndotl"] = np.stack([dot(n, l) for l, _, _ in lights], axis=-1) if lights else np.zeros((n_s, 0))
+        out["ndotl"] = np.stack([dot(n, l) for l, _, _, _ in lights], axis=-1) if lights else np.zeros((n_s, 0))
     if "ndotv" in needs.aovs:
         out["ndotv"] = dot(n, v)
     if "shadow" in needs.aovs:
-        out["shadow"] = (np.stack([np.ones(n_s) if s is None else s for _, _, s in lights], axis=-1)
+        out["shadow"] = (np.stack([np.ones(n_s) if s is None else s for _, _, s, _ in lights], axis=-1)
                          if lights else np.zeros((n_s, 0)))
     clock.lap("shadows")
     if not needs.shading:
@@ -192,10 +194,12 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
                 sel = rows[a:b]
                 pick = (lambda x: gather_rows(x, sel))
             surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p), uv=pick(gb["uv"]),   # p stays float64
-                              depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r))
+                              depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r),
+                              unit_normals=True,      # Visibility normalizes them (or falls back to ng)
+                              view_dir=view_dir)
             samples = [LightSample(l=pick(l).astype(np.float32, copy=False),
-                                   c=_light_colour(pick(c), None if s is None else pick(s)))
-                       for l, c, s in lights]
+                                   c=_light_colour(pick(c), None if s is None else pick(s)), direction=shared)
+                       for l, c, s, shared in lights]
             shaded = model.shade(surface, samples, ambient, up,
                                  _per_sample_params(material, varying, pick(mat_id)) if varying else material, terms)
             for ch in range(3):

@@ -403,3 +403,30 @@ def test_simple_models_omitted_term_equals_zero_weight():
                           lk.shade(s, ls, cube, Z, Material(model="lake"), frozenset({"diffuse"})))
     assert lk.terms_needed(Material(model="lake"), ls) == frozenset(lk.TERMS)
     assert lk.terms_needed(Material(model="lake", phong=False), ls) == frozenset({"diffuse"})
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("variant", ["engine", "paper"])
+def test_tf2_shared_view_and_light_directions_give_the_same_bits(variant, dtype):
+    """Surface.view_dir and LightSample.direction (what an orthographic camera and a directional
+    light share over all samples) are a shortcut, not an approximation: every bit as without them."""
+    import dataclasses
+    tf2 = get_model("tf2")
+    s, ls, cube = _rich_case()
+    rng = np.random.default_rng(3)
+    v = np.asarray((0.3, -0.2, 0.93), dtype) / np.linalg.norm((0.3, -0.2, 0.93))
+    d = rng.normal(size=3)
+    d = (d / np.linalg.norm(d)).astype(dtype)
+    s = dataclasses.replace(s, **{f.name: np.asarray(getattr(s, f.name), dtype) for f in dataclasses.fields(s)
+                                  if isinstance(getattr(s, f.name), np.ndarray)})
+    s.v = np.tile(v, (len(s.n), 1))
+    lights = [LightSample(l=np.tile(d, (len(s.n), 1)), c=ls[0].c.astype(dtype)),
+              LightSample(l=ls[1].l.astype(dtype), c=ls[1].c.astype(dtype))]        # a point-like light
+    hinted_s = dataclasses.replace(s, view_dir=v)
+    hinted_l = [dataclasses.replace(lights[0], direction=d), lights[1]]
+    mat = Material(variant=variant, exponent=12.0, rim_boost=1.5)
+    plain = tf2.shade(s, lights, cube, Z, mat, frozenset(tf2.TERMS))
+    for surf, lts in ((hinted_s, lights), (s, hinted_l), (hinted_s, hinted_l)):
+        out = tf2.shade(surf, lts, cube, Z, mat, frozenset(tf2.TERMS))
+        assert out.dtype == dtype
+        assert np.array_equal(out, plain)

@@ -198,3 +198,16 @@ def test_dedicated_rim_takes_n_dot_up_for_axis_and_oblique_up(up, expected_ndotu
     for row, k_r in enumerate((1.0, 0.5)):
         weight = 2.0 * min(max(f_r * k_r * expected_ndotu, 0.0), 1.0)
         np.testing.assert_allclose(out[row], weight * np.array([0.5, 0.25, 0.125]), rtol=1e-12, atol=1e-15)
+
+
+def test_surface_normal_trusts_unit_normals_only_when_told():
+    from reference_shading.shading.common import Surface
+    from reference_shading.shading.terms import surface_normal
+    n = np.array([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]], np.float32)
+    ng = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], np.float32)
+    z = np.zeros(2, np.float32)
+    s = Surface(n=n, ng=ng, v=ng, p=np.zeros((2, 3)), uv=np.zeros((2, 2)), depth=z, k_d=np.ones((2, 3)),
+                k_s=z, k_spec=z + 1, k_r=z)
+    np.testing.assert_array_equal(surface_normal(s, np.float32), [[0, 0, 1], [1, 0, 0]])   # normalized, ng fallback
+    s.unit_normals = True
+    assert surface_normal(s, np.float32) is n or np.array_equal(surface_normal(s, np.float32), n)

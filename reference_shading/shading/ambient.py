@@ -22,19 +22,35 @@ def ambient_cube(x, colours) -> np.ndarray:
     if c.shape != (6, 3):
         raise ValueError(f"ambient cube colours: expected shape (6,3) in order {FACE_ORDER}, got {c.shape}")
     x = x.astype(dtype, copy=False)
-    # channel by channel over contiguous 1-D columns (the result is column-major). The weight
-    # x_axis^2 is split into its + and - face parts (one of them exactly 0), which selects the face
-    # without a per-element branch: w+ C[+axis] + w- C[-axis] = x_axis^2 C[face] exactly.
+    # Channel by channel over contiguous 1-D columns (the result is column-major). Per axis the
+    # weight w = x_axis^2 splits into its + and - face parts, w+ = w [x_axis >= 0] and w- = w - w+
+    # (one of them exactly 0), which selects the face without a per-element branch:
+    # w+ C[+axis] + w- C[-axis] = x_axis^2 C[face] exactly. Only what the cube calls for is computed:
+    # an axis whose two faces are equal reads w C, a zero colour adds nothing, and a channel in
+    # which all six faces are equal (C) is (w_x + w_y + w_z) C.
     out = np.zeros(x.shape, dtype=dtype, order="F")
-    parts = []
+    cl = c.tolist()                       # Python floats (exactly the dtype's values): cheap tests
+    weights = []                          # per axis: [(weight, face index)], one or two entries
     for axis in range(3):
         comp = x[:, axis]
         w = comp * comp
-        w_plus = w * (comp >= 0)
-        parts.append((w_plus, w - w_plus, c[2 * axis], c[2 * axis + 1]))
+        if cl[2 * axis] != cl[2 * axis + 1]:
+            w_plus = w * (comp >= 0)
+            weights.append([(w_plus, 2 * axis), (w - w_plus, 2 * axis + 1)])
+        else:
+            weights.append([(w, 2 * axis)])
+    total = None
     for ch in range(3):
         acc = out[:, ch]
-        for w_plus, w_minus, c_plus, c_minus in parts:
-            acc += w_plus * c_plus[ch]
-            acc += w_minus * c_minus[ch]
+        if all(len(ws) == 1 for ws in weights) and cl[0][ch] == cl[2][ch] == cl[4][ch]:
+            if cl[0][ch] != 0:
+                if total is None:
+                    total = weights[0][0][0] + weights[1][0][0]
+                    total += weights[2][0][0]
+                np.multiply(total, cl[0][ch], out=acc)
+            continue
+        for ws in weights:
+            for weight, face in ws:
+                if cl[face][ch] != 0:
+                    acc += weight * cl[face][ch]
     return out

@@ -26,6 +26,12 @@ class Surface:
     k_s: np.ndarray      # (N,) specular mask
     k_spec: np.ndarray   # (N,) specular exponent (> 0)
     k_r: np.ndarray      # (N,) rim mask
+    # n is unit length already (the renderer's G-buffer normalizes it, reference_shading.visibility):
+    # the models use it as given instead of normalizing it again
+    unit_normals: bool = False
+    # (3,) the v every sample shares (an orthographic camera), else None: models may use it in place
+    # of per-sample products with v (same values: v holds this row N times)
+    view_dir: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.n)
@@ -37,6 +43,8 @@ class LightSample:
 
     l: np.ndarray        # (N,3) unit direction to the light
     c: np.ndarray        # (N,3) colour x intensity x attenuation x shadow visibility, linear RGB
+    # (3,) the l every sample shares (a directional light), else None; as Surface.view_dir
+    direction: np.ndarray | None = None
 
 
 def sat(x):
@@ -47,6 +55,13 @@ def sat(x):
 def dot(a, b):
     """Row-wise dot product of (N,3) arrays, elementwise (no BLAS)."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def dot_with(a, vec):
+    """Row-wise dot product of (N,3) rows with one (3,) vector; the same float operations, in the
+    same order, as dot(a, rows of vec), reading only a."""
+    x, y, z = (a.dtype.type(c) for c in vec)
+    return a[..., 0] * x + a[..., 1] * y + a[..., 2] * z
 
 
 def normalize(x, fallback=None):

@@ -8,7 +8,7 @@ import numpy as np
 
 from .ambient import ambient_cube
 from .common import dot, sat
-from .terms import active_lights, float_dtype, shading_normal
+from .terms import active_lights, float_dtype, surface_normal
 
 NAME = "lambert"
 TERMS = ("ambient", "diffuse")
@@ -43,7 +43,7 @@ def prepare(surface, lights, ambient, terms, model_terms, name):
     if unknown:
         raise ValueError(f"{name} terms {sorted(unknown)}: expected a subset of {model_terms}")
     dtype = float_dtype(surface.n)
-    n = shading_normal(np.asarray(surface.n, dtype), np.asarray(surface.ng, dtype), np.asarray(surface.v, dtype))
+    n = surface_normal(surface, dtype)
     amb = np.asarray(getattr(ambient, "colours", ambient), dtype)
     ls = [(np.asarray(s.l, dtype), np.asarray(s.c, dtype)) for s in lights]
     return terms, dtype, n, amb, ls, np.asarray(surface.k_d, dtype)

@@ -48,6 +48,15 @@ def shading_normal(n, ng=None, v=None) -> np.ndarray:
     return out
 
 
+def surface_normal(surface, dtype) -> np.ndarray:
+    """The surface's shading normal in `dtype`: as given when surface.unit_normals says it is unit
+    already, else through shading_normal (with the geometric normal and v as fallbacks)."""
+    n = np.asarray(surface.n, dtype)
+    if surface.unit_normals:
+        return n
+    return shading_normal(n, np.asarray(surface.ng, dtype), np.asarray(surface.v, dtype))
+
+
 def reflect(x, n) -> np.ndarray:
     """r = 2 (n.x) n - x, the reflection of x about n (rows of (N,3))."""
     return 2.0 * dot(n, x)[:, None] * n - x

@@ -33,10 +33,10 @@ import numpy as np
 
 from ..scene import TF2_VARIANTS
 from .ambient import ambient_cube
-from .common import dot, normalize, sat
+from .common import dot, dot_with, normalize, sat
 from .ramps import ramp_lookup
 from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
-                    lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, shading_normal, view_fresnel)
+                    lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, surface_normal, view_fresnel)
 
 NAME = "tf2"
 TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
@@ -113,16 +113,26 @@ class LightGeometry(NamedTuple):
     log_base: np.ndarray | None = None
 
 
-def light_geometry(n, v, lights, ndotv, reflection=True) -> list:
+def light_geometry(n, v, lights, ndotv, reflection=True, view_dir=None) -> list:
     """Per light the dot products every term shares, computed once: n.l and, with `reflection`,
-    l.r_v = 2 (n.l)(n.v) - v.l (equal to v.r_l, SHADING.md section 2), sat(n.l) and ln sat(l.r_v)."""
+    l.r_v = 2 (n.l)(n.v) - v.l (equal to v.r_l, SHADING.md section 2), sat(n.l) and ln sat(l.r_v).
+    lights: (l, c) or (l, c, direction) with direction the (3,) l every sample shares (or None);
+    view_dir likewise for v. Shared directions give the same values from fewer products."""
     out = []
-    for l, c in lights:
-        ndotl = dot(n, l)
+    for light in lights:
+        l, c = light[0], light[1]
+        direction = light[2] if len(light) > 2 else None
+        ndotl = dot(n, l) if direction is None else dot_with(n, direction)
         if not reflection:
             out.append(LightGeometry(c, ndotl, None))
             continue
-        ldotr = reflect_dot(ndotl, ndotv, dot(v, l))
+        if direction is not None and view_dir is not None:
+            vdotl = dot_with(np.asarray(view_dir)[None, :], direction)[0]     # one row: a scalar
+        elif direction is not None:
+            vdotl = dot_with(v, direction)
+        else:
+            vdotl = dot(v, l) if view_dir is None else dot_with(l, view_dir)
+        ldotr = reflect_dot(ndotl, ndotv, vdotl)
         out.append(LightGeometry(c, ndotl, ldotr, sat(ndotl), log_lobe_base(ldotr)))
     return out
 
@@ -182,12 +192,15 @@ def rim_engine(geometry, ndotv, k_r, k_rim, f_r=None) -> np.ndarray:
     return _masked_lobe_sum(geometry, k_rim) * (k_r * f_r)[:, None]
 
 
-def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None, f_r=None) -> np.ndarray:
-    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3); ndotv, f_r: if already known."""
+def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None, f_r=None, view_dir=None) -> np.ndarray:
+    """Engine dedicated rim: a(v) rim_boost sat(f_r k_r (n.u)). (N,3); ndotv, f_r, view_dir (the v
+    every sample shares): if already known."""
     if f_r is None:
         f_r = rim_fresnel(dot(n, v) if ndotv is None else ndotv)
-    weight = rim_boost * sat(f_r * k_r * _along(n, up))
-    return _view_ambient(v, ambient, weight)
+    weight = sat(f_r * k_r * _along(n, up))
+    if rim_boost != 1.0:
+        weight *= rim_boost
+    return _view_ambient(v, ambient, weight, view_dir)
 
 
 def _along(n, axis) -> np.ndarray:
@@ -229,17 +242,17 @@ def rim_paper(vdotr, f_r, k_r, k_rim) -> np.ndarray:
     return f_r * k_r * lobe(vdotr, k_rim)
 
 
-def dedicated_rim_paper(n, v, up, ambient, k_r, rim_boost=1.0) -> np.ndarray:
+def dedicated_rim_paper(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None, view_dir=None) -> np.ndarray:
     """Paper dedicated rim: sat(n.u) f_r k_r a(v) (times rim_boost, 1 in the paper). (N,3)"""
-    weight = rim_boost * sat(_along(n, up)) * rim_fresnel(dot(n, v)) * k_r
-    return _view_ambient(v, ambient, weight)
+    weight = rim_boost * sat(_along(n, up)) * rim_fresnel(dot(n, v) if ndotv is None else ndotv) * k_r
+    return _view_ambient(v, ambient, weight, view_dir)
 
 
-def _view_ambient(v, ambient, weight) -> np.ndarray:
-    """a(v) weight, (N,3) column-major. An orthographic camera has one v for every sample: then the
-    cube is read once (a check of N rows costs a tenth of the lookup)."""
-    if len(v) > 1 and bool(np.all(v == v[:1])):
-        row = ambient_cube(v[:1], ambient)[0]
+def _view_ambient(v, ambient, weight, view_dir=None) -> np.ndarray:
+    """a(v) weight, (N,3) column-major. An orthographic camera has one v for every sample (view_dir,
+    or found by a check of N rows, a tenth of the lookup's cost): then the cube is read once."""
+    if view_dir is not None or (len(v) > 1 and bool(np.all(v == v[:1]))):
+        row = ambient_cube(v[:1] if view_dir is None else np.asarray(view_dir, v.dtype)[None, :], ambient)[0]
         out = np.empty(v.shape, dtype=np.result_type(weight, row), order="F")
         for ch in range(3):
             np.multiply(weight, row[ch], out=out[:, ch])
@@ -256,18 +269,24 @@ def _prepare(surface, lights, ambient, up, material, terms):
         raise ValueError(f"tf2 terms {sorted(unknown)}: expected a subset of {TERMS}")
     validate_material(material)
     dtype = float_dtype(surface.n)
-    n = shading_normal(np.asarray(surface.n, dtype), np.asarray(surface.ng, dtype), np.asarray(surface.v, dtype))
+    n = surface_normal(surface, dtype)
     v = np.asarray(surface.v, dtype)
     amb = np.asarray(getattr(ambient, "colours", ambient), dtype)
     u = normalize(np.asarray(up, dtype)[None, :])[0]
-    ls = [(np.asarray(s.l, dtype), np.asarray(s.c, dtype)) for s in lights]
+    ls = [(np.asarray(s.l, dtype), np.asarray(s.c, dtype), _shared(getattr(s, "direction", None), dtype))
+          for s in lights]
     warp = None if material.warp is None else np.asarray(material.warp, dtype)
-    return terms, dtype, n, v, amb, u, ls, warp
+    return terms, dtype, n, v, amb, u, ls, warp, _shared(getattr(surface, "view_dir", None), dtype)
+
+
+def _shared(direction, dtype):
+    """A (3,) direction every sample shares, in the shading dtype (None stays None)."""
+    return None if direction is None else np.asarray(direction, dtype).reshape(3)
 
 
 def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     """(N,3) linear RGB for the covered samples; evaluates only the terms in `terms`."""
-    terms, dtype, n, v, amb, u, ls, warp = _prepare(surface, lights, ambient, up, material, terms)
+    terms, dtype, n, v, amb, u, ls, warp, view_dir = _prepare(surface, lights, ambient, up, material, terms)
     if len(n) == 0:
         return np.zeros((0, 3), dtype=dtype)
     k_d = np.asarray(surface.k_d, dtype)
@@ -280,8 +299,8 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     k_rim = rim_exponent(material)
     paper = material.variant == "paper"
 
-    ndotv = dot(n, v)
-    geometry = light_geometry(n, v, ls, ndotv, reflection=bool(terms & {"specular", "rim"}))
+    ndotv = dot(n, v) if view_dir is None else dot_with(n, view_dir)
+    geometry = light_geometry(n, v, ls, ndotv, reflection=bool(terms & {"specular", "rim"}), view_dir=view_dir)
     acc = ambient_term(n, amb) if "ambient" in terms else None
     if "diffuse" in terms and geometry:
         if paper:
@@ -293,9 +312,9 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
     diffuse = k_d * acc if acc is not None else np.zeros(n.shape, dtype=dtype)
 
     if paper:
-        view = _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms)
+        view = _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms, view_dir)
     else:
-        view = _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms)
+        view = _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms, view_dir)
     if view is None:
         return diffuse
     if np.any(tint != 1):                 # white tint (the default): x 1 is exact, skip it
@@ -309,7 +328,7 @@ def _per_sample_or_float(x):
     return x if isinstance(x, np.ndarray) else float(x)
 
 
-def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms):
+def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms, view_dir=None):
     s = r = None
     if "specular" in terms and geometry:
         s = specular_engine(geometry, ndotv, k_s, k_spec, tuple(material.fresnel_ranges),
@@ -319,7 +338,7 @@ def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, materia
         r = rim_engine(geometry, ndotv, k_r, k_rim, f_r)
     view = np.maximum(s, r) if (s is not None and r is not None) else (s if s is not None else r)
     if "dedicated_rim" in terms:
-        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost), ndotv, f_r)
+        dr = dedicated_rim(n, v, u, amb, k_r, float(material.rim_boost), ndotv, f_r, view_dir)
         if view is None:
             view = dr
         else:
@@ -327,7 +346,7 @@ def _view_engine(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, materia
     return view
 
 
-def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms):
+def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms, view_dir=None):
     view = None
     want_s, want_r = "specular" in terms, "rim" in terms
     if (want_s or want_r) and geometry:
@@ -340,6 +359,6 @@ def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material
             term = g.c * m[:, None]
             view = term if view is None else view + term
     if "dedicated_rim" in terms:
-        dr = dedicated_rim_paper(n, v, u, amb, k_r, float(material.rim_boost))
+        dr = dedicated_rim_paper(n, v, u, amb, k_r, float(material.rim_boost), ndotv, view_dir)
         view = dr if view is None else view + dr
     return view
