@@ -28,6 +28,15 @@ def spans(n: int, chunk: int) -> list[tuple[int, int]]:
     return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
 
 
+def nearest_spans(n: int, chunk: int) -> list[tuple[int, int]]:
+    """range(n) in round(n / chunk) near-equal pieces (at least one): each between 2/3 and 3/2 of
+    `chunk` items (or all n when n < 1.5 chunk), so that no piece is a small remainder that pays a
+    whole piece's fixed cost."""
+    parts = max(1, int(round(n / max(1, int(chunk)))))
+    bounds = [n * i // parts for i in range(parts + 1)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
 def balanced_spans(n: int, threads: int, max_chunk: int, min_chunk: int = 4096) -> list[tuple[int, int]]:
     """range(n) in near-equal pieces of at most max_chunk items, as many as a multiple of `threads`
     (so that no thread is left with a short last piece), fewer when pieces would hold < min_chunk."""

@@ -185,7 +185,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             member[ids] = True
             rows = np.flatnonzero(member[mat_id])
         count = n_s if rows is None else len(rows)
-        pieces = parallel.spans(count, _SHADE_CHUNK) if _per_sample(material) else [(0, count)]
+        pieces = parallel.nearest_spans(count, _SHADE_CHUNK) if _per_sample(material) else [(0, count)]
 
         def shade_piece(a, b, rows=rows, model=model, material=material, terms=terms, varying=varying):
             if rows is None:

@@ -30,6 +30,18 @@ def test_balanced_spans(n, threads, max_chunk, min_chunk, parts):
         assert max(sizes) - min(sizes) <= 1 and max(sizes) <= max(max_chunk, 1)
 
 
+@pytest.mark.parametrize("n,chunk,parts", [
+    (40_000, 32_768, 1),        # 1.22 chunks: one piece, no 7k remainder paying a whole call
+    (50_000, 32_768, 2),        # 1.53 chunks: two of 25k
+    (100, 30, 3), (1, 30, 1), (0, 30, 0)])
+def test_nearest_spans(n, chunk, parts):
+    s = parallel.nearest_spans(n, chunk)
+    assert len(s) == parts and [i for a, b in s for i in range(a, b)] == list(range(n))
+    if s:
+        sizes = [b - a for a, b in s]
+        assert max(sizes) - min(sizes) <= 1
+
+
 @pytest.mark.parametrize("threads", [1, 2, 3])
 def test_run_fills_every_piece_and_reraises(threads):
     out = np.zeros(1000, int)

@@ -62,9 +62,12 @@ def reflect(x, n) -> np.ndarray:
     return 2.0 * dot(n, x)[:, None] * n - x
 
 
-def reflect_dot(ndotl, ndotv, vdotl) -> np.ndarray:
-    """l.r_v = v.r_l = 2 (n.l)(n.v) - v.l, from three dot products (no reflected vector needed)."""
-    return 2.0 * ndotl * ndotv - vdotl
+def reflect_dot(ndotl, ndotv, vdotl, twice_ndotv=None) -> np.ndarray:
+    """l.r_v = v.r_l = 2 (n.l)(n.v) - v.l, from three dot products (no reflected vector needed);
+    twice_ndotv = 2 (n.v), if known, gives the same bits with one pass less (x2 is exact)."""
+    out = ndotl * (2.0 * ndotv if twice_ndotv is None else twice_ndotv)
+    out -= vdotl
+    return out
 
 
 def luminance(rgb) -> np.ndarray:
@@ -99,6 +102,12 @@ def fresnel_ranges(ndotv, ranges=(0.0, 0.5, 1.0)) -> np.ndarray:
     lo, mid, hi = (x if isinstance(x, np.ndarray) else float(x) for x in ranges)   # floats or (N,) each
     f = view_fresnel(ndotv)
     g = f * f
+    if not any(isinstance(x, np.ndarray) for x in (lo, mid, hi)) and mid - lo == hi - mid:
+        # both pieces lie on one line, lo + 2 (mid - lo) g (the default (0, 0.5, 1): g itself)
+        slope = 2.0 * (mid - lo)
+        if slope != 1.0:
+            g *= slope
+        return g + lo if lo != 0.0 else g
     low = lo + (mid - lo) * (2.0 * g)
     high = mid + (hi - mid) * (2.0 * g - 1.0)
     return np.where(g < 0.5, low, high)

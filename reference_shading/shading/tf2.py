@@ -119,6 +119,7 @@ def light_geometry(n, v, lights, ndotv, reflection=True, view_dir=None) -> list:
     lights: (l, c) or (l, c, direction) with direction the (3,) l every sample shares (or None);
     view_dir likewise for v. Shared directions give the same values from fewer products."""
     out = []
+    twice_ndotv = 2.0 * ndotv if reflection and lights else None
     for light in lights:
         l, c = light[0], light[1]
         direction = light[2] if len(light) > 2 else None
@@ -132,7 +133,7 @@ def light_geometry(n, v, lights, ndotv, reflection=True, view_dir=None) -> list:
             vdotl = dot_with(v, direction)
         else:
             vdotl = dot(v, l) if view_dir is None else dot_with(l, view_dir)
-        ldotr = reflect_dot(ndotl, ndotv, vdotl)
+        ldotr = reflect_dot(ndotl, ndotv, vdotl, twice_ndotv)
         out.append(LightGeometry(c, ndotl, ldotr, sat(ndotl), log_lobe_base(ldotr)))
     return out
 
@@ -183,13 +184,20 @@ def _masked_lobe_sum(geometry, exponent):
 
 def specular_engine(geometry, ndotv, k_s, k_spec, ranges=(0.0, 0.5, 1.0), phong_boost=1.0) -> np.ndarray:
     """S = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_spec) k_s f_s phong_boost, f_s = fresnel_ranges(n.v). (N,3)"""
-    return _masked_lobe_sum(geometry, k_spec) * (k_s * fresnel_ranges(ndotv, ranges) * phong_boost)[:, None]
+    scale = k_s * fresnel_ranges(ndotv, ranges)
+    if not (np.ndim(phong_boost) == 0 and phong_boost == 1.0):
+        scale *= phong_boost
+    total = _masked_lobe_sum(geometry, k_spec)
+    total *= scale[:, None]
+    return total
 
 
 def rim_engine(geometry, ndotv, k_r, k_rim, f_r=None) -> np.ndarray:
     """R = (sum_i c_i sat(n.l_i) sat(l_i.r_v)^k_rim) k_r f_r, f_r = sat(1 - n.v)^4 (pass f_r if known). (N,3)"""
     f_r = rim_fresnel(ndotv) if f_r is None else f_r
-    return _masked_lobe_sum(geometry, k_rim) * (k_r * f_r)[:, None]
+    total = _masked_lobe_sum(geometry, k_rim)
+    total *= (k_r * f_r)[:, None]
+    return total
 
 
 def dedicated_rim(n, v, up, ambient, k_r, rim_boost=1.0, ndotv=None, f_r=None, view_dir=None) -> np.ndarray:
@@ -308,8 +316,15 @@ def shade(surface, lights, ambient, up, material, terms) -> np.ndarray:
             d = diffuse_paper(geometry, warp, alpha, beta, gamma)
         else:
             d = diffuse_engine(geometry, warp)
-        acc = d if acc is None else acc + d
-    diffuse = k_d * acc if acc is not None else np.zeros(n.shape, dtype=dtype)
+        if acc is None:
+            acc = d
+        else:
+            acc += d
+    if acc is None:
+        diffuse = np.zeros(n.shape, dtype=dtype)
+    else:
+        acc *= k_d
+        diffuse = acc
 
     if paper:
         view = _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material, terms, view_dir)
