@@ -6,7 +6,7 @@ Subjects: the example figure (reference_shading.primitives.figure_parts, every p
 planar uv added so the uv path runs) and a ~250k-triangle blob (three overlapping icospheres of
 subdivision 6). Each at 512^2 and 1024^2, orthographic front view framed by orbit_camera, 1 spp.
 
-Measured, best of 3 interleaved runs each (READKIT_BENCH_REPEATS overrides), wall-clock:
+Measured, best of 5 interleaved runs each (READKIT_BENCH_REPEATS overrides), wall-clock:
 - raw:      embreex `scene.run(origins, dirs, output=1)` on a scene built directly with embreex
             (float32 vertices, one TriangleMesh), 1 thread; and the same split over all threads;
 - gbuffer:  Visibility.gbuffer(origins, dirs, want={hit, t, face_id, normal, uv, part}, compact=True)
@@ -17,7 +17,8 @@ Measured, best of 3 interleaved runs each (READKIT_BENCH_REPEATS overrides), wal
 The ratios at the end are over the sum of the four cases (a throughput ratio):
   gbuffer_vs_embreex_1thread          = raw 1-thread / gbuffer 1-thread            (target >= 0.9)
   gbuffer_threads_vs_embreex_1thread  = raw 1-thread / gbuffer all threads         (target >= 1.6 on 2 cores)
-  shading_tf2_vs_visibility           = TF2 two-light render: "shade" stage / "visibility" stage (target <= 0.5)
+  shading_tf2_vs_visibility           = TF2 two-light render: "shade" stage / "visibility" stage, each the fastest
+                                        of 4 x READKIT_BENCH_REPEATS renders (target <= 0.5)
 """
 import os
 
@@ -38,7 +39,8 @@ from reference_shading.meshio import geometry_from_trimesh, merge_geometries  # 
 from reference_shading.visibility import Visibility  # noqa: E402
 
 WANT = {"hit", "t", "face_id", "normal", "uv", "part"}
-REPEATS = int(os.environ.get("READKIT_BENCH_REPEATS", "3"))
+REPEATS = int(os.environ.get("READKIT_BENCH_REPEATS", "5"))
+SHADING_RENDERS = 4 * REPEATS             # a render takes ~15 ms: more of them cost little and steady the fastest
 THREADS = os.cpu_count() or 1
 
 
@@ -105,12 +107,17 @@ def shading_ratio():
         scene = Scene(geometry=g, materials=mats, lights=lights, ambient=AmbientCube.uniform((0.2, 0.2, 0.25)),
                       camera=cam)
         vis = Visibility(g)
-        best = None
-        for _ in range(REPEATS):
+        render(scene, visibility=vis)           # builds the per-face tables outside the timing
+        shade, visibility = [], []
+        for _ in range(SHADING_RENDERS):
             r = render(scene, visibility=vis)
-            key = (r.timings.get("shade", np.nan), r.timings.get("visibility", np.nan))
-            best = key if best is None or key[0] + key[1] < best[0] + best[1] else best
-        return best[0] / best[1], f"TF2 engine, 2 lights (shadows), figure 512 px tall: shade {best[0]*1e3:.1f} ms, visibility {best[1]*1e3:.1f} ms, stages {sorted(r.timings)}"
+            shade.append(r.timings.get("shade", np.nan))
+            visibility.append(r.timings.get("visibility", np.nan))
+        best = (min(shade), min(visibility))
+        return best[0] / best[1], (f"TF2 engine, 2 lights (shadows), figure 512 px tall, fastest of {SHADING_RENDERS} renders "
+                                   f"per stage: shade {best[0]*1e3:.1f} ms, visibility {best[1]*1e3:.1f} ms "
+                                   f"(medians {np.median(shade)*1e3:.1f} and {np.median(visibility)*1e3:.1f} ms); "
+                                   f"stages {sorted(r.timings)}")
     except Exception as exc:
         return float("nan"), f"render failed ({type(exc).__name__}: {exc})"
 

@@ -147,7 +147,8 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
         v = normalize(np.asarray(cam.position, np.float64)[None, :] - p).astype(np.float32)
     depth = _view_depth(cam, p).astype(np.float32)
 
-    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"])
+    materials = _used(mat_id)                    # the material ids present
+    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"], materials)
     lights = []           # (l (M,3), colour x attenuation (M,3), visibility or None, shared l (3,) or None)
     for i, light in enumerate(scene.lights):
         l, c = _light_at(light, p)
@@ -175,7 +176,6 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     rgb = _columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
-    materials = _used(mat_id)
     for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan):
         model = get_model(material.model)
         if len(ids) == len(materials):
@@ -297,15 +297,14 @@ def _light_colour(c, visible) -> np.ndarray:
     return out
 
 
-def _material_inputs(materials: list[Material], mat_id, uv):
+def _material_inputs(materials: list[Material], mat_id, uv, used):
     """k_d (M,3), k_s, k_spec, k_r (M,) float32 per sample, from constants or textures (SHADING.md §2
-    for the exponent map)."""
+    for the exponent map). used: the material ids present in mat_id, ascending (_used)."""
     n_s = len(mat_id)
     k_d = _columns(n_s, 3)
     k_s = np.zeros(n_s, np.float32)
     k_spec = np.ones(n_s, np.float32)
     k_r = np.zeros(n_s, np.float32)
-    used = _used(mat_id)
     for m_index in used:
         m = materials[m_index]
         sel = slice(None) if len(used) == 1 else np.flatnonzero(mat_id == m_index)

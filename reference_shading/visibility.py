@@ -329,20 +329,19 @@ class Visibility:
         def cast(a, b, at) -> int:            # rays [a, b); their hits go to rows at, at + 1, ...
             r = self._scene.run(o[a:b], d[a:b], output=1)
             face = r["primID"]
-            h = face >= 0
-            hit[a:b] = h
-            idx = np.flatnonzero(h)
+            idx = np.flatnonzero(np.greater_equal(face, 0, out=hit[a:b]))
             rows = slice(at, at + len(idx))
             np.add(idx, a, out=index[rows])
             if "t" in out:
                 r["tfar"].take(idx, out=out["t"][rows])
-            if "face_id" in out:
-                face.take(idx, out=out["face_id"][rows])
             if rest and len(idx):
-                f = face.take(idx).astype(np.intp)      # take converts int32 indices to intp on every call: once here
+                f32 = face.take(idx, out=out["face_id"][rows]) if "face_id" in out else face.take(idx)
+                f = f32.astype(np.intp)      # take converts int32 indices to intp on every call: once here
                 self._hit_attributes({k: out[k][rows] for k in rest}, f,
                                      r["u"].take(idx) if interpolated else None,
                                      r["v"].take(idx) if interpolated else None, d, index[rows])
+            elif "face_id" in out:
+                face.take(idx, out=out["face_id"][rows])
             return len(idx)
 
         if self.threads == 1 or n <= _CHUNK:
