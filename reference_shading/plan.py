@@ -28,6 +28,11 @@ class Needs:
 
 COVERAGE_ONLY = Needs(shading=False, aovs=frozenset({"coverage"}))
 
+DISCRETE_AOVS = frozenset({"face_id", "part", "material"})            # G-buffer names = AOV names
+CONTINUOUS_GBUFFER_AOVS = frozenset({"depth", "position", "geometric_normal", "normal", "uv"})
+LIGHT_AOVS = frozenset({"albedo", "ndotl", "ndotv", "shadow"})        # need the shading inputs
+_TEXTURES = ("albedo_texture", "specular_mask_texture", "exponent_texture")
+
 
 @dataclass
 class Plan:
@@ -35,11 +40,12 @@ class Plan:
     terms: dict[str, list[str]] = field(default_factory=dict)  # material name -> terms evaluated
     shadow_lights: list[int] = field(default_factory=list)     # indices of lights that cast shadow rays
     aovs: list[str] = field(default_factory=list)              # AOVs produced
+    gbuffer: list[str] = field(default_factory=list)           # G-buffer attributes the primary pass produces
     notes: list[str] = field(default_factory=list)             # why something was left out
 
     def to_dict(self) -> dict:
         return {"passes": list(self.passes), "terms": {k: list(v) for k, v in self.terms.items()},
-                "shadow_lights": list(self.shadow_lights), "aovs": list(self.aovs),
+                "shadow_lights": list(self.shadow_lights), "aovs": list(self.aovs), "gbuffer": list(self.gbuffer),
                 "notes": list(self.notes)}
 
 
@@ -48,6 +54,7 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
     from .shading import get_model
 
     plan = Plan(passes=["primary"], aovs=sorted(set(needs.aovs) | {"coverage"}))
+    plan.gbuffer = _gbuffer_keys(scene, needs, plan.notes)
     if not needs.shading:
         plan.notes.append("coverage only: no shading, no shadow rays")
         if "shadow" in needs.aovs:
@@ -73,6 +80,25 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
     plan.passes += [f"shadow:{_light_name(scene, i)}" for i in plan.shadow_lights]
     plan.passes.append("shade")
     return plan
+
+
+def _gbuffer_keys(scene, needs: Needs, notes: list) -> list[str]:
+    """What the primary pass must interpolate per hit (Visibility.gbuffer keys): coverage always; the
+    shading inputs for shading or a lighting AOV, with uv only when a material samples a texture
+    (nothing else reads it); and the G-buffer AOVs asked for."""
+    aovs = set(needs.aovs)
+    want = {"hit"}
+    if needs.shading or aovs & LIGHT_AOVS:
+        want |= {"position", "geometric_normal", "normal", "material"}
+        if any(getattr(m, t) is not None for m in _used_materials(scene) for t in _TEXTURES):
+            want.add("uv")
+        elif "uv" not in aovs:
+            notes.append("no material samples a texture: uv not interpolated")
+    if "depth" in aovs:
+        want.add("position")
+    want |= aovs & (CONTINUOUS_GBUFFER_AOVS - {"depth"})
+    want |= aovs & DISCRETE_AOVS
+    return sorted(want)
 
 
 def _light_name(scene, i: int) -> str:

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import parallel
 from .camera import look_at_basis, primary_rays
-from .plan import Needs, Plan, make_plan
+from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan
 from .result import Render
 from .scene import Light, Material, Scene
 from .shading import get_model
@@ -27,8 +27,6 @@ from .shading.common import LightSample, Surface, dot, gather_rows, normalize
 from .shading.ramps import sample_texture
 from .visibility import Visibility
 
-_DISCRETE = {"face_id", "part", "material"}          # G-buffer names = AOV names
-_CONTINUOUS_GB = {"depth", "position", "geometric_normal", "normal", "uv"}
 _SHADE_CHUNK = 1 << 15   # samples shaded at a time: the ~100 temporaries stay in cache (2.5x faster than 320k at once)
 
 
@@ -62,7 +60,7 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
     origins, dirs = primary_rays(cam, origin=vis.offset)   # float32, re-centred like the Embree scene
     clock.lap("rays")
 
-    gb = vis.gbuffer(origins, dirs, want=_gbuffer_wants(needs), local=True, compact=True)
+    gb = vis.gbuffer(origins, dirs, want=set(plan.gbuffer), local=True, compact=True)
     pix = gb["index"] // spp                   # pixel of every covered sample, non-decreasing
     hits_per_pixel = np.bincount(pix, minlength=h * w)
     coverage = (hits_per_pixel / spp).astype(np.float32)
@@ -72,7 +70,7 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
     aovs: dict[str, np.ndarray] = {"coverage": coverage.reshape(h, w)}
     linear = None
     samples = {}
-    if needs.shading or {"albedo", "ndotl", "ndotv", "shadow"} & set(needs.aovs):
+    if needs.shading or LIGHT_AOVS & set(needs.aovs):
         samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock)
     if needs.shading:
         linear = _resolve(samples["rgb"], runs, h, w)
@@ -81,9 +79,9 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
             continue
         if name == "mask":
             aovs["mask"] = aovs["coverage"] >= 0.5
-        elif name in _DISCRETE:
+        elif name in DISCRETE_AOVS:
             aovs[name] = _first_sample(gb[name], runs, h, w)
-        elif name in _CONTINUOUS_GB:
+        elif name in CONTINUOUS_GBUFFER_AOVS:
             value = _view_depth(cam, gb["position"]) if name == "depth" else gb[name]
             aovs[name] = _resolve(value, runs, h, w)
         elif name in samples:
@@ -107,18 +105,6 @@ def validate_scene(scene: Scene) -> None:
             raise ValueError(f"scene {scene.name}: material {m.name}: exponent and rim_exponent must be > 0")
 
 
-def _gbuffer_wants(needs: Needs) -> set[str]:
-    aovs = set(needs.aovs)
-    want = {"hit"}
-    if needs.shading or aovs & {"albedo", "ndotl", "ndotv", "shadow"}:
-        want |= {"position", "geometric_normal", "normal", "uv", "material"}
-    if "depth" in aovs:
-        want.add("position")
-    want |= aovs & (_CONTINUOUS_GB - {"depth"})
-    want |= aovs & _DISCRETE
-    return want
-
-
 def _view_depth(cam, p):
     forward, _, _ = look_at_basis(cam)
     return dot(p - np.asarray(cam.position), np.asarray(forward, dtype=p.dtype)[None, :])
@@ -137,6 +123,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     ng = gb["geometric_normal"]                  # float32, unit, facing the eye
     n = gb["normal"]                             # float32, unit (Visibility falls back to ng)
     mat_id = gb["material"]
+    uv = gb["uv"] if "uv" in gb else np.broadcast_to(np.zeros(2, np.float32), (n_s, 2))   # read only with textures (plan)
     cam = scene.camera
     view_dir = None                              # the v every sample shares (orthographic), for the models
     if cam.projection == "orthographic":
@@ -148,7 +135,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     depth = _view_depth(cam, p).astype(np.float32)
 
     materials = _used(mat_id)                    # the material ids present
-    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, gb["uv"], materials)
+    k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, uv, materials)
     lights = []           # (l (M,3), colour x attenuation (M,3), visibility or None, shared l (3,) or None)
     for i, light in enumerate(scene.lights):
         l, c = _light_at(light, p)
@@ -193,7 +180,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
             else:
                 sel = rows[a:b]
                 pick = (lambda x: gather_rows(x, sel))
-            surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p), uv=pick(gb["uv"]),   # p stays float64
+            surface = Surface(n=pick(n), ng=pick(ng), v=pick(v), p=pick(p), uv=pick(uv),   # p stays float64
                               depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r),
                               unit_normals=True,      # Visibility normalizes them (or falls back to ng)
                               view_dir=view_dir)

@@ -259,3 +259,36 @@ def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometr
     np.testing.assert_allclose(grouped, apart, rtol=1e-6, atol=1e-7)   # float32 ranges vs Python floats
     # and the two halves really differ where the materials do
     assert np.abs(apart[20, 10] - apart[20, 29]).max() > 1e-3
+
+
+def test_uv_is_interpolated_only_for_materials_that_sample_a_texture(monkeypatch):
+    import trimesh
+
+    from reference_shading.meshio import geometry_from_trimesh
+    from reference_shading.visibility import Visibility
+
+    mesh = trimesh.creation.icosphere(subdivisions=3)
+    mesh.visual = trimesh.visual.TextureVisuals(uv=(mesh.vertices[:, :2] + 1) / 2)
+    g = geometry_from_trimesh(mesh, part="ball", material="m")
+    plain = _scene(g)
+    plan = make_plan(plain)
+    assert "uv" not in plan.gbuffer and {"normal", "position", "material"} <= set(plan.gbuffer)
+    assert any("uv not interpolated" in note for note in plan.notes)
+    asked = []
+    real_gbuffer = Visibility.gbuffer
+    monkeypatch.setattr(Visibility, "gbuffer", lambda self, o, d, want=None, **k: asked.append(set(want)) or
+                        real_gbuffer(self, o, d, want, **k))
+    left_out = render(plain)
+    assert "uv" not in asked[-1]
+    # forced into the plan, uv changes no pixel: nothing but a texture reads it
+    real_keys = plan_module._gbuffer_keys
+    monkeypatch.setattr(plan_module, "_gbuffer_keys", lambda s, n, notes: sorted(set(real_keys(s, n, notes)) | {"uv"}))
+    forced = render(plain)
+    assert "uv" in asked[-1] and np.array_equal(left_out.linear, forced.linear)
+    monkeypatch.setattr(plan_module, "_gbuffer_keys", real_keys)
+
+    textured = Material(**{**MATERIAL.__dict__, "albedo_texture": np.full((4, 4, 3), 0.5, np.float32)})
+    assert "uv" in make_plan(_scene(g, material=textured)).gbuffer
+    render(_scene(g, material=textured))
+    assert "uv" in asked[-1]
+    assert "uv" in make_plan(plain, Needs(aovs=frozenset({"uv"}))).gbuffer     # asked for as an AOV
