@@ -31,6 +31,8 @@ from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
 _CHUNK = 1 << 15          # rays (or hits) per work item: keeps the per-chunk numpy temporaries in cache
+_CAST = 1 << 17           # rays per Embree call of a G-buffer: its output (28 bytes a ray) stays in cache, and
+                          # fewer calls than 32k pieces (each costs a pool hand-off and embreex's set-up)
 # per-hit arrays of gbuffer(compact=True): key -> (components, 0 for a 1-D array; dtype)
 _PER_HIT = {"t": (0, np.float32), "face_id": (0, np.int32), "position": (3, np.float64),
             "geometric_normal": (3, np.float32), "normal": (3, np.float32), "uv": (2, np.float32),
@@ -330,11 +332,16 @@ class Visibility:
             r = self._scene.run(o[a:b], d[a:b], output=1)
             face = r["primID"]
             idx = np.flatnonzero(np.greater_equal(face, 0, out=hit[a:b]))
+            for i, j in parallel.spans(len(idx), _CHUNK):
+                read(r, face, idx[i:j], a, at + i)
+            return len(idx)
+
+        def read(r, face, idx, a, at) -> None:   # hits idx of the cast starting at ray a -> rows at, ...
             rows = slice(at, at + len(idx))
             np.add(idx, a, out=index[rows])
             if "t" in out:
                 r["tfar"].take(idx, out=out["t"][rows])
-            if rest and len(idx):
+            if rest:
                 f32 = face.take(idx, out=out["face_id"][rows]) if "face_id" in out else face.take(idx)
                 f = f32.astype(np.intp)      # take converts int32 indices to intp on every call: once here
                 self._hit_attributes({k: out[k][rows] for k in rest}, f,
@@ -342,14 +349,13 @@ class Visibility:
                                      r["v"].take(idx) if interpolated else None, d, index[rows])
             elif "face_id" in out:
                 face.take(idx, out=out["face_id"][rows])
-            return len(idx)
 
         if self.threads == 1 or n <= _CHUNK:
             m = 0
-            for a, b in parallel.spans(n, _CHUNK):
+            for a, b in parallel.spans(n, _CAST):
                 m += cast(a, b, m)
         else:
-            pieces = parallel.balanced_spans(n, self.threads, _CHUNK)
+            pieces = parallel.balanced_spans(n, self.threads, _CAST)
             counts: dict[int, int] = {}
             parallel.run(lambda a, b: counts.__setitem__(a, cast(a, b, a)), pieces, self.threads)
             m = 0
