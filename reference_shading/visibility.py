@@ -355,7 +355,9 @@ class Visibility:
             for a, b in parallel.spans(n, _CAST):
                 m += cast(a, b, m)
         else:
-            pieces = parallel.balanced_spans(n, self.threads, _CAST)
+            # at least 4 pieces a thread where that leaves them >= _CHUNK rays: hits are uneven over
+            # an image, and the pool hands the next piece to whichever thread is free
+            pieces = parallel.balanced_spans(n, self.threads, min(_CAST, max(_CHUNK, -(-n // (4 * self.threads)))))
             counts: dict[int, int] = {}
             parallel.run(lambda a, b: counts.__setitem__(a, cast(a, b, a)), pieces, self.threads)
             m = 0
