@@ -20,6 +20,7 @@ arrays; `gbuffer(compact=True)` keeps them per hit (what the renderer reads). Co
 from __future__ import annotations
 
 import os
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -314,12 +315,13 @@ class Visibility:
     def _closest_hits(self, o, d, want) -> tuple[np.ndarray, np.ndarray, dict]:
         """hit (N,), index (M,) of the rays that hit, and the per-hit attributes in `want`.
 
-        Rays are cast in chunks of _CHUNK, and each chunk's hits are read out of Embree's output and
-        interpolated while both are still in cache, into per-hit arrays sized for N hits (pages
-        that are never written are never touched). On one thread each chunk's hits follow the
-        previous chunk's. On more, one thread's numpy work (which holds the GIL between calls)
-        overlaps the other's Embree call (which releases it); a chunk starting at ray a writes its
-        hits from row a, and the rows are closed up in ray order at the end.
+        Rays go to Embree _CAST at a time, and each cast's hits are read out of its output and
+        interpolated _CHUNK at a time while both are still in cache, into per-hit arrays sized for N
+        hits (pages that are never written are never touched). On one thread each cast's hits follow
+        the previous cast's. On more, the casts run on the pool (Embree releases the GIL), and one
+        thread at a time reads finished casts while the others go on casting: numpy holds the GIL
+        between its calls, so two threads reading at once would only take turns at it. A cast
+        starting at ray a writes its hits from row a; the rows are closed up in ray order at the end.
         """
         n = len(o)
         interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
@@ -328,12 +330,13 @@ class Visibility:
         out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
         rest = [k for k in out if k not in ("t", "face_id")]
 
-        def cast(a, b, at) -> int:            # rays [a, b); their hits go to rows at, at + 1, ...
+        def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
-            face = r["primID"]
-            idx = np.flatnonzero(np.greater_equal(face, 0, out=hit[a:b]))
+            return a, r, np.flatnonzero(np.greater_equal(r["primID"], 0, out=hit[a:b]))
+
+        def read_cast(a, r, idx, at) -> int:     # its hits -> rows at, at + 1, ..., _CHUNK at a time
             for i, j in parallel.spans(len(idx), _CHUNK):
-                read(r, face, idx[i:j], a, at + i)
+                read(r, r["primID"], idx[i:j], a, at + i)
             return len(idx)
 
         def read(r, face, idx, a, at) -> None:   # hits idx of the cast starting at ray a -> rows at, ...
@@ -353,13 +356,30 @@ class Visibility:
         if self.threads == 1 or n <= _CHUNK:
             m = 0
             for a, b in parallel.spans(n, _CAST):
-                m += cast(a, b, m)
+                m += read_cast(*cast(a, b), m)
         else:
             # at least 4 pieces a thread where that leaves them >= _CHUNK rays: hits are uneven over
             # an image, and the pool hands the next piece to whichever thread is free
             pieces = parallel.balanced_spans(n, self.threads, min(_CAST, max(_CHUNK, -(-n // (4 * self.threads)))))
             counts: dict[int, int] = {}
-            parallel.run(lambda a, b: counts.__setitem__(a, cast(a, b, a)), pieces, self.threads)
+            pending: list = []
+            reader = threading.Lock()
+
+            def drain():                      # read finished casts, newest first, unless a thread is reading
+                while pending and reader.acquire(blocking=False):
+                    try:
+                        while pending:
+                            a, r, idx = pending.pop()
+                            counts[a] = read_cast(a, r, idx, a)
+                    finally:
+                        reader.release()
+
+            def work(a, b):
+                pending.append(cast(a, b))
+                drain()
+
+            parallel.run(work, pieces, self.threads)
+            drain()
             m = 0
             for a, _ in pieces:               # close up: rows [a, a + k) -> [m, m + k), m <= a
                 k = counts[a]
