@@ -319,9 +319,9 @@ class Visibility:
         interpolated _CHUNK at a time while both are still in cache, into per-hit arrays sized for N
         hits (pages that are never written are never touched). On one thread each cast's hits follow
         the previous cast's. On more, the casts run on the pool (Embree releases the GIL), and one
-        thread at a time reads finished casts while the others go on casting: numpy holds the GIL
-        between its calls, so two threads reading at once would only take turns at it. A cast
-        starting at ray a writes its hits from row a; the rows are closed up in ray order at the end.
+        thread at a time reads finished casts, in ray order (so every hit's row is known), while
+        the others go on casting: numpy holds the GIL between its calls, so two threads reading at
+        once would only take turns at it.
         """
         n = len(o)
         interpolated = bool(want & {"position", "normal", "uv"})      # the barycentrics are read
@@ -361,33 +361,28 @@ class Visibility:
             # at least 4 pieces a thread where that leaves them >= _CHUNK rays: hits are uneven over
             # an image, and the pool hands the next piece to whichever thread is free
             pieces = parallel.balanced_spans(n, self.threads, min(_CAST, max(_CHUNK, -(-n // (4 * self.threads)))))
-            counts: dict[int, int] = {}
-            pending: list = []
+            order = {a: i for i, (a, _) in enumerate(pieces)}
+            cast_done: dict[int, tuple] = {}        # piece number -> its cast, until it is read
+            read_upto = [0, 0]                     # the next piece to read, and its first row
             reader = threading.Lock()
 
-            def drain():                      # read finished casts, newest first, unless a thread is reading
-                while pending and reader.acquire(blocking=False):
+            def drain():                           # read finished casts in ray order, unless a thread is reading
+                while read_upto[0] in cast_done and reader.acquire(blocking=False):
                     try:
-                        while pending:
-                            a, r, idx = pending.pop()
-                            counts[a] = read_cast(a, r, idx, a)
+                        while read_upto[0] in cast_done:
+                            a, r, idx = cast_done.pop(read_upto[0])
+                            read_upto[1] += read_cast(a, r, idx, read_upto[1])
+                            read_upto[0] += 1
                     finally:
                         reader.release()
 
             def work(a, b):
-                pending.append(cast(a, b))
+                cast_done[order[a]] = cast(a, b)
                 drain()
 
             parallel.run(work, pieces, self.threads)
             drain()
-            m = 0
-            for a, _ in pieces:               # close up: rows [a, a + k) -> [m, m + k), m <= a
-                k = counts[a]
-                if m != a:
-                    index[m:m + k] = index[a:a + k]
-                    for x in out.values():
-                        x[m:m + k] = x[a:a + k]
-                m += k
+            m = read_upto[1]
         return hit, index[:m], {k: x[:m] for k, x in out.items()}
 
     def _any_hit(self, o, d) -> np.ndarray:
