@@ -6,7 +6,7 @@ Subjects: the example figure (reference_shading.primitives.figure_parts, every p
 planar uv added so the uv path runs) and a ~250k-triangle blob (three overlapping icospheres of
 subdivision 6). Each at 512^2 and 1024^2, orthographic front view framed by orbit_camera, 1 spp.
 
-Measured, best of 5 interleaved runs each (READKIT_BENCH_REPEATS overrides), wall-clock:
+Measured, best of 9 interleaved runs each (READKIT_BENCH_REPEATS overrides), wall-clock:
 - raw:      embreex `scene.run(origins, dirs, output=1)` on a scene built directly with embreex
             (float32 vertices, one TriangleMesh), 1 thread; and the same split over all threads;
 - gbuffer:  Visibility.gbuffer(origins, dirs, want={hit, t, face_id, normal, uv, part}, compact=True)
@@ -39,7 +39,7 @@ from reference_shading.meshio import geometry_from_trimesh, merge_geometries  # 
 from reference_shading.visibility import Visibility  # noqa: E402
 
 WANT = {"hit", "t", "face_id", "normal", "uv", "part"}
-REPEATS = int(os.environ.get("READKIT_BENCH_REPEATS", "5"))
+REPEATS = int(os.environ.get("READKIT_BENCH_REPEATS", "9"))
 SHADING_RENDERS = 4 * REPEATS             # a render takes ~15 ms: more of them cost little and steady the fastest
 THREADS = os.cpu_count() or 1
 
