@@ -281,7 +281,8 @@ class Visibility:
         compact=False: every array has one entry per ray (N). compact=True: "hit" is (N,) and
         "index" (M,) int64 holds the rays that hit, in order; every other array has one entry per
         hit (M) - what the renderer shades, without scattering into and gathering from N-sized
-        arrays. The (.,3) and (.,2) arrays are column-major (each component contiguous).
+        arrays; they are the first M rows of arrays sized for N hits (views: untouched pages cost
+        nothing). The (.,3) and (.,2) arrays are column-major (each component contiguous).
         local=True: `origins` are already re-centred float32 (world minus `offset`, as
         camera.primary_rays(camera, origin=vis.offset) makes them) and go to Embree as they are.
         """
