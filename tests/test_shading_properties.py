@@ -53,6 +53,26 @@ def test_ambient_cube_is_convex_mix_of_faces(x, c):
     np.testing.assert_allclose(u, np.tile(c[0], (M, 1)), atol=1e-12)
 
 
+def _ambient_reference(x, c):
+    """a(x) row by row, the face picked by an explicit branch (SHADING.md section 3)."""
+    return np.array([sum(r[i] ** 2 * c[2 * i if r[i] >= 0 else 2 * i + 1] for i in range(3)) for r in x])
+
+
+@settings(max_examples=80, deadline=None)
+@given(x=vec_rows, c=arrays(np.float64, (6, 3), elements=st.sampled_from([0.0, 0.25, 0.5, 1.0])),
+       equal_axes=st.sets(st.integers(0, 2)))
+def test_ambient_cube_shortcuts_match_the_branching_formula(x, c, equal_axes):
+    """Faces that are black or equal to their opposite take shortcuts (ambient.py); a few values
+    drawn from four make zeros, equal pairs and uniform channels common."""
+    c = c.copy()
+    for axis in equal_axes:
+        c[2 * axis + 1] = c[2 * axis]
+    n = unit(x)
+    np.testing.assert_allclose(ambient_cube(n, c), _ambient_reference(n, c), atol=1e-12)
+    n32 = n.astype(np.float32)
+    np.testing.assert_allclose(ambient_cube(n32, c), _ambient_reference(n32.astype(np.float64), c), atol=1e-6)
+
+
 @settings(max_examples=60, deadline=None)
 @given(t=arrays(np.float64, (M,), elements=st.floats(-3, 3, width=64)), m=st.integers(1, 9),
        uv=arrays(np.float64, (M, 2), elements=st.floats(-5, 5, width=64)))

@@ -125,7 +125,10 @@ def test_sample_texture_wrap_and_v_up():
 # ---------------------------------------------------------------- Fresnel (section 2)
 
 @pytest.mark.parametrize("ranges, expected", [((0.0, 0.5, 1.0), [0.0, 0.25, 1.0, 1.0]),
-                                              ((0.25, 0.5, 1.0), [0.25, 0.375, 1.0, 1.0])])
+                                              ((0.25, 0.5, 1.0), [0.25, 0.375, 1.0, 1.0]),
+                                              # on one line (the shortcut): 0.2 + 0.4 g
+                                              ((0.2, 0.4, 0.6), [0.2, 0.3, 0.6, 0.6]),
+                                              ((0.6, 0.4, 0.2), [0.6, 0.5, 0.2, 0.2])])
 def test_fresnel_ranges_at_ndotv_one_half_zero_and_backfacing(ranges, expected):
     # n.v = 1: f=0, g=0 -> lerp(min, mid, 0) = min
     # n.v = 0.5: f=0.5, g=0.25 -> lerp(min, mid, 0.5): 0.25 (default), 0.375 (TF2 items)
