@@ -54,7 +54,8 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
     from .shading import get_model
 
     plan = Plan(passes=["primary"], aovs=sorted(set(needs.aovs) | {"coverage"}))
-    plan.gbuffer = _gbuffer_keys(scene, needs, plan.notes)
+    used = _used_materials(scene)
+    plan.gbuffer = _gbuffer_keys(used, needs, plan.notes)
     if not needs.shading:
         plan.notes.append("coverage only: no shading, no shadow rays")
         if "shadow" in needs.aovs:
@@ -62,7 +63,7 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
             plan.passes += [f"shadow:{_light_name(scene, i)}" for i in plan.shadow_lights]
         return plan
     ambient_zero = not np.any(np.asarray(scene.ambient.colours) != 0)
-    for material in _used_materials(scene):
+    for material in used:
         terms = set(get_model(material.model).terms_needed(material, scene.lights))
         if ambient_zero:
             dropped = terms & {"ambient", "dedicated_rim"}
@@ -82,15 +83,15 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
     return plan
 
 
-def _gbuffer_keys(scene, needs: Needs, notes: list) -> list[str]:
+def _gbuffer_keys(used, needs: Needs, notes: list) -> list[str]:
     """What the primary pass must interpolate per hit (Visibility.gbuffer keys): coverage always; the
-    shading inputs for shading or a lighting AOV, with uv only when a material samples a texture
-    (nothing else reads it); and the G-buffer AOVs asked for."""
+    shading inputs for shading or a lighting AOV, with uv only when one of the `used` materials
+    samples a texture (nothing else reads it); and the G-buffer AOVs asked for."""
     aovs = set(needs.aovs)
     want = {"hit"}
     if needs.shading or aovs & LIGHT_AOVS:
         want |= {"position", "geometric_normal", "normal", "material"}
-        if any(getattr(m, t) is not None for m in _used_materials(scene) for t in _TEXTURES):
+        if any(getattr(m, t) is not None for m in used for t in _TEXTURES):
             want.add("uv")
         elif "uv" not in aovs:
             notes.append("no material samples a texture: uv not interpolated")

@@ -282,7 +282,7 @@ def test_uv_is_interpolated_only_for_materials_that_sample_a_texture(monkeypatch
     assert "uv" not in asked[-1]
     # forced into the plan, uv changes no pixel: nothing but a texture reads it
     real_keys = plan_module._gbuffer_keys
-    monkeypatch.setattr(plan_module, "_gbuffer_keys", lambda s, n, notes: sorted(set(real_keys(s, n, notes)) | {"uv"}))
+    monkeypatch.setattr(plan_module, "_gbuffer_keys", lambda u, n, notes: sorted(set(real_keys(u, n, notes)) | {"uv"}))
     forced = render(plain)
     assert "uv" in asked[-1] and np.array_equal(left_out.linear, forced.linear)
     monkeypatch.setattr(plan_module, "_gbuffer_keys", real_keys)

@@ -26,8 +26,8 @@ def ambient_cube(x, colours) -> np.ndarray:
     # weight w = x_axis^2 splits into its + and - face parts, w+ = w [x_axis >= 0] and w- = w - w+
     # (one of them exactly 0), which selects the face without a per-element branch:
     # w+ C[+axis] + w- C[-axis] = x_axis^2 C[face] exactly. Only what the cube calls for is computed:
-    # an axis whose two faces are equal reads w C, a zero colour adds nothing, and a channel in
-    # which all six faces are equal (C) is (w_x + w_y + w_z) C.
+    # an axis whose two faces are equal reads w C, a zero colour adds nothing, and when every axis
+    # reads one colour, a channel in which the three are equal (C) is (w_x + w_y + w_z) C.
     out = np.zeros(x.shape, dtype=dtype, order="F")
     cl = c.tolist()                       # Python floats (exactly the dtype's values): cheap tests
     weights = []                          # per axis: [(weight, face index)], one or two entries
