@@ -111,6 +111,31 @@ def test_threads_give_bit_identical_results():
     assert np.array_equal(v1.occluded(so, l, np.inf), v2.occluded(so, l, np.inf))
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_compact_gbuffer_with_pieces_that_hit_nothing(threads):
+    """Rays in several pieces where only the middle ones hit: empty pieces read as zero rows, the
+    hits of the others land in ray order, and rays that all miss give empty per-hit arrays."""
+    g = sphere_geometry(3)
+    n = 200_000                                   # several pieces on two threads
+    o = np.zeros((n, 3))
+    o[:, 0] = np.linspace(-40.0, 40.0, n)         # |x| < 1 crosses the sphere: a band in the middle
+    o[:, 2] = 5.0
+    d = np.tile([0.0, 0.0, -1.0], (n, 1))
+    vis = Visibility(g, threads=threads)
+    gb = vis.gbuffer(o, d, compact=True)
+    expected = np.flatnonzero(np.abs(o[:, 0]) < 1.0 - 1e-3)
+    inside = np.flatnonzero(np.abs(o[:, 0]) < 1.0)
+    assert set(expected) <= set(gb["index"]) <= set(inside)
+    assert np.all(np.diff(gb["index"]) > 0) and np.array_equal(np.flatnonzero(gb["hit"]), gb["index"])
+    for k in GBUFFER_KEYS:
+        if k != "hit":
+            assert len(gb[k]) == len(gb["index"]), k
+    np.testing.assert_allclose(gb["position"][:, 0], o[gb["index"], 0], atol=1e-6)   # straight down the ray
+    miss = vis.gbuffer(o + [0.0, 10.0, 0.0], d, compact=True)
+    assert not miss["hit"].any() and len(miss["index"]) == 0
+    assert miss["normal"].shape == (0, 3) and miss["uv"].shape == (0, 2) and miss["t"].shape == (0,)
+
+
 def test_occluded_respects_tmax():
     vis = Visibility(sphere_geometry(3), threads=1)
     o = np.array([[0, 0, 5.0]] * 3)
