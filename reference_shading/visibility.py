@@ -333,26 +333,28 @@ class Visibility:
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
-            return a, r, np.flatnonzero(np.greater_equal(r["primID"], 0, out=hit[a:b]))
+            return a, r, np.greater_equal(r["primID"], 0, out=hit[a:b])
 
-        def read_cast(a, r, idx, at) -> int:     # its hits -> rows at, at + 1, ..., _CHUNK at a time
-            for i, j in parallel.spans(len(idx), _CHUNK):
-                read(r, r["primID"], idx[i:j], a, at + i)
-            return len(idx)
+        def read_cast(a, r, h, at) -> int:       # its hits -> rows at, at + 1, ..., ~_CHUNK at a time
+            total = int(np.count_nonzero(h))
+            step = max(_CHUNK, int(_CHUNK * len(h) / max(total, 1)))      # rays holding ~_CHUNK hits
+            for s, e in parallel.spans(len(h), step):
+                at += read(r, s, e, h[s:e], a, at)
+            return total
 
-        def read(r, face, idx, a, at) -> None:   # hits idx of the cast starting at ray a -> rows at, ...
-            rows = slice(at, at + len(idx))
-            np.add(idx, a, out=index[rows])
+        def read(r, s, e, hs, a, at) -> int:     # hits hs of rays s..e of the cast at ray a -> rows at, ...
+            face = r["primID"][s:e][hs]          # boolean selection: runs of hits copy faster than a take
+            rows = slice(at, at + len(face))
+            np.add(np.flatnonzero(hs), a + s, out=index[rows])
             if "t" in out:
-                r["tfar"].take(idx, out=out["t"][rows])
-            if rest:
-                f32 = face.take(idx, out=out["face_id"][rows]) if "face_id" in out else face.take(idx)
-                f = f32.astype(np.intp)      # take converts int32 indices to intp on every call: once here
-                self._hit_attributes({k: out[k][rows] for k in rest}, f,
-                                     r["u"].take(idx) if interpolated else None,
-                                     r["v"].take(idx) if interpolated else None, d, index[rows])
-            elif "face_id" in out:
-                face.take(idx, out=out["face_id"][rows])
+                out["t"][rows] = r["tfar"][s:e][hs]
+            if "face_id" in out:
+                out["face_id"][rows] = face
+            if rest and len(face):
+                self._hit_attributes({k: out[k][rows] for k in rest}, face.astype(np.intp),
+                                     r["u"][s:e][hs] if interpolated else None,
+                                     r["v"][s:e][hs] if interpolated else None, d, index[rows])
+            return len(face)
 
         if self.threads == 1 or n <= _CHUNK:
             m = 0
@@ -371,8 +373,8 @@ class Visibility:
                 while read_upto[0] in cast_done and reader.acquire(blocking=False):
                     try:
                         while read_upto[0] in cast_done:
-                            a, r, idx = cast_done.pop(read_upto[0])
-                            read_upto[1] += read_cast(a, r, idx, read_upto[1])
+                            a, r, h = cast_done.pop(read_upto[0])
+                            read_upto[1] += read_cast(a, r, h, read_upto[1])
                             read_upto[0] += 1
                     finally:
                         reader.release()
