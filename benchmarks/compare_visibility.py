@@ -1,0 +1,75 @@
+"""Two versions of reference_shading/visibility.py against raw embreex, alternating in one process.
+
+Run:  python benchmarks/compare_visibility.py OLD_VISIBILITY.py [--threads N] [--repeats K]
+      e.g.  git show HEAD~1:reference_shading/visibility.py > /tmp/old_visibility.py
+            python benchmarks/compare_visibility.py /tmp/old_visibility.py --threads 2
+
+On a 2-core VM the same code moves by 3-25 % between runs of benchmarks/visibility.py (the second
+vCPU is intermittently slow), more than most single changes gain. Here the old file is loaded
+beside the installed one (under another module name, importing the same package) and the three
+calls - raw embreex, old G-buffer, new G-buffer - alternate on the same rays, so that both versions
+see the same machine. Cases and G-buffer keys as in benchmarks/visibility.py; prints the fastest
+and the median of K repetitions per case and the benchmark's ratio, raw 1-thread / G-buffer over
+the sum of the cases, for both versions.
+"""
+import os
+
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import importlib.util  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import reference_shading.visibility as new  # noqa: E402
+from reference_shading.camera import orbit_camera, primary_rays  # noqa: E402
+from reference_shading.memory import keep_freed_memory  # noqa: E402
+from visibility import WANT, blob_geometry, figure_geometry, raw_scene  # noqa: E402  (benchmarks/)
+
+
+def load_old(path: str):
+    spec = importlib.util.spec_from_file_location("reference_shading._old_visibility", path)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "reference_shading"          # its relative imports use the installed package
+    spec.loader.exec_module(module)
+    return module
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old", help="path of the other visibility.py")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=15)
+    args = parser.parse_args()
+    keep_freed_memory()
+    old = load_old(args.old)
+    total = {"raw": 0.0, "old": 0.0, "new": 0.0}
+    for name, g in (("figure", figure_geometry()), ("blob", blob_geometry())):
+        raw = raw_scene(g)
+        vis = {"old": old.Visibility(g, threads=args.threads), "new": new.Visibility(g, threads=args.threads)}
+        for size in (512, 1024):
+            o, d = primary_rays(orbit_camera(g.bounds, "front", height_px=size, width_px=size))
+            calls = {"raw": lambda: raw.run(o, d, output=1),
+                     "old": lambda: vis["old"].gbuffer(o, d, WANT, compact=True),
+                     "new": lambda: vis["new"].gbuffer(o, d, WANT, compact=True)}
+            calls["old"]()
+            calls["new"]()                                   # per-face tables outside the timing
+            times = {k: [] for k in calls}
+            for _ in range(args.repeats):
+                for k, fn in calls.items():
+                    t = time.perf_counter()
+                    fn()
+                    times[k].append(time.perf_counter() - t)
+            best = {k: min(v) * 1e3 for k, v in times.items()}
+            for k in total:
+                total[k] += best[k]
+            print(f"{name:6} {size:5d}: fastest raw 1-thread {best['raw']:6.1f} ms, old {best['old']:6.1f}, "
+                  f"new {best['new']:6.1f} | medians old {np.median(times['old']) * 1e3:6.1f}, "
+                  f"new {np.median(times['new']) * 1e3:6.1f}")
+    print(f"G-buffer on {args.threads} thread(s): raw 1-thread / old {total['raw'] / total['old']:.3f}, "
+          f"raw 1-thread / new {total['raw'] / total['new']:.3f}")
+
+
+if __name__ == "__main__":
+    main()
