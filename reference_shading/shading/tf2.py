@@ -217,7 +217,7 @@ def _along(n, axis) -> np.ndarray:
     if len(nonzero) == 1 and abs(float(axis[nonzero[0]])) == 1.0:
         column = n[:, int(nonzero[0])]
         return column if axis[nonzero[0]] > 0 else -column
-    return dot(n, axis[None, :])
+    return dot_with(n, axis)
 
 
 # ---------------------------------------------------------------- paper terms
