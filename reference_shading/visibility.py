@@ -350,7 +350,7 @@ class Visibility:
                 out["t"][rows] = r["tfar"][s:e][hs]
             if "face_id" in out:
                 out["face_id"][rows] = face
-            if rest and len(face):
+            if rest and len(face):               # intp once: take would convert int32 faces in each of its calls
                 self._hit_attributes({k: out[k][rows] for k in rest}, face.astype(np.intp),
                                      r["u"][s:e][hs] if interpolated else None,
                                      r["v"][s:e][hs] if interpolated else None, d, index[rows])
