@@ -13,8 +13,9 @@ number of threads. The Embree scene is committed once, in the constructor, befor
 touches it.
 
 Hit attributes use Embree's barycentrics: p = (1 - u - v) v0 + u v1 + v v2 for face (v0, v1, v2),
-gathered from transposed per-face tables (one contiguous take per component) into column-major
-arrays; `gbuffer(compact=True)` keeps them per hit (what the renderer reads). Coverage alone
+gathered from per-face records (each face's float32 attributes in one 64-byte cache line; float64
+positions from a transposed table) into column-major arrays; `gbuffer(compact=True)` keeps them per
+hit (what the renderer reads). Coverage alone
 (want={"hit"}) asks Embree's occlusion query: any hit decides it.
 """
 from __future__ import annotations
@@ -32,12 +33,18 @@ from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
 _CHUNK = 1 << 15          # rays (or hits) per work item: keeps the per-chunk numpy temporaries in cache
+_READ = 1 << 14           # hits interpolated at a time: their face records and temporaries fit in a 2 MB L2
 _CAST = 1 << 17           # rays per Embree call of a G-buffer: its output (28 bytes a ray) stays in cache, and
                           # fewer calls than 32k pieces (each costs a pool hand-off and embreex's set-up)
 # per-hit arrays of gbuffer(compact=True): key -> (components, 0 for a 1-D array; dtype)
 _PER_HIT = {"t": (0, np.float32), "face_id": (0, np.int32), "position": (3, np.float64),
             "geometric_normal": (3, np.float32), "normal": (3, np.float32), "uv": (2, np.float32),
             "part": (0, np.int32), "material": (0, np.int32)}
+
+# per-face record columns of the float32 and int32 per-hit attributes, in record order:
+# key -> (columns, source in Visibility._columns, or None for an int32 label)
+_RECORD = {"normal": (9, "n"), "uv": (6, "uv"), "geometric_normal": (3, "ng"), "part": (1, None), "material": (1, None)}
+_LINE = 16                # float32 values in a 64-byte cache line: records are whole lines, on line boundaries
 
 
 @dataclass
@@ -65,28 +72,42 @@ def _unit_rows(a: np.ndarray) -> np.ndarray:
     return out
 
 
+_ramps: list[np.ndarray] = [np.arange(0, dtype=np.intp)]
+
+
+def _ramp(n: int) -> np.ndarray:
+    """0, 1, ..., at least n - 1 (intp), shared and read-only."""
+    if len(_ramps[-1]) < n:
+        r = np.arange(n, dtype=np.intp)
+        r.flags.writeable = False
+        _ramps.append(r)
+    return _ramps[-1]
+
+
 def _writable_f32(a: np.ndarray) -> np.ndarray:
     """C-contiguous float32, copied only when needed (embreex rejects read-only buffers)."""
     a = np.ascontiguousarray(a, dtype=np.float32)
     return a if a.flags.writeable else a.copy()
 
 
-def _interpolate(tab: np.ndarray, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np.ndarray],
-                 normalize: bool = False) -> None:
-    """cols[j] = base_j + u e1_j + v e2_j for the faces f (intp), where rows j, k+j and 2k+j of the
-    transposed per-face table `tab` (k = len(cols)) hold the base, edge-1 and edge-2 values. cols are
-    contiguous 1-D arrays, written in place (take's "wrap" mode only skips the bounds check: f is
-    never negative). normalize=True scales each (x_0 .. x_k-1) to unit length (zero rows stay 0).
-    Elementwise numpy, no matmul."""
+def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np.ndarray],
+                 normalize: bool = False, nonzero: bool = False) -> None:
+    """cols[j] = base_j + u e1_j + v e2_j for the hits' rows f (intp), where src[j], src[k+j] and
+    src[2k+j] (k = len(cols)) are 1-D arrays whose element f holds a hit's base, edge-1 and edge-2
+    value: the rows of a transposed per-face table (f = face), or views into per-face records
+    starting at those columns (f = face * record stride). cols are contiguous 1-D arrays, written in
+    place (take's "wrap" mode only skips the bounds check: f is never negative or past the end).
+    normalize=True scales each (x_0 .. x_k-1) to unit length (zero rows stay 0; nonzero=True when
+    no length can be zero skips that guard). Elementwise numpy, no matmul."""
     k = len(cols)
     y = np.empty(len(f), cols[0].dtype)
     for j, x in enumerate(cols):
-        tab[k + j].take(f, out=x, mode="wrap")
+        src[k + j].take(f, out=x, mode="wrap")
         x *= u
-        tab[2 * k + j].take(f, out=y, mode="wrap")
+        src[2 * k + j].take(f, out=y, mode="wrap")
         y *= v
         x += y
-        tab[j].take(f, out=y, mode="wrap")
+        src[j].take(f, out=y, mode="wrap")
         x += y
     if normalize:
         inv = np.multiply(cols[0], cols[0])
@@ -94,7 +115,8 @@ def _interpolate(tab: np.ndarray, f: np.ndarray, u: np.ndarray, v: np.ndarray, c
             np.multiply(x, x, out=y)
             inv += y
         np.sqrt(inv, out=inv)
-        np.maximum(inv, inv.dtype.type(1e-30), out=inv)
+        if not nonzero:
+            np.maximum(inv, inv.dtype.type(1e-30), out=inv)
         np.divide(inv.dtype.type(1), inv, out=inv)
         for x in cols:
             x *= inv
@@ -182,6 +204,32 @@ class Visibility:
             self._tables[key] = t
         return t
 
+    def _record(self, keys) -> tuple[np.ndarray, dict[str, int], int]:
+        """Per-face records of the per-hit attributes `keys` (some of _RECORD's): a flat float32
+        array holding, for face i from element i * stride on, each key's `_columns` values (int32
+        labels stored as their bits), and key -> its first column. A hit then reads one cache line
+        of its face (stride = 16 values, 64 bytes, when the keys fit) where transposed tables cost one
+        line per component: on a mesh larger than the cache most of the gather time."""
+        names = [k for k in _RECORD if k in keys]
+        rec = self._tables.get(tuple(names))
+        if rec is None:
+            at, width = {}, 0
+            for k in names:
+                at[k], width = width, width + _RECORD[k][0]
+            stride = -(-width // _LINE) * _LINE
+            nf = len(self._faces)
+            buf = np.zeros(nf * stride + _LINE, np.float32)
+            start = (-buf.ctypes.data % (4 * _LINE)) // 4           # the first record on a line boundary
+            table = buf[start:start + nf * stride].reshape(nf, stride)
+            for k in names:
+                cols, source = _RECORD[k]
+                if source is None:
+                    table.view(np.int32)[:, at[k]] = self._labels(k)
+                else:
+                    table[:, at[k]:at[k] + cols] = self._columns(source)
+            rec = self._tables[tuple(names)] = (table.reshape(-1), at, stride)
+        return rec
+
     def _labels(self, name: str) -> np.ndarray:
         """int32 (F,) face_part or face_material."""
         t = self._tables.get(name)
@@ -196,16 +244,19 @@ class Visibility:
     def _risky_normals(self) -> np.ndarray | None:
         """bool (F,) faces whose interpolated vertex normal can be (near) zero, or None if none.
 
-        If every corner normal has length >= 1e-12 and every pair has a non-negative dot product,
-        |sum w_i n_i|^2 >= sum w_i^2 |n_i|^2 > 0 for barycentric weights w, so the interpolated
-        normal cannot vanish; only the other faces need the geometric-normal fallback at run time.
+        If every corner normal has a length in [0.5, 2] and every pair a non-negative dot product,
+        |sum w_i n_i|^2 >= sum w_i^2 |n_i|^2 >= 0.25 / 3 for barycentric weights w (sum w_i^2 >= 1/3):
+        the interpolated normal stays far from zero, float32 rounding included, and needs neither the
+        zero-length guard nor the geometric-normal fallback; only the other faces are checked at run
+        time. (Corner normals of very different lengths could cancel in float32 differences.)
         """
         if "risky" not in self._tables:
             c = self._columns("n")
             n0, n1, n2 = c[:, 0:3], c[:, 0:3] + c[:, 3:6], c[:, 0:3] + c[:, 6:9]
             ln = [np.sqrt(np.sum(x * x, axis=1)) for x in (n0, n1, n2)]
             dots = [np.sum(a * b, axis=1) for a, b in ((n0, n1), (n0, n2), (n1, n2))]
-            risky = (np.minimum(np.minimum(ln[0], ln[1]), ln[2]) < 1e-12) | \
+            risky = (np.minimum(np.minimum(ln[0], ln[1]), ln[2]) < 0.5) | \
+                    (np.maximum(np.maximum(ln[0], ln[1]), ln[2]) > 2.0) | \
                     (np.minimum(np.minimum(dots[0], dots[1]), dots[2]) < 0)
             self._tables["risky"] = risky if risky.any() else None
         return self._tables["risky"]
@@ -317,7 +368,7 @@ class Visibility:
         """hit (N,), index (M,) of the rays that hit, and the per-hit attributes in `want`.
 
         Rays go to Embree _CAST at a time, and each cast's hits are read out of its output and
-        interpolated _CHUNK at a time while both are still in cache, into per-hit arrays sized for N
+        interpolated _READ at a time while both are still in cache, into per-hit arrays sized for N
         hits (pages that are never written are never touched). On one thread each cast's hits follow
         the previous cast's. On more, the casts run on the pool (Embree releases the GIL), and one
         thread at a time reads finished casts, in ray order (so every hit's row is known), while
@@ -330,14 +381,15 @@ class Visibility:
         index = np.empty(n, np.intp)
         out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
         rest = [k for k in out if k not in ("t", "face_id")]
+        ramp = _ramp(min(n, max(_CAST, _CHUNK)))
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
             return a, r, np.greater_equal(r["primID"], 0, out=hit[a:b])
 
-        def read_cast(a, r, h, at) -> int:       # its hits -> rows at, at + 1, ..., ~_CHUNK at a time
+        def read_cast(a, r, h, at) -> int:       # its hits -> rows at, at + 1, ..., ~_READ at a time
             total = int(np.count_nonzero(h))
-            step = max(_CHUNK, int(_CHUNK * len(h) / max(total, 1)))      # rays holding ~_CHUNK hits
+            step = max(_READ, int(_READ * len(h) / max(total, 1)))          # rays holding ~_READ hits
             for s, e in parallel.spans(len(h), step):
                 at += read(r, s, e, h[s:e], a, at)
             return total
@@ -345,13 +397,13 @@ class Visibility:
         def read(r, s, e, hs, a, at) -> int:     # hits hs of rays s..e of the cast at ray a -> rows at, ...
             face = r["primID"][s:e][hs]          # boolean selection: runs of hits copy faster than a take
             rows = slice(at, at + len(face))
-            np.add(np.flatnonzero(hs), a + s, out=index[rows])
+            np.add(ramp[:e - s][hs], a + s, out=index[rows])   # (selecting from a ramp: half of flatnonzero's time)
             if "t" in out:
                 out["t"][rows] = r["tfar"][s:e][hs]
             if "face_id" in out:
                 out["face_id"][rows] = face
-            if rest and len(face):               # intp once: take would convert int32 faces in each of its calls
-                self._hit_attributes({k: out[k][rows] for k in rest}, face.astype(np.intp),
+            if rest and len(face):
+                self._hit_attributes({k: out[k][rows] for k in rest}, face,
                                      r["u"][s:e][hs] if interpolated else None,
                                      r["v"][s:e][hs] if interpolated else None, d, index[rows])
             return len(face)
@@ -399,56 +451,63 @@ class Visibility:
         self._map(work, n)
         return hit
 
-    def _hit_attributes(self, out, f, u, v, d, index) -> None:
+    def _hit_attributes(self, out, face, u, v, d, index) -> None:
         """Fill the per-hit arrays `out` (a subset of _PER_HIT's keys other than t and face_id) for
-        hits on faces f (M,) intp at barycentrics u, v (None when no interpolated attribute is
+        hits on faces `face` (M,) int32 at barycentrics u, v (None when no interpolated attribute is
         wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
-        if len(f) == 0:
+        if len(face) == 0:
             return
-        want_n = "normal" in out
-        ngtab = self._table("ng") if (want_n or "geometric_normal" in out) else None   # normals fall back to it
+        no_uv = "uv" in out and self.geometry.uv is None
+        flat, at, stride = self._record([k for k in out if k in _RECORD and not (k == "uv" and no_uv)])
+        fr = np.multiply(face, stride, dtype=np.intp)   # each hit's face record (intp: take converts others per call)
+        risky = self._risky_normals() if "normal" in out else None
+        f = face.astype(np.intp) if "position" in out or risky is not None else None
+        labels = flat.view(np.int32)
 
         def cols(key):
             return [out[key][:, j] for j in range(out[key].shape[1])]
 
-        def facing_normal(rows=None, into=None):   # unit face normal, flipped to face the ray
-            ff = f if rows is None else f[rows]
-            dd = d.take(index if rows is None else index[rows], axis=0)
-            gn = into or [np.empty(len(ff), np.float32) for _ in range(3)]
+        def columns(key):                     # the record columns of one attribute, as take sources
+            return [flat[at[key] + j:] for j in range(_RECORD[key][0])]
+
+        def facing_normal(src, ff, rows, into):   # unit face normal (element ff of src), flipped to face the ray
+            dd = d.take(index[rows], axis=0)
             for j in range(3):
-                ngtab[j].take(ff, out=gn[j], mode="wrap")
-            s = gn[0] * dd[:, 0]
-            s += gn[1] * dd[:, 1]
-            s += gn[2] * dd[:, 2]
+                src[j].take(ff, out=into[j], mode="wrap")
+            s = into[0] * dd[:, 0]
+            s += into[1] * dd[:, 1]
+            s += into[2] * dd[:, 2]
             flip = np.float32(1) - np.float32(2) * (s > 0)      # -1 where the face points away from the eye
-            for x in gn:
+            for x in into:
                 x *= flip
-            return gn
+            return into
 
         for k in ("part", "material"):
             if k in out:
-                self._labels(k).take(f, out=out[k], mode="wrap")
+                labels[at[k]:].take(fr, out=out[k], mode="wrap")
         if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
             _interpolate(self._table("pos", np.float64), f, u, v, cols("position"))
-        ng = facing_normal(into=cols("geometric_normal")) if "geometric_normal" in out else None
-        if want_n:                            # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+        ng = None
+        if "geometric_normal" in out:
+            ng = facing_normal(columns("geometric_normal"), fr, slice(None), cols("geometric_normal"))
+        if "normal" in out:                   # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
             nn = cols("normal")
-            _interpolate(self._table("n"), f, u, v, nn, normalize=True)
-            risky = self._risky_normals()
+            _interpolate(columns("normal"), fr, u, v, nn, normalize=True, nonzero=risky is None)
             if risky is not None:             # zero-length or NaN -> geometric normal
                 rows = np.flatnonzero(risky.take(f))
                 if len(rows):
                     ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
                     rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
                     if len(rows):
-                        fb = [x[rows] for x in ng] if ng is not None else facing_normal(rows)
+                        fb = [x[rows] for x in ng] if ng is not None else \
+                            facing_normal(self._table("ng"), f[rows], rows, [np.empty(len(rows), np.float32) for _ in range(3)])
                         for j in range(3):
                             nn[j][rows] = fb[j]
         if "uv" in out:                       # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0); zeros without uv
-            if self.geometry.uv is None:
+            if no_uv:
                 out["uv"][:] = 0
             else:
-                _interpolate(self._table("uv"), f, u, v, cols("uv"))
+                _interpolate(columns("uv"), fr, u, v, cols("uv"))
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
         """bool (N,): True where something lies along the ray within (0, tmax).

@@ -297,6 +297,74 @@ def test_coverage_alone_uses_any_hit_and_agrees_with_closest_hit(monkeypatch):
     assert 0.3 < closest["hit"].mean() < 0.9
 
 
+_RECORD_KEYS = ("normal", "uv", "geometric_normal", "part", "material")
+
+
+@pytest.mark.parametrize("combo", range(1, 1 << len(_RECORD_KEYS)))
+def test_every_combination_of_per_face_record_keys_reads_the_right_columns(combo):
+    """The per-face records hold only the wanted attributes, each at its own offset: every
+    combination must give the values the transposed per-face tables give (computed here from the
+    mesh itself), labels bit for bit even where their bits are a float NaN pattern."""
+    want = {k for i, k in enumerate(_RECORD_KEYS) if combo >> i & 1}
+    m = trimesh.creation.icosphere(subdivisions=2)
+    nf = len(m.faces)
+    uv = np.stack([m.vertices[:, 0], m.vertices[:, 1] * 0.5], axis=1)
+    big = np.int32(0x7FC00001)                        # as float32 bits: a quiet NaN with a payload
+    g = Geometry(m.vertices, m.faces, m.vertex_normals, uv, big - np.arange(nf, dtype=np.int32), ["p"],
+                 np.arange(nf, dtype=np.int32) % 7, ["m"])
+    vis = Visibility(g, threads=1)
+    o, d = primary_rays(orbit_camera(g.bounds, "three_quarter", height_px=24))
+    gb = vis.gbuffer(o, d, want=want | {"face_id"}, compact=True)
+    hits = vis.intersect(o, d)
+    f, u, v = gb["face_id"], hits.u[gb["index"]].astype(np.float64), hits.v[gb["index"]].astype(np.float64)
+    assert len(f) > 100
+    w = np.stack([1 - u - v, u, v], axis=1)[:, :, None]
+    corners = lambda per_vertex: np.sum(w * per_vertex[m.faces[f]], axis=1)
+    if "normal" in want:
+        n = corners(m.vertex_normals)
+        np.testing.assert_allclose(gb["normal"], n / np.linalg.norm(n, axis=1, keepdims=True), atol=2e-6)
+    if "uv" in want:
+        np.testing.assert_allclose(gb["uv"], corners(uv), atol=2e-6)
+    if "geometric_normal" in want:                    # the face normal, turned towards the eye
+        ng = m.face_normals[f] * -np.sign(np.sum(m.face_normals[f] * d[gb["index"]], axis=1))[:, None]
+        np.testing.assert_allclose(gb["geometric_normal"], ng, atol=2e-6)
+    if "part" in want:
+        np.testing.assert_array_equal(gb["part"], big - f)
+    if "material" in want:
+        np.testing.assert_array_equal(gb["material"], f % 7)
+
+
+def test_only_faces_with_near_unit_agreeing_corner_normals_skip_the_zero_length_guard():
+    """Corner normals (1, 0, 0) and (1e-9, 0, 0) agree in direction, yet in float32 the edge n1 - n0
+    rounds to -n0, so the interpolated normal reaches exactly zero at the short one's corner: such a
+    face, like one with opposed corners, must keep the guard and the geometric-normal fallback.
+    Unit corners within 90 degrees of each other cannot vanish: no face of a sphere is flagged."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    F = np.array([[0, 1, 2], [1, 3, 2], [0, 1, 3]])
+    N = np.array([[1, 0, 0], [1e-9, 0, 0], [1, 0, 0], [-1, 0, 0]], float)
+    g = Geometry(V, F, N, None, np.zeros(3, int), ["p"], np.zeros(3, int), ["m"])
+    np.testing.assert_array_equal(Visibility(g, threads=1)._risky_normals(), [True, True, True])
+    N2 = np.array([[0, 0, 1], [0, 0.6, 0.8], [0.6, 0, 0.8], [0, 0, 2.5]], float)   # last: too long
+    g2 = Geometry(V, F, N2, None, np.zeros(3, int), ["p"], np.zeros(3, int), ["m"])
+    np.testing.assert_array_equal(Visibility(g2, threads=1)._risky_normals(), [False, True, True])
+    assert Visibility(sphere_geometry(2), threads=1)._risky_normals() is None
+
+
+def test_interpolated_zero_normals_stay_zero_with_the_guard():
+    """_interpolate(normalize=True) keeps a zero-length result at 0 (not NaN); only nonzero=True,
+    for faces that cannot vanish, drops the guard."""
+    from reference_shading.visibility import _interpolate
+    tab = np.zeros((9, 2), np.float32)
+    tab[0, 1] = 3.0                                   # face 1: base normal (3, 0, 0); face 0: all zero
+    cols = [np.empty(2, np.float32) for _ in range(3)]
+    u = v = np.array([0.25, 0.25], np.float32)
+    _interpolate(tab, np.array([0, 1]), u, v, cols, normalize=True)
+    np.testing.assert_array_equal(np.stack(cols, axis=1), [[0, 0, 0], [1, 0, 0]])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        _interpolate(tab, np.array([0, 1]), u, v, cols, normalize=True, nonzero=True)
+    assert np.isnan(cols[0][0]) and cols[0][1] == 1.0
+
+
 @pytest.mark.parametrize("want", [{"geometric_normal"}, {"part", "t"}, {"uv"}, {"position", "material"}])
 def test_any_subset_of_keys_equals_the_full_gbuffer(want):
     g = sphere_geometry(3)
