@@ -24,6 +24,7 @@ import os
 import threading
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
@@ -95,25 +96,27 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
     """cols[j] = base_j + u e1_j + v e2_j for the hits' rows f (intp), where src[j], src[k+j] and
     src[2k+j] (k = len(cols)) are 1-D arrays whose element f holds a hit's base, edge-1 and edge-2
     value: the rows of a transposed per-face table (f = face), or views into per-face records
-    starting at those columns (f = face * record stride). cols are contiguous 1-D arrays, written in
-    place (take's "wrap" mode only skips the bounds check: f is never negative or past the end).
-    normalize=True scales each (x_0 .. x_k-1) to unit length (zero rows stay 0; nonzero=True when
-    no length can be zero skips that guard). Elementwise numpy, no matmul."""
+    starting at those columns (f = face * record stride). cols are contiguous 1-D arrays of the
+    tables' dtype, like u and v, written in place (take's "wrap" mode only skips the bounds check:
+    f is never negative or past the end). normalize=True scales each (x_0 .. x_k-1) to unit
+    length (zero rows stay 0; nonzero=True when no length can be zero skips that guard).
+
+    Elementwise, no matmul. OpenCV's accumulateProduct (x += a b, fused: one rounding) does in one
+    pass what numpy does in two; its result does not depend on where an element sits in the array
+    (tested), so it keeps the G-buffer independent of the chunking. (cv2.magnitude does not: its
+    vector body and scalar tail round differently.)"""
     k = len(cols)
     y = np.empty(len(f), cols[0].dtype)
     for j, x in enumerate(cols):
-        src[k + j].take(f, out=x, mode="wrap")
-        x *= u
+        src[j].take(f, out=x, mode="wrap")
+        src[k + j].take(f, out=y, mode="wrap")
+        cv2.accumulateProduct(y, u, x)
         src[2 * k + j].take(f, out=y, mode="wrap")
-        y *= v
-        x += y
-        src[j].take(f, out=y, mode="wrap")
-        x += y
+        cv2.accumulateProduct(y, v, x)
     if normalize:
         inv = np.multiply(cols[0], cols[0])
         for x in cols[1:]:
-            np.multiply(x, x, out=y)
-            inv += y
+            cv2.accumulateProduct(x, x, inv)
         np.sqrt(inv, out=inv)
         if not nonzero:
             np.maximum(inv, inv.dtype.type(1e-30), out=inv)
@@ -395,17 +398,16 @@ class Visibility:
             return total
 
         def read(r, s, e, hs, a, at) -> int:     # hits hs of rays s..e of the cast at ray a -> rows at, ...
-            face = r["primID"][s:e][hs]          # boolean selection: runs of hits copy faster than a take
-            rows = slice(at, at + len(face))
-            np.add(ramp[:e - s][hs], a + s, out=index[rows])   # (selecting from a ramp: half of flatnonzero's time)
+            i = ramp[:e - s][hs]                 # the hits' rays in the span: one scan of the mask, then takes
+            rows = slice(at, at + len(i))
+            face = r["primID"][s:].take(i, out=out["face_id"][rows] if "face_id" in out else None)
+            np.add(i, a + s, out=index[rows])
             if "t" in out:
-                out["t"][rows] = r["tfar"][s:e][hs]
-            if "face_id" in out:
-                out["face_id"][rows] = face
+                r["tfar"][s:].take(i, out=out["t"][rows])
             if rest and len(face):
                 self._hit_attributes({k: out[k][rows] for k in rest}, face,
-                                     r["u"][s:e][hs] if interpolated else None,
-                                     r["v"][s:e][hs] if interpolated else None, d, index[rows])
+                                     r["u"][s:].take(i) if interpolated else None,
+                                     r["v"][s:].take(i) if interpolated else None, d, index[rows])
             return len(face)
 
         if self.threads == 1 or n <= _CHUNK:
@@ -486,7 +488,8 @@ class Visibility:
             if k in out:
                 labels[at[k]:].take(fr, out=out[k], mode="wrap")
         if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-            _interpolate(self._table("pos", np.float64), f, u, v, cols("position"))
+            _interpolate(self._table("pos", np.float64), f, u.astype(np.float64), v.astype(np.float64),
+                         cols("position"))
         ng = None
         if "geometric_normal" in out:
             ng = facing_normal(columns("geometric_normal"), fr, slice(None), cols("geometric_normal"))

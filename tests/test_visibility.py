@@ -111,6 +111,20 @@ def test_threads_give_bit_identical_results():
     assert np.array_equal(v1.occluded(so, l, np.inf), v2.occluded(so, l, np.inf))
 
 
+def test_a_rays_gbuffer_does_not_depend_on_the_other_rays_of_the_call():
+    """Every ray's entries are the same whether it comes first, in the middle of a chunk or at
+    its end: nothing (OpenCV's vector body against its scalar tail included) depends on where a hit
+    sits in the per-hit arrays."""
+    g = sphere_geometry(3)
+    o, d = primary_rays(orbit_camera(g.bounds, "three_quarter", height_px=40, spp=4))
+    vis = Visibility(g, threads=1)
+    full = vis.gbuffer(o, d)
+    for start, stop in ((0, len(o)), (7, len(o)), (1, len(o) - 13), (len(o) // 3 + 5, len(o) // 3 + 2000)):
+        part = vis.gbuffer(o[start:stop], d[start:stop])
+        for k in GBUFFER_KEYS:
+            assert np.array_equal(part[k], full[k][start:stop]), (k, start, stop)
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_compact_gbuffer_with_pieces_that_hit_nothing(threads):
     """Rays in several pieces where only the middle ones hit: empty pieces read as zero rows, the
