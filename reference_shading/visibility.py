@@ -207,12 +207,14 @@ class Visibility:
             self._tables[key] = t
         return t
 
-    def _record(self, keys) -> tuple[np.ndarray, dict[str, int], int]:
-        """Per-face records of the per-hit attributes `keys` (some of _RECORD's): a flat float32
-        array holding, for face i from element i * stride on, each key's `_columns` values (int32
-        labels stored as their bits), and key -> its first column. A hit then reads one cache line
-        of its face (stride = 16 values, 64 bytes, when the keys fit) where transposed tables cost one
-        line per component: on a mesh larger than the cache most of the gather time."""
+    def _record(self, keys) -> tuple[int, dict[str, list[np.ndarray]]]:
+        """Per-face records of the per-hit attributes `keys` (some of _RECORD's): one float32 array
+        holding, for face i from element i * stride on, each key's `_columns` values (int32 labels
+        stored as their bits). Returns the stride and, per key, its columns as take sources: views
+        of the records starting at that column (int32 views for labels), so that column j of face f
+        is sources[key][j][f * stride]. A hit then reads one cache line of its face (stride = 16
+        values, 64 bytes, when the keys fit) where transposed tables cost one line per component:
+        on a mesh larger than the cache, most of the gather time."""
         names = [k for k in _RECORD if k in keys]
         rec = self._tables.get(tuple(names))
         if rec is None:
@@ -230,7 +232,10 @@ class Visibility:
                     table.view(np.int32)[:, at[k]] = self._labels(k)
                 else:
                     table[:, at[k]:at[k] + cols] = self._columns(source)
-            rec = self._tables[tuple(names)] = (table.reshape(-1), at, stride)
+            flat = table.reshape(-1)
+            sources = {k: [(flat if _RECORD[k][1] else flat.view(np.int32))[at[k] + j:] for j in range(_RECORD[k][0])]
+                       for k in names}
+            rec = self._tables[tuple(names)] = (stride, sources)
         return rec
 
     def _labels(self, name: str) -> np.ndarray:
@@ -391,24 +396,21 @@ class Visibility:
             return a, r, np.greater_equal(r["primID"], 0, out=hit[a:b])
 
         def read_cast(a, r, h, at) -> int:       # its hits -> rows at, at + 1, ..., ~_READ at a time
-            total = int(np.count_nonzero(h))
-            step = max(_READ, int(_READ * len(h) / max(total, 1)))          # rays holding ~_READ hits
-            for s, e in parallel.spans(len(h), step):
-                at += read(r, s, e, h[s:e], a, at)
-            return total
+            hits = ramp[:len(h)][h]              # the cast's rays that hit: one scan of its mask, then takes
+            for s, e in parallel.nearest_spans(len(hits), _READ):
+                read(r, hits[s:e], a, at + s)
+            return len(hits)
 
-        def read(r, s, e, hs, a, at) -> int:     # hits hs of rays s..e of the cast at ray a -> rows at, ...
-            i = ramp[:e - s][hs]                 # the hits' rays in the span: one scan of the mask, then takes
+        def read(r, i, a, at) -> None:           # hits on rays a + i (i within the cast at ray a) -> rows at, ...
             rows = slice(at, at + len(i))
-            face = r["primID"][s:].take(i, out=out["face_id"][rows] if "face_id" in out else None)
-            np.add(i, a + s, out=index[rows])
+            face = r["primID"].take(i, out=out["face_id"][rows] if "face_id" in out else None)
+            np.add(i, a, out=index[rows])
             if "t" in out:
-                r["tfar"][s:].take(i, out=out["t"][rows])
-            if rest and len(face):
+                r["tfar"].take(i, out=out["t"][rows])
+            if rest:
                 self._hit_attributes({k: out[k][rows] for k in rest}, face,
-                                     r["u"][s:].take(i) if interpolated else None,
-                                     r["v"][s:].take(i) if interpolated else None, d, index[rows])
-            return len(face)
+                                     r["u"].take(i) if interpolated else None,
+                                     r["v"].take(i) if interpolated else None, d, index[rows])
 
         if self.threads == 1 or n <= _CHUNK:
             m = 0
@@ -460,17 +462,13 @@ class Visibility:
         if len(face) == 0:
             return
         no_uv = "uv" in out and self.geometry.uv is None
-        flat, at, stride = self._record([k for k in out if k in _RECORD and not (k == "uv" and no_uv)])
+        stride, columns = self._record([k for k in out if k in _RECORD and not (k == "uv" and no_uv)])
         fr = np.multiply(face, stride, dtype=np.intp)   # each hit's face record (intp: take converts others per call)
         risky = self._risky_normals() if "normal" in out else None
         f = face.astype(np.intp) if "position" in out or risky is not None else None
-        labels = flat.view(np.int32)
 
         def cols(key):
             return [out[key][:, j] for j in range(out[key].shape[1])]
-
-        def columns(key):                     # the record columns of one attribute, as take sources
-            return [flat[at[key] + j:] for j in range(_RECORD[key][0])]
 
         def facing_normal(src, ff, rows, into):   # unit face normal (element ff of src), flipped to face the ray
             dd = d.take(index[rows], axis=0)
@@ -486,16 +484,16 @@ class Visibility:
 
         for k in ("part", "material"):
             if k in out:
-                labels[at[k]:].take(fr, out=out[k], mode="wrap")
+                columns[k][0].take(fr, out=out[k], mode="wrap")
         if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
             _interpolate(self._table("pos", np.float64), f, u.astype(np.float64), v.astype(np.float64),
                          cols("position"))
         ng = None
         if "geometric_normal" in out:
-            ng = facing_normal(columns("geometric_normal"), fr, slice(None), cols("geometric_normal"))
+            ng = facing_normal(columns["geometric_normal"], fr, slice(None), cols("geometric_normal"))
         if "normal" in out:                   # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
             nn = cols("normal")
-            _interpolate(columns("normal"), fr, u, v, nn, normalize=True, nonzero=risky is None)
+            _interpolate(columns["normal"], fr, u, v, nn, normalize=True, nonzero=risky is None)
             if risky is not None:             # zero-length or NaN -> geometric normal
                 rows = np.flatnonzero(risky.take(f))
                 if len(rows):
@@ -510,7 +508,7 @@ class Visibility:
             if no_uv:
                 out["uv"][:] = 0
             else:
-                _interpolate(columns("uv"), fr, u, v, cols("uv"))
+                _interpolate(columns["uv"], fr, u, v, cols("uv"))
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
         """bool (N,): True where something lies along the ray within (0, tmax).
