@@ -73,6 +73,17 @@ def _unit_rows(a: np.ndarray) -> np.ndarray:
     return out
 
 
+def _morton_order(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Indices that sort (N,3) points (within the box lo..hi) along a Z-order curve of 1024^3 cells:
+    points near each other in space end up near each other in the order. Ties keep input order."""
+    cells = np.clip((points - lo) / np.maximum(hi - lo, 1e-300) * 1024, 0, 1023).astype(np.uint64)
+    code = np.zeros(len(points), np.uint64)
+    for bit in range(10):                                  # interleave x, y, z bit by bit
+        for axis in range(3):
+            code |= ((cells[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return np.argsort(code, kind="stable")
+
+
 _ramps: list[np.ndarray] = [np.arange(0, dtype=np.intp)]
 
 
@@ -163,7 +174,10 @@ class Visibility:
         self.shadow_eps = 1e-4 * self.diagonal + 8.0 * float(np.spacing(np.float32(max_coord)))
         if self.shadow_eps == 0.0:
             self.shadow_eps = float(np.spacing(np.float32(1.0)))
-        self._faces = np.ascontiguousarray(F, dtype=np.int32)
+        # faces in Morton order of their centroids (Embree and every per-face table see this order;
+        # results map back through _face_of): consecutive hits then read nearby face records
+        self._face_of = _morton_order(V[F].mean(axis=1), lo, hi).astype(np.int32)
+        self._faces = np.ascontiguousarray(F[self._face_of], dtype=np.int32)
         self._vertices = V
         self._scene = rtcore_scene.EmbreeScene()
         TriangleMesh(self._scene, np.ascontiguousarray(local, dtype=np.float32), self._faces)
@@ -243,10 +257,10 @@ class Visibility:
         t = self._tables.get(name)
         if t is None:
             src = self.geometry.face_part if name == "part" else self.geometry.face_material
-            t = np.ascontiguousarray(src, dtype=np.int32)
+            t = np.asarray(src, dtype=np.int32)
             if t.shape != (len(self._faces),):
                 raise ValueError(f"geometry: face_{name} must have {len(self._faces)} entries, got shape {t.shape}")
-            self._tables[name] = t
+            t = self._tables[name] = np.ascontiguousarray(t[self._face_of])
         return t
 
     def _risky_normals(self) -> np.ndarray | None:
@@ -316,7 +330,7 @@ class Visibility:
             f = r["primID"]
             h = f >= 0
             hit[a:b] = h
-            face[a:b] = f
+            face[a:b] = np.where(h, self._face_of.take(np.maximum(f, 0)), -1)
             t[a:b] = np.where(h, r["tfar"], np.float32(np.inf))
             u[a:b] = np.where(h, r["u"], np.float32(0))
             v[a:b] = np.where(h, r["v"], np.float32(0))
@@ -403,7 +417,9 @@ class Visibility:
 
         def read(r, i, a, at) -> None:           # hits on rays a + i (i within the cast at ray a) -> rows at, ...
             rows = slice(at, at + len(i))
-            face = r["primID"].take(i, out=out["face_id"][rows] if "face_id" in out else None)
+            face = r["primID"].take(i)           # in Visibility's face order; face_id is the geometry's
+            if "face_id" in out:
+                self._face_of.take(face, out=out["face_id"][rows])
             np.add(i, a, out=index[rows])
             if "t" in out:
                 r["tfar"].take(i, out=out["t"][rows])

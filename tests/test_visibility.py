@@ -332,6 +332,7 @@ def test_every_combination_of_per_face_record_keys_reads_the_right_columns(combo
     hits = vis.intersect(o, d)
     f, u, v = gb["face_id"], hits.u[gb["index"]].astype(np.float64), hits.v[gb["index"]].astype(np.float64)
     assert len(f) > 100
+    np.testing.assert_array_equal(hits.face[gb["index"]], f)     # both in the geometry's face order
     w = np.stack([1 - u - v, u, v], axis=1)[:, :, None]
     corners = lambda per_vertex: np.sum(w * per_vertex[m.faces[f]], axis=1)
     if "normal" in want:
@@ -362,6 +363,18 @@ def test_only_faces_with_near_unit_agreeing_corner_normals_skip_the_zero_length_
     g2 = Geometry(V, F, N2, None, np.zeros(3, int), ["p"], np.zeros(3, int), ["m"])
     np.testing.assert_array_equal(Visibility(g2, threads=1)._risky_normals(), [False, True, True])
     assert Visibility(sphere_geometry(2), threads=1)._risky_normals() is None
+
+
+def test_morton_order_of_the_cube_corners():
+    """Z-order with x as the lowest bit: (0,0,0) (1,0,0) (0,1,0) (1,1,0) (0,0,1) ... whatever the
+    input order; points in one cell keep their input order."""
+    from reference_shading.visibility import _morton_order
+    corners = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
+    shuffle = np.array([5, 2, 7, 0, 3, 6, 1, 4])
+    order = _morton_order(corners[shuffle], np.zeros(3), np.ones(3))
+    np.testing.assert_array_equal(shuffle[order], np.arange(8))
+    same = np.array([[0.5, 0.5, 0.5]] * 3 + [[0.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(_morton_order(same, np.zeros(3), np.ones(3)), [3, 0, 1, 2])
 
 
 def test_interpolated_zero_normals_stay_zero_with_the_guard():
