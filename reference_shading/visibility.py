@@ -34,7 +34,8 @@ from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
 _CHUNK = 1 << 15          # rays (or hits) per work item: keeps the per-chunk numpy temporaries in cache
-_READ = 1 << 14           # hits interpolated at a time: their face records and temporaries fit in a 2 MB L2
+_READ = 1 << 15           # hits interpolated at a time: their temporaries (~40 bytes a hit) stay in the 2 MB L2,
+                          # and numpy's fixed cost (~35 us a run of ~40 calls) stays small (16k: 1 % slower)
 _CAST = 1 << 17           # rays per Embree call of a G-buffer: its output (28 bytes a ray) stays in cache, and
                           # fewer calls than 32k pieces (each costs a pool hand-off and embreex's set-up)
 # per-hit arrays of gbuffer(compact=True): key -> (components, 0 for a 1-D array; dtype)
@@ -131,9 +132,8 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
         np.sqrt(inv, out=inv)
         if not nonzero:
             np.maximum(inv, inv.dtype.type(1e-30), out=inv)
-        np.divide(inv.dtype.type(1), inv, out=inv)
         for x in cols:
-            x *= inv
+            x /= inv
 
 
 class Visibility:
