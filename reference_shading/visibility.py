@@ -15,7 +15,8 @@ touches it.
 Hit attributes use Embree's barycentrics: p = (1 - u - v) v0 + u v1 + v v2 for face (v0, v1, v2),
 gathered from per-face records (each face's float32 attributes in one 64-byte cache line; float64
 positions from a transposed table) into column-major arrays; `gbuffer(compact=True)` keeps them per
-hit (what the renderer reads). Coverage alone
+hit (what the renderer reads). Inside, faces are in Morton order of their centroids (nearby hits
+read nearby records); every face id that leaves this module is the geometry's. Coverage alone
 (want={"hit"}) asks Embree's occlusion query: any hit decides it.
 """
 from __future__ import annotations
