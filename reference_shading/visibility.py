@@ -86,16 +86,18 @@ def _morton_order(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndar
     return np.argsort(code, kind="stable")
 
 
-_ramps: list[np.ndarray] = [np.arange(0, dtype=np.intp)]
+_RAMP = np.arange(0, dtype=np.intp)
 
 
 def _ramp(n: int) -> np.ndarray:
-    """0, 1, ..., at least n - 1 (intp), shared and read-only."""
-    if len(_ramps[-1]) < n:
-        r = np.arange(n, dtype=np.intp)
-        r.flags.writeable = False
-        _ramps.append(r)
-    return _ramps[-1]
+    """0, 1, ..., at least n - 1 (intp), shared and read-only (one array, grown when asked for more)."""
+    global _RAMP
+    ramp = _RAMP
+    if len(ramp) < n:
+        ramp = np.arange(n, dtype=np.intp)
+        ramp.flags.writeable = False
+        _RAMP = ramp
+    return ramp
 
 
 def _writable_f32(a: np.ndarray) -> np.ndarray:
