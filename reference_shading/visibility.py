@@ -233,7 +233,8 @@ class Visibility:
         values, 64 bytes, when the keys fit) where transposed tables cost one line per component:
         on a mesh larger than the cache, most of the gather time."""
         names = [k for k in _RECORD if k in keys]
-        rec = self._tables.get(tuple(names))
+        key = ("record",) + tuple(names)           # apart from the (name, dtype) keys of _table
+        rec = self._tables.get(key)
         if rec is None:
             at, width = {}, 0
             for k in names:
@@ -252,7 +253,7 @@ class Visibility:
             flat = table.reshape(-1)
             sources = {k: [(flat if _RECORD[k][1] else flat.view(np.int32))[at[k] + j:] for j in range(_RECORD[k][0])]
                        for k in names}
-            rec = self._tables[tuple(names)] = (stride, sources)
+            rec = self._tables[key] = (stride, sources)
         return rec
 
     def _labels(self, name: str) -> np.ndarray:
