@@ -46,7 +46,8 @@ _PER_HIT = {"t": (0, np.float32), "face_id": (0, np.int32), "position": (3, np.f
 
 # per-face record columns of the float32 and int32 per-hit attributes, in record order:
 # key -> (columns, source in Visibility._columns, or None for an int32 label)
-_RECORD = {"normal": (9, "n"), "uv": (6, "uv"), "geometric_normal": (3, "ng"), "part": (1, None), "material": (1, None)}
+_RECORD = {"normal": (9, "n"), "uv": (6, "uv"), "geometric_normal": (3, "ng"), "part": (1, None), "material": (1, None),
+           "face_id": (1, None)}
 _LINE = 16                # float32 values in a 64-byte cache line: records are whole lines, on line boundaries
 
 
@@ -107,21 +108,22 @@ def _writable_f32(a: np.ndarray) -> np.ndarray:
 
 
 def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np.ndarray],
-                 normalize: bool = False, nonzero: bool = False) -> None:
+                 normalize: bool = False, nonzero: bool = False, tmp: np.ndarray | None = None) -> None:
     """cols[j] = base_j + u e1_j + v e2_j for the hits' rows f (intp), where src[j], src[k+j] and
     src[2k+j] (k = len(cols)) are 1-D arrays whose element f holds a hit's base, edge-1 and edge-2
     value: the rows of a transposed per-face table (f = face), or views into per-face records
     starting at those columns (f = face * record stride). cols are contiguous 1-D arrays of the
     tables' dtype, like u and v, written in place (take's "wrap" mode only skips the bounds check:
     f is never negative or past the end). normalize=True scales each (x_0 .. x_k-1) to unit
-    length (zero rows stay 0; nonzero=True when no length can be zero skips that guard).
+    length (zero rows stay 0; nonzero=True when no length can be zero skips that guard). tmp: an
+    optional scratch array like cols[0] (reused memory stays in cache).
 
     Elementwise, no matmul. OpenCV's accumulateProduct (x += a b, fused: one rounding) does in one
     pass what numpy does in two; its result does not depend on where an element sits in the array
     (tested), so it keeps the G-buffer independent of the chunking. (cv2.magnitude does not: its
     vector body and scalar tail round differently.)"""
     k = len(cols)
-    y = np.empty(len(f), cols[0].dtype)
+    y = np.empty_like(cols[0]) if tmp is None else tmp
     for j, x in enumerate(cols):
         src[j].take(f, out=x, mode="wrap")
         src[k + j].take(f, out=y, mode="wrap")
@@ -129,7 +131,7 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
         src[2 * k + j].take(f, out=y, mode="wrap")
         cv2.accumulateProduct(y, v, x)
     if normalize:
-        inv = np.multiply(cols[0], cols[0])
+        inv = np.multiply(cols[0], cols[0], out=y)
         for x in cols[1:]:
             cv2.accumulateProduct(x, x, inv)
         np.sqrt(inv, out=inv)
@@ -137,6 +139,19 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
             np.maximum(inv, inv.dtype.type(1e-30), out=inv)
         for x in cols:
             x /= inv
+
+
+class _Scratch:
+    """Temporaries of one G-buffer call, by name, reused from run to run (sized for the largest)."""
+
+    def __init__(self):
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def get(self, name: str, dtype, m: int) -> np.ndarray:
+        a = self._arrays.get(name)
+        if a is None or len(a) < m:
+            a = self._arrays[name] = np.empty(m, dtype)
+        return a[:m]
 
 
 class Visibility:
@@ -224,40 +239,64 @@ class Visibility:
             self._tables[key] = t
         return t
 
-    def _record(self, keys) -> tuple[int, dict[str, list[np.ndarray]]]:
+    def _record(self, keys) -> tuple[int, dict[str, list[np.ndarray]], tuple | None]:
         """Per-face records of the per-hit attributes `keys` (some of _RECORD's): one float32 array
         holding, for face i from element i * stride on, each key's `_columns` values (int32 labels
-        stored as their bits). Returns the stride and, per key, its columns as take sources: views
-        of the records starting at that column (int32 views for labels), so that column j of face f
-        is sources[key][j][f * stride]. A hit then reads one cache line of its face (stride = 16
-        values, 64 bytes, when the keys fit) where transposed tables cost one line per component:
-        on a mesh larger than the cache, most of the gather time."""
-        names = [k for k in _RECORD if k in keys]
-        key = ("record",) + tuple(names)           # apart from the (name, dtype) keys of _table
+        stored as their bits). Returns the stride, per key its columns as take sources (views of the
+        records starting at that column, int32 views for labels: column j of face f is
+        sources[key][j][f * stride]), and `packed`. A hit then reads one cache line of its face
+        (stride = 16 values, 64 bytes, when the keys fit) where transposed tables cost one line per
+        component: on a mesh larger than the cache, most of the gather time.
+
+        face_id (the geometry's face index) rides along only where it costs no extra line: in a
+        free column, or else packed with the part (or material) label into one int32,
+        (label << bits) | face_id, when both fit (packed = (label key, bits)); otherwise it is left
+        out and read from the face-order table."""
+        names = [k for k in _RECORD if k in keys and k != "face_id"]
+        key = ("record",) + tuple(k for k in _RECORD if k in keys)    # apart from the (name, dtype) keys of _table
         rec = self._tables.get(key)
         if rec is None:
             at, width = {}, 0
             for k in names:
                 at[k], width = width, width + _RECORD[k][0]
             stride = -(-width // _LINE) * _LINE
+            packed = None
+            if "face_id" in keys and names:
+                if width < stride:
+                    at["face_id"], width = width, width + 1
+                else:
+                    packed = next(((k, b) for k in ("part", "material") if k in names
+                                   for b in [self._packable(k)] if b), None)
             nf = len(self._faces)
             buf = np.zeros(nf * stride + _LINE, np.float32)
             start = (-buf.ctypes.data % (4 * _LINE)) // 4           # the first record on a line boundary
             table = buf[start:start + nf * stride].reshape(nf, stride)
-            for k in names:
+            for k in at:
                 cols, source = _RECORD[k]
                 if source is None:
-                    table.view(np.int32)[:, at[k]] = self._labels(k)
+                    label = self._labels(k)
+                    if packed and packed[0] == k:
+                        label = (label << packed[1]) | self._face_of
+                    table.view(np.int32)[:, at[k]] = label
                 else:
                     table[:, at[k]:at[k] + cols] = self._columns(source)
             flat = table.reshape(-1)
             sources = {k: [(flat if _RECORD[k][1] else flat.view(np.int32))[at[k] + j:] for j in range(_RECORD[k][0])]
-                       for k in names}
-            rec = self._tables[key] = (stride, sources)
+                       for k in at}
+            rec = self._tables[key] = (stride, sources, packed)
         return rec
 
+    def _packable(self, label: str) -> int:
+        """Bits of a face index when `label`'s values (all in [0, 2**(31 - bits))) and a face index
+        fit in one non-negative int32 together; 0 when they do not."""
+        bits = max(1, (len(self._faces) - 1).bit_length())
+        values = self._labels(label)
+        return bits if bits < 31 and values.min() >= 0 and int(values.max()) < 1 << (31 - bits) else 0
+
     def _labels(self, name: str) -> np.ndarray:
-        """int32 (F,) face_part or face_material."""
+        """int32 (F,) face_part, face_material or face_id (the geometry's face index), in face order."""
+        if name == "face_id":
+            return self._face_of
         t = self._tables.get(name)
         if t is None:
             src = self.geometry.face_part if name == "part" else self.geometry.face_material
@@ -406,8 +445,9 @@ class Visibility:
         hit = np.empty(n, bool)
         index = np.empty(n, np.intp)
         out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
-        rest = [k for k in out if k not in ("t", "face_id")]
+        rest = [k for k in out if k != "t"]
         ramp = _ramp(min(n, max(_CAST, _CHUNK)))
+        scratch = _Scratch()                     # per-run temporaries, reused (one thread reads at a time)
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
@@ -420,17 +460,16 @@ class Visibility:
             return len(hits)
 
         def read(r, i, a, at) -> None:           # hits on rays a + i (i within the cast at ray a) -> rows at, ...
-            rows = slice(at, at + len(i))
-            face = r["primID"].take(i)           # in Visibility's face order; face_id is the geometry's
-            if "face_id" in out:
-                self._face_of.take(face, out=out["face_id"][rows])
+            m = len(i)                           # (take's "wrap" mode only skips the bounds check: i is in range)
+            rows = slice(at, at + m)
+            face = r["primID"].take(i, out=scratch.get("face", np.int32, m), mode="wrap")   # Visibility's face order
             np.add(i, a, out=index[rows])
             if "t" in out:
-                r["tfar"].take(i, out=out["t"][rows])
+                r["tfar"].take(i, out=out["t"][rows], mode="wrap")
             if rest:
-                self._hit_attributes({k: out[k][rows] for k in rest}, face,
-                                     r["u"].take(i) if interpolated else None,
-                                     r["v"].take(i) if interpolated else None, d, index[rows])
+                u = r["u"].take(i, out=scratch.get("u", np.float32, m), mode="wrap") if interpolated else None
+                v = r["v"].take(i, out=scratch.get("v", np.float32, m), mode="wrap") if interpolated else None
+                self._hit_attributes({k: out[k][rows] for k in rest}, face, u, v, d, index[rows], scratch)
 
         if self.threads == 1 or n <= _CHUNK:
             m = 0
@@ -475,15 +514,16 @@ class Visibility:
         self._map(work, n)
         return hit
 
-    def _hit_attributes(self, out, face, u, v, d, index) -> None:
-        """Fill the per-hit arrays `out` (a subset of _PER_HIT's keys other than t and face_id) for
-        hits on faces `face` (M,) int32 at barycentrics u, v (None when no interpolated attribute is
-        wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
+    def _hit_attributes(self, out, face, u, v, d, index, scratch) -> None:
+        """Fill the per-hit arrays `out` (a subset of _PER_HIT's keys other than t) for hits on
+        faces `face` (M,) int32 (Visibility's order) at barycentrics u, v (None when no interpolated
+        attribute is wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
         if len(face) == 0:
             return
         no_uv = "uv" in out and self.geometry.uv is None
-        stride, columns = self._record([k for k in out if k in _RECORD and not (k == "uv" and no_uv)])
-        fr = np.multiply(face, stride, dtype=np.intp)   # each hit's face record (intp: take converts others per call)
+        keys = [k for k in out if k in _RECORD and not (k == "uv" and no_uv)]
+        stride, columns, packed = self._record(keys) if set(keys) - {"face_id"} else (0, {}, None)
+        fr = np.multiply(face, stride, out=scratch.get("fr", np.intp, len(face))) if columns else None   # face records
         risky = self._risky_normals() if "normal" in out else None
         f = face.astype(np.intp) if "position" in out or risky is not None else None
 
@@ -502,9 +542,18 @@ class Visibility:
                 x *= flip
             return into
 
-        for k in ("part", "material"):
-            if k in out:
-                columns[k][0].take(fr, out=out[k], mode="wrap")
+        if packed:                            # (label << bits) | face_id in one column
+            label, bits = packed
+            fid = out["face_id"]
+            columns[label][0].take(fr, out=fid, mode="wrap")
+            np.right_shift(fid, bits, out=out[label])
+            np.bitwise_and(fid, (1 << bits) - 1, out=fid)
+        for k in ("part", "material", "face_id"):
+            if k in out and not (packed and k in (packed[0], "face_id")):
+                if k in columns:
+                    columns[k][0].take(fr, out=out[k], mode="wrap")
+                else:                         # face_id without a record column: the face-order table
+                    self._face_of.take(face, out=out[k], mode="wrap")
         if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
             _interpolate(self._table("pos", np.float64), f, u.astype(np.float64), v.astype(np.float64),
                          cols("position"))
@@ -513,7 +562,8 @@ class Visibility:
             ng = facing_normal(columns["geometric_normal"], fr, slice(None), cols("geometric_normal"))
         if "normal" in out:                   # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
             nn = cols("normal")
-            _interpolate(columns["normal"], fr, u, v, nn, normalize=True, nonzero=risky is None)
+            _interpolate(columns["normal"], fr, u, v, nn, normalize=True, nonzero=risky is None,
+                         tmp=scratch.get("y", np.float32, len(face)))
             if risky is not None:             # zero-length or NaN -> geometric normal
                 rows = np.flatnonzero(risky.take(f))
                 if len(rows):
@@ -528,7 +578,7 @@ class Visibility:
             if no_uv:
                 out["uv"][:] = 0
             else:
-                _interpolate(columns["uv"], fr, u, v, cols("uv"))
+                _interpolate(columns["uv"], fr, u, v, cols("uv"), tmp=scratch.get("y", np.float32, len(face)))
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
         """bool (N,): True where something lies along the ray within (0, tmax).

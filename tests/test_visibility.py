@@ -349,6 +349,37 @@ def test_every_combination_of_per_face_record_keys_reads_the_right_columns(combo
         np.testing.assert_array_equal(gb["material"], f % 7)
 
 
+@pytest.mark.parametrize("want, part_top, layout", [
+    ({"normal", "uv", "part"}, (1 << 22) - 1, ("part", 9)),     # a full line: face id packed with the part
+    ({"normal", "uv", "material"}, 1 << 22, ("material", 9)),   # or with the material
+    ({"normal", "uv", "part"}, 1 << 22, "table"),               # a part label too large: the face-order table
+    ({"normal", "part"}, 1 << 30, "column"),                    # a free column of the line
+    ({"part"}, -1, "column"),
+])
+def test_face_ids_ride_in_the_record_only_where_they_cost_no_extra_line(want, part_top, layout):
+    """320 faces need 9 bits, leaving 22 for a label (< 2**22) in one non-negative int32. Whatever the
+    layout, face_id, part and material are the geometry's values of the face each ray hits."""
+    m = trimesh.creation.icosphere(subdivisions=2)
+    nf = len(m.faces)
+    part = np.linspace(0, part_top, nf).astype(np.int32)[::-1].copy()     # the extremes included
+    g = Geometry(m.vertices, m.faces, m.vertex_normals, m.vertices[:, :2], part, ["p"],
+                 np.arange(nf, dtype=np.int32) % 5, ["m"])
+    vis = Visibility(g, threads=1)
+    stride, columns, packed = vis._record(want | {"face_id"})
+    assert stride == 16
+    assert {"table": None, "column": None}.get(layout, layout) == packed
+    assert ("face_id" in columns) == (layout == "column")
+    o, d = primary_rays(orbit_camera(g.bounds, "three_quarter", height_px=24))
+    gb = vis.gbuffer(o, d, want=want | {"face_id"}, compact=True)
+    f = vis.intersect(o, d).face[gb["index"]]
+    assert len(f) > 100 and len(np.unique(f)) > 50
+    np.testing.assert_array_equal(gb["face_id"], f)
+    if "part" in want:
+        np.testing.assert_array_equal(gb["part"], part[f])
+    if "material" in want:
+        np.testing.assert_array_equal(gb["material"], f % 5)
+
+
 def test_only_faces_with_near_unit_agreeing_corner_normals_skip_the_zero_length_guard():
     """Corner normals (1, 0, 0) and (1e-9, 0, 0) agree in direction, yet in float32 the edge n1 - n0
     rounds to -n0, so the interpolated normal reaches exactly zero at the short one's corner: such a
