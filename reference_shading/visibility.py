@@ -116,7 +116,7 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
     tables' dtype, like u and v, written in place (take's "wrap" mode only skips the bounds check:
     f is never negative or past the end). normalize=True scales each (x_0 .. x_k-1) to unit
     length (zero rows stay 0; nonzero=True when no length can be zero skips that guard). tmp: an
-    optional scratch array like cols[0] (reused memory stays in cache).
+    optional scratch array like cols[0] (memory reused from run to run stays in cache).
 
     Elementwise, no matmul. OpenCV's accumulateProduct (x += a b, fused: one rounding) does in one
     pass what numpy does in two; its result does not depend on where an element sits in the array
@@ -139,19 +139,6 @@ def _interpolate(src, f: np.ndarray, u: np.ndarray, v: np.ndarray, cols: list[np
             np.maximum(inv, inv.dtype.type(1e-30), out=inv)
         for x in cols:
             x /= inv
-
-
-class _Scratch:
-    """Temporaries of one G-buffer call, by name, reused from run to run (sized for the largest)."""
-
-    def __init__(self):
-        self._arrays: dict[str, np.ndarray] = {}
-
-    def get(self, name: str, dtype, m: int) -> np.ndarray:
-        a = self._arrays.get(name)
-        if a is None or len(a) < m:
-            a = self._arrays[name] = np.empty(m, dtype)
-        return a[:m]
 
 
 class Visibility:
@@ -446,8 +433,11 @@ class Visibility:
         index = np.empty(n, np.intp)
         out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
         rest = [k for k in out if k != "t"]
-        ramp = _ramp(min(n, max(_CAST, _CHUNK)))
-        scratch = _Scratch()                     # per-run temporaries, reused (one thread reads at a time)
+        size = min(n, max(_CAST, _CHUNK))       # the most hits of one cast, and so of one run
+        ramp = _ramp(size)
+        if rest:                                 # per-run temporaries, reused (one thread reads at a time)
+            fill = self._attribute_filler({k: out[k] for k in rest}, d, index, size)
+            face_all, u_all, v_all = np.empty(size, np.int32), np.empty(size, np.float32), np.empty(size, np.float32)
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
@@ -461,15 +451,14 @@ class Visibility:
 
         def read(r, i, a, at) -> None:           # hits on rays a + i (i within the cast at ray a) -> rows at, ...
             m = len(i)                           # (take's "wrap" mode only skips the bounds check: i is in range)
-            rows = slice(at, at + m)
-            face = r["primID"].take(i, out=scratch.get("face", np.int32, m), mode="wrap")   # Visibility's face order
-            np.add(i, a, out=index[rows])
+            np.add(i, a, out=index[at:at + m])
             if "t" in out:
-                r["tfar"].take(i, out=out["t"][rows], mode="wrap")
+                r["tfar"].take(i, out=out["t"][at:at + m], mode="wrap")
             if rest:
-                u = r["u"].take(i, out=scratch.get("u", np.float32, m), mode="wrap") if interpolated else None
-                v = r["v"].take(i, out=scratch.get("v", np.float32, m), mode="wrap") if interpolated else None
-                self._hit_attributes({k: out[k][rows] for k in rest}, face, u, v, d, index[rows], scratch)
+                face = r["primID"].take(i, out=face_all[:m], mode="wrap")     # Visibility's face order
+                u = r["u"].take(i, out=u_all[:m], mode="wrap") if interpolated else None
+                v = r["v"].take(i, out=v_all[:m], mode="wrap") if interpolated else None
+                fill(at, face, u, v)
 
         if self.threads == 1 or n <= _CHUNK:
             m = 0
@@ -514,24 +503,23 @@ class Visibility:
         self._map(work, n)
         return hit
 
-    def _hit_attributes(self, out, face, u, v, d, index, scratch) -> None:
-        """Fill the per-hit arrays `out` (a subset of _PER_HIT's keys other than t) for hits on
-        faces `face` (M,) int32 (Visibility's order) at barycentrics u, v (None when no interpolated
-        attribute is wanted); d the (N,3) ray directions, index (M,) the rays that hit."""
-        if len(face) == 0:
-            return
+    def _attribute_filler(self, out, d, index, size: int):
+        """fill(at, face, u, v): rows at .. at + M of the per-hit arrays `out` (a subset of
+        _PER_HIT's keys other than t, each sized for every hit) for hits on faces `face` (M,) int32
+        (Visibility's order, M <= size) at barycentrics u, v (None when no interpolated attribute
+        is wanted); d the (N,3) ray directions, index the rays that hit, by row. What does not
+        change from run to run (record, column views, scratch) is set up here, once a call."""
         no_uv = "uv" in out and self.geometry.uv is None
         keys = [k for k in out if k in _RECORD and not (k == "uv" and no_uv)]
         stride, columns, packed = self._record(keys) if set(keys) - {"face_id"} else (0, {}, None)
-        fr = np.multiply(face, stride, out=scratch.get("fr", np.intp, len(face))) if columns else None   # face records
         risky = self._risky_normals() if "normal" in out else None
-        f = face.astype(np.intp) if "position" in out or risky is not None else None
-
-        def cols(key):
-            return [out[key][:, j] for j in range(out[key].shape[1])]
+        col = {k: [x[:, j] for j in range(x.shape[1])] for k, x in out.items() if x.ndim == 2}
+        labels = [k for k in ("part", "material", "face_id") if k in out and not (packed and k in (packed[0], "face_id"))]
+        fr_all = np.empty(size, np.intp) if columns else None
+        y_all = np.empty(size, np.float32)
 
         def facing_normal(src, ff, rows, into):   # unit face normal (element ff of src), flipped to face the ray
-            dd = d.take(index[rows], axis=0)
+            dd = d.take(rows, axis=0)
             for j in range(3):
                 src[j].take(ff, out=into[j], mode="wrap")
             s = into[0] * dd[:, 0]
@@ -542,43 +530,51 @@ class Visibility:
                 x *= flip
             return into
 
-        if packed:                            # (label << bits) | face_id in one column
-            label, bits = packed
-            fid = out["face_id"]
-            columns[label][0].take(fr, out=fid, mode="wrap")
-            np.right_shift(fid, bits, out=out[label])
-            np.bitwise_and(fid, (1 << bits) - 1, out=fid)
-        for k in ("part", "material", "face_id"):
-            if k in out and not (packed and k in (packed[0], "face_id")):
+        def fill(at, face, u, v) -> None:
+            m = len(face)
+            if m == 0:
+                return
+            e = at + m
+            fr = np.multiply(face, stride, out=fr_all[:m]) if columns else None   # each hit's face record
+            f = face.astype(np.intp) if "position" in out or risky is not None else None
+            if packed:                        # (label << bits) | face_id in one column
+                label, bits = packed
+                fid = out["face_id"][at:e]
+                columns[label][0].take(fr, out=fid, mode="wrap")
+                np.right_shift(fid, bits, out=out[label][at:e])
+                np.bitwise_and(fid, (1 << bits) - 1, out=fid)
+            for k in labels:
                 if k in columns:
-                    columns[k][0].take(fr, out=out[k], mode="wrap")
+                    columns[k][0].take(fr, out=out[k][at:e], mode="wrap")
                 else:                         # face_id without a record column: the face-order table
-                    self._face_of.take(face, out=out[k], mode="wrap")
-        if "position" in out:                 # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
-            _interpolate(self._table("pos", np.float64), f, u.astype(np.float64), v.astype(np.float64),
-                         cols("position"))
-        ng = None
-        if "geometric_normal" in out:
-            ng = facing_normal(columns["geometric_normal"], fr, slice(None), cols("geometric_normal"))
-        if "normal" in out:                   # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
-            nn = cols("normal")
-            _interpolate(columns["normal"], fr, u, v, nn, normalize=True, nonzero=risky is None,
-                         tmp=scratch.get("y", np.float32, len(face)))
-            if risky is not None:             # zero-length or NaN -> geometric normal
-                rows = np.flatnonzero(risky.take(f))
-                if len(rows):
-                    ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
-                    rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
+                    self._face_of.take(face, out=out[k][at:e], mode="wrap")
+            if "position" in out:             # float64: p = v0 + u (v1 - v0) + v (v2 - v0)
+                _interpolate(self._table("pos", np.float64), f, u.astype(np.float64), v.astype(np.float64),
+                             [x[at:e] for x in col["position"]])
+            ng = None
+            if "geometric_normal" in out:
+                ng = facing_normal(columns["geometric_normal"], fr, index[at:e], [x[at:e] for x in col["geometric_normal"]])
+            if "normal" in out:               # n = n0 + u (n1 - n0) + v (n2 - n0), normalized
+                nn = [x[at:e] for x in col["normal"]]
+                _interpolate(columns["normal"], fr, u, v, nn, normalize=True, nonzero=risky is None, tmp=y_all[:m])
+                if risky is not None:         # zero-length or NaN -> geometric normal
+                    rows = np.flatnonzero(risky.take(f))
                     if len(rows):
-                        fb = [x[rows] for x in ng] if ng is not None else \
-                            facing_normal(self._table("ng"), f[rows], rows, [np.empty(len(rows), np.float32) for _ in range(3)])
-                        for j in range(3):
-                            nn[j][rows] = fb[j]
-        if "uv" in out:                       # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0); zeros without uv
-            if no_uv:
-                out["uv"][:] = 0
-            else:
-                _interpolate(columns["uv"], fr, u, v, cols("uv"), tmp=scratch.get("y", np.float32, len(face)))
+                        ln2 = nn[0][rows] ** 2 + nn[1][rows] ** 2 + nn[2][rows] ** 2
+                        rows = rows[~(np.abs(ln2 - np.float32(1)) < np.float32(1e-2))]
+                        if len(rows):
+                            fb = [x[rows] for x in ng] if ng is not None else \
+                                facing_normal(self._table("ng"), f[rows], index[at:e][rows],
+                                              [np.empty(len(rows), np.float32) for _ in range(3)])
+                            for j in range(3):
+                                nn[j][rows] = fb[j]
+            if "uv" in out:                   # uv = uv0 + u (uv1 - uv0) + v (uv2 - uv0); zeros without uv
+                if no_uv:
+                    out["uv"][at:e] = 0
+                else:
+                    _interpolate(columns["uv"], fr, u, v, [x[at:e] for x in col["uv"]], tmp=y_all[:m])
+
+        return fill
 
     def occluded(self, origins, dirs, tmax) -> np.ndarray:
         """bool (N,): True where something lies along the ray within (0, tmax).
