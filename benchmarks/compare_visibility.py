@@ -7,8 +7,8 @@ Run:  python benchmarks/compare_visibility.py OLD_VISIBILITY.py [--threads N] [-
 On a 2-core VM the same code moves by 3-25 % between runs of benchmarks/visibility.py (the second
 vCPU is intermittently slow), more than most single changes gain. Here the old file is loaded
 beside the installed one (under another module name, importing the same package) and the three
-calls - raw embreex, old G-buffer, new G-buffer - alternate on the same rays, so that both versions
-see the same machine. Cases and G-buffer keys as in benchmarks/visibility.py; prints the fastest
+calls - raw embreex, old G-buffer, new G-buffer - alternate on the same rays (old and new taking
+turns at coming second, which runs ~1.5 % faster), so that both versions see the same machine. Cases and G-buffer keys as in benchmarks/visibility.py; prints the fastest
 and the median of K repetitions per case and the benchmark's ratio, raw 1-thread / G-buffer over
 the sum of the cases, for both versions.
 """
@@ -56,8 +56,12 @@ def main():
             calls["old"]()
             calls["new"]()                                   # per-face tables outside the timing
             times = {k: [] for k in calls}
-            for _ in range(args.repeats):
-                for k, fn in calls.items():
+            for rep in range(args.repeats):
+                # raw first, then old and new in turn (ABBA): a G-buffer call runs faster right after
+                # another one (its outputs land on memory the other just used), which would favour
+                # whichever version always came second
+                for k in ("raw", "old", "new") if rep % 2 == 0 else ("raw", "new", "old"):
+                    fn = calls[k]
                     t = time.perf_counter()
                     fn()
                     times[k].append(time.perf_counter() - t)
