@@ -250,7 +250,7 @@ class Visibility:
             packed = None
             if "face_id" in keys and names:
                 if width < stride:
-                    at["face_id"], width = width, width + 1
+                    at["face_id"] = width
                 else:
                     packed = next(((k, b) for k in ("part", "material") if k in names
                                    for b in [self._packable(k)] if b), None)
