@@ -17,7 +17,9 @@ gathered from per-face records (each face's float32 attributes in one 64-byte ca
 positions from a transposed table) into column-major arrays; `gbuffer(compact=True)` keeps them per
 hit (what the renderer reads). Inside, faces are in Morton order of their centroids (nearby hits
 read nearby records); every face id that leaves this module is the geometry's. Coverage alone
-(want={"hit"}) asks Embree's occlusion query: any hit decides it.
+(want={"hit"}) asks Embree's occlusion query: any hit decides it. Where the optional compiled kernel
+is built (reference_shading.kernel), it reads a cast's hits in one pass instead of numpy's ~40, with
+the same bits.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
-from . import parallel
+from . import kernel, parallel
 from .scene import Geometry
 
 GBUFFER_KEYS = ("hit", "t", "face_id", "position", "geometric_normal", "normal", "uv", "part", "material")
@@ -435,15 +437,18 @@ class Visibility:
         rest = [k for k in out if k != "t"]
         size = min(n, max(_CAST, _CHUNK))       # the most hits of one cast, and so of one run
         ramp = _ramp(size)
-        if rest:                                 # per-run temporaries, reused (one thread reads at a time)
+        compiled = self._compiled_reader({k: out[k] for k in rest}, out.get("t"), d, hit, index)
+        if rest and not compiled:                # per-run temporaries, reused (one thread reads at a time)
             fill = self._attribute_filler({k: out[k] for k in rest}, d, index, size)
             face_all, u_all, v_all = np.empty(size, np.int32), np.empty(size, np.float32), np.empty(size, np.float32)
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
             r = self._scene.run(o[a:b], d[a:b], output=1)
-            return a, r, np.greater_equal(r["primID"], 0, out=hit[a:b])
+            return a, r, None if compiled else np.greater_equal(r["primID"], 0, out=hit[a:b])
 
         def read_cast(a, r, h, at) -> int:       # its hits -> rows at, at + 1, ..., ~_READ at a time
+            if compiled:                         # the hit mask too, in the same pass
+                return compiled(a, r, at)
             hits = ramp[:len(h)][h]              # the cast's rays that hit: one scan of its mask, then takes
             for s, e in parallel.nearest_spans(len(hits), _READ):
                 read(r, hits[s:e], a, at + s)
@@ -503,18 +508,69 @@ class Visibility:
         self._map(work, n)
         return hit
 
+    def _layout(self, out):
+        """How the per-hit arrays `out` (keys of _PER_HIT other than t) are read: no_uv (uv wanted
+        from a mesh without uv: zeros), the per-face record (stride, columns, packed: see _record),
+        risky (_risky_normals, when the normal is wanted) and the labels read by a take of their
+        own (not packed with the face id)."""
+        no_uv = "uv" in out and self.geometry.uv is None
+        keys = [k for k in out if k in _RECORD and not (k == "uv" and no_uv)]
+        stride, columns, packed = self._record(keys) if set(keys) - {"face_id"} else (0, {}, None)
+        risky = self._risky_normals() if "normal" in out else None
+        labels = [k for k in ("part", "material", "face_id") if k in out and not (packed and k in (packed[0], "face_id"))]
+        return no_uv, stride, columns, packed, risky, labels
+
+    def _compiled_reader(self, out, t, d, hit, index):
+        """read(a, r, at) -> hits: the cast of rays a, a + 1, ... (Embree's output r) read by the
+        compiled kernel (reference_shading.kernel) into hit, index, t and the per-hit arrays `out`
+        from row `at` on; the same bits as the numpy path. None when the kernel is not built."""
+        if kernel.LIB is None or np.dtype(np.intp).itemsize != 8:
+            return None
+        no_uv, stride, columns, packed, risky, labels = self._layout(out)
+        cols = {k: [x[:, j] for j in range(x.shape[1])] if x.ndim == 2 else [x] for k, x in out.items()}
+        ops = []
+        if packed:
+            ops.append(kernel.op(kernel.PACKED, columns[packed[0]][0], stride, dst=(out[packed[0]], out["face_id"]),
+                                 bits=packed[1]))
+        for k in labels:
+            src, fs = (columns[k][0], stride) if k in columns else (self._face_of, 1)
+            ops.append(kernel.op(kernel.LABEL, src, fs, dst=cols[k]))
+        if "position" in out:
+            pos = self._table("pos", np.float64)
+            ops.append(kernel.op(kernel.POSITION, pos, 1, pos.shape[1], cols["position"]))
+        ng = (columns["geometric_normal"][0], stride, 1) if "geometric_normal" in columns else None
+        if ng:
+            ops.append(kernel.op(kernel.FACING, *ng, dst=cols["geometric_normal"]))
+        if "normal" in out:
+            if risky is not None and ng is None:
+                ng = (self._table("ng"), 1, len(self._faces))
+            ops.append(kernel.op(kernel.NORMAL, columns["normal"][0], stride, 1, cols["normal"],
+                                 flags=kernel.GUARD if risky is not None else 0,
+                                 risky=None if risky is None else risky.view(np.uint8), ng=ng))
+        if "uv" in out:
+            ops.append(kernel.op(kernel.ZERO2, dst=cols["uv"]) if no_uv else
+                       kernel.op(kernel.UV, columns["uv"][0], stride, 1, cols["uv"]))
+        ops = (kernel.Op * len(ops))(*ops)
+        keep = (risky, columns)                 # the arrays the ops point into stay alive with `read`
+        t_at = kernel.address(t) if t is not None else None
+
+        def read(a, r, at) -> int:
+            prim, tfar, u, v = r["primID"], r["tfar"], r["u"], r["v"]
+            assert prim.dtype == np.int32 and tfar.dtype == u.dtype == v.dtype == np.float32 and keep
+            return kernel.LIB.rk_read_cast(len(prim), a, at, prim.ctypes.data, tfar.ctypes.data, u.ctypes.data,
+                                           v.ctypes.data, d.ctypes.data, kernel.address(hit, a), index.ctypes.data,
+                                           t_at, ops, len(ops))
+
+        return read
+
     def _attribute_filler(self, out, d, index, size: int):
         """fill(at, face, u, v): rows at .. at + M of the per-hit arrays `out` (a subset of
         _PER_HIT's keys other than t, each sized for every hit) for hits on faces `face` (M,) int32
         (Visibility's order, M <= size) at barycentrics u, v (None when no interpolated attribute
         is wanted); d the (N,3) ray directions, index the rays that hit, by row. What does not
         change from run to run (record, column views, scratch) is set up here, once a call."""
-        no_uv = "uv" in out and self.geometry.uv is None
-        keys = [k for k in out if k in _RECORD and not (k == "uv" and no_uv)]
-        stride, columns, packed = self._record(keys) if set(keys) - {"face_id"} else (0, {}, None)
-        risky = self._risky_normals() if "normal" in out else None
+        no_uv, stride, columns, packed, risky, labels = self._layout(out)
         col = {k: [x[:, j] for j in range(x.shape[1])] for k, x in out.items() if x.ndim == 2}
-        labels = [k for k in ("part", "material", "face_id") if k in out and not (packed and k in (packed[0], "face_id"))]
         fr_all = np.empty(size, np.intp) if columns else None
         y_all = np.empty(size, np.float32)
 
