@@ -57,15 +57,21 @@ def ramp_lookup(ramp, t, filter: str = "linear") -> np.ndarray:
     if filter == "nearest":
         i = np.minimum(np.floor(idx + 0.5).astype(np.intp), m - 1)
         return gather_rows(ramp, i)
-    i0 = np.minimum(idx.astype(np.intp), m - 2)        # idx >= 0: truncation is floor
-    frac = idx - i0.astype(dtype)
-    if ramp.ndim == 2:
-        frac = frac[..., None]
-    slope = ramp[1:] - ramp[:-1]                         # per texel pair: value = ramp[i0] + slope[i0] frac
-    out = gather_rows(slope, i0)
-    out *= frac
-    out += gather_rows(ramp, i0)
-    return out
+    i0 = idx.astype(np.intp)                             # idx >= 0: truncation is floor
+    np.minimum(i0, m - 2, out=i0)
+    frac = np.subtract(idx, i0, dtype=dtype, casting="unsafe")     # idx - float(i0) in one pass
+    # per texel pair: value = ramp[i0] + slope[i0] frac, channel by channel into contiguous columns,
+    # each a take from a contiguous table ("wrap" only skips the bounds check: 0 <= i0 <= m - 2)
+    cols = ramp.reshape(m, -1)
+    out = np.empty(tc.shape + (cols.shape[1],), dtype, order="F")
+    base = np.empty_like(tc)
+    for ch in range(cols.shape[1]):
+        o = out[..., ch]
+        np.ascontiguousarray(cols[1:, ch] - cols[:-1, ch]).take(i0, out=o, mode="wrap")
+        o *= frac
+        np.ascontiguousarray(cols[:-1, ch]).take(i0, out=base, mode="wrap")
+        o += base
+    return out if ramp.ndim == 2 else out[..., 0]
 
 
 def ramp_from_stops(stops, size: int = 256) -> np.ndarray:
