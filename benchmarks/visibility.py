@@ -12,8 +12,10 @@ Measured, best of 9 interleaved runs each (READKIT_BENCH_REPEATS overrides), wal
 - gbuffer:  Visibility.gbuffer(origins, dirs, want={hit, t, face_id, normal, uv, part}, compact=True)
             - interpolated normalized shading normals, interpolated uv and part labels for every hit,
             with the ray index of each hit: the G-buffer the renderer reads - 1 thread and all
-            threads; for reference the same scattered into per-ray arrays (dense, compact=False)
-            and the full G-buffer (every key, incl. float64 positions), 1 thread.
+            threads; for reference the same scattered into per-ray arrays (dense, compact=False),
+            the full G-buffer (every key, incl. float64 positions), and the compact one read by the
+            numpy path instead of the compiled kernel (reference_shading/kernel.py), 1 thread.
+            The ratios use the compiled kernel where it is built (the header line says which).
 The ratios at the end are over the sum of the four cases (a throughput ratio):
   gbuffer_vs_embreex_1thread          = raw 1-thread / gbuffer 1-thread            (target >= 0.9)
   gbuffer_threads_vs_embreex_1thread  = raw 1-thread / gbuffer all threads         (target >= 1.6 on 2 cores)
@@ -33,6 +35,7 @@ import trimesh  # noqa: E402
 from embreex import rtcore_scene  # noqa: E402
 from embreex.mesh_construction import TriangleMesh  # noqa: E402
 
+from reference_shading import kernel  # noqa: E402
 from reference_shading.camera import orbit_camera, primary_rays  # noqa: E402
 from reference_shading.memory import keep_freed_memory  # noqa: E402
 from reference_shading.meshio import geometry_from_trimesh, merge_geometries  # noqa: E402
@@ -137,7 +140,7 @@ def main():
             v1.gbuffer(o[:1000], d[:1000], WANT, compact=True)   # build the per-face tables outside the timing
             v1.gbuffer(o[:1000], d[:1000])
             vn.gbuffer(o[:1000], d[:1000], WANT)
-            t = {k: np.inf for k in ("raw1", "rawN", "gb1", "gbN", "dense1", "full1")}
+            t = {k: np.inf for k in ("raw1", "rawN", "gb1", "gbN", "dense1", "full1", "numpy1")}
             for _ in range(REPEATS):
                 t["raw1"] = min(t["raw1"], timed(lambda: raw.run(o, d, output=1)))
                 t["gb1"] = min(t["gb1"], timed(lambda: v1.gbuffer(o, d, WANT, compact=True)))
@@ -145,6 +148,11 @@ def main():
                 t["gbN"] = min(t["gbN"], timed(lambda: vn.gbuffer(o, d, WANT, compact=True)))
                 t["dense1"] = min(t["dense1"], timed(lambda: v1.gbuffer(o, d, WANT)))
                 t["full1"] = min(t["full1"], timed(lambda: v1.gbuffer(o, d)))
+                compiled, kernel.LIB = kernel.LIB, None
+                try:
+                    t["numpy1"] = min(t["numpy1"], timed(lambda: v1.gbuffer(o, d, WANT, compact=True)))
+                finally:
+                    kernel.LIB = compiled
             cover = float(np.mean(raw.run(o, d) >= 0))
             cases.append((sname, len(g.faces), size, cover, t))
         v1.close()
@@ -153,14 +161,16 @@ def main():
 
     print(f"visibility benchmark: {THREADS} threads available, OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
           f"best of {REPEATS}; 1-min load average {load0:.2f} at start, {os.getloadavg()[0]:.2f} at end "
-          f"(other processes on the machine distort both the times and the thread scaling)")
-    print(f"{'subject':8} {'tris':>7} {'px':>5} {'cover':>6} | {'raw 1t':>8} {'raw Nt':>8} | {'gbuf 1t':>8} {'gbuf Nt':>8} {'dense 1t':>8} {'full 1t':>8} | {'raw1/gb1':>8} {'raw1/gbN':>8}")
+          f"(other processes on the machine distort both the times and the thread scaling); hits read by "
+          f"{'the compiled kernel' if kernel.LIB is not None else 'numpy (the compiled kernel is not built)'}")
+    print(f"{'subject':8} {'tris':>7} {'px':>5} {'cover':>6} | {'raw 1t':>8} {'raw Nt':>8} | {'gbuf 1t':>8} {'gbuf Nt':>8} {'dense 1t':>8} {'full 1t':>8} {'numpy 1t':>8} | {'raw1/gb1':>8} {'raw1/gbN':>8} {'raw1/np1':>8}")
     for sname, nf, size, cover, t in cases:
         print(f"{sname:8} {nf:7d} {size:5d} {cover:6.2f} | {t['raw1']*1e3:7.1f}ms {t['rawN']*1e3:7.1f}ms | "
-              f"{t['gb1']*1e3:7.1f}ms {t['gbN']*1e3:7.1f}ms {t['dense1']*1e3:7.1f}ms {t['full1']*1e3:7.1f}ms | "
-              f"{t['raw1']/t['gb1']:8.3f} {t['raw1']/t['gbN']:8.3f}")
+              f"{t['gb1']*1e3:7.1f}ms {t['gbN']*1e3:7.1f}ms {t['dense1']*1e3:7.1f}ms {t['full1']*1e3:7.1f}ms "
+              f"{t['numpy1']*1e3:7.1f}ms | {t['raw1']/t['gb1']:8.3f} {t['raw1']/t['gbN']:8.3f} {t['raw1']/t['numpy1']:8.3f}")
     tot = {k: sum(c[4][k] for c in cases) for k in cases[0][4]}
     shade, note = shading_ratio()
+    print(f"numpy path alone (no compiled kernel), 1 thread: raw / gbuffer {tot['raw1'] / tot['numpy1']:.3f}")
     print(f"shading: {note}")
     print(f"ratio gbuffer_vs_embreex_1thread {tot['raw1'] / tot['gb1']:.3f}")
     print(f"ratio gbuffer_threads_vs_embreex_1thread {tot['raw1'] / tot['gbN']:.3f}")
