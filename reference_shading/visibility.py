@@ -551,12 +551,13 @@ class Visibility:
             ops.append(kernel.op(kernel.ZERO2, dst=cols["uv"]) if no_uv else
                        kernel.op(kernel.UV, columns["uv"][0], stride, 1, cols["uv"]))
         ops = (kernel.Op * len(ops))(*ops)
-        keep = (risky, columns)                 # the arrays the ops point into stay alive with `read`
         t_at = kernel.address(t) if t is not None else None
 
-        def read(a, r, at) -> int:
+        def read(a, r, at, _alive=(risky, columns)) -> int:     # _alive: arrays the ops point into
             prim, tfar, u, v = r["primID"], r["tfar"], r["u"], r["v"]
-            assert prim.dtype == np.int32 and tfar.dtype == u.dtype == v.dtype == np.float32 and keep
+            if not (prim.dtype == np.int32 and tfar.dtype == u.dtype == v.dtype == np.float32
+                    and all(x.flags.c_contiguous and x.shape == prim.shape for x in (prim, tfar, u, v))):
+                raise TypeError("visibility: embreex returned hit arrays of an unexpected type or layout")
             return kernel.LIB.rk_read_cast(len(prim), a, at, prim.ctypes.data, tfar.ctypes.data, u.ctypes.data,
                                            v.ctypes.data, d.ctypes.data, kernel.address(hit, a), index.ctypes.data,
                                            t_at, ops, len(ops))

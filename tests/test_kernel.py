@@ -116,3 +116,22 @@ def test_several_casts_on_one_and_two_threads(monkeypatch, threads):
     assert len(o) > 2 * visibility._CAST
     for want in ({"t", "face_id", "normal", "uv", "part"}, set(GBUFFER_KEYS)):
         assert_same_bits(*both_paths(monkeypatch, vis, o, d, want), (threads, sorted(want)))
+
+
+@needs_kernel
+def test_unexpected_hit_arrays_are_refused_not_misread():
+    """The kernel reads raw memory: an Embree output of another dtype (float64 t here) is an error."""
+    g = icosphere_geometry()
+    vis = Visibility(g, threads=1)
+    scene = vis._scene
+
+    class Float64Distances:
+        def run(self, *args, **kwargs):
+            r = scene.run(*args, **kwargs)
+            r["tfar"] = r["tfar"].astype(np.float64)
+            return r
+
+    vis._scene = Float64Distances()
+    o, d = primary_rays(orbit_camera(g.bounds, "front", height_px=16))
+    with pytest.raises(TypeError, match="unexpected type or layout"):
+        vis.gbuffer(o, d, {"t", "normal"}, compact=True)
