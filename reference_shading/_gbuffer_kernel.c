@@ -34,6 +34,10 @@ typedef struct {                           /* kernel.Op */
     int64_t ng_fs, ng_js;
 } rk_op;
 
+/* kernel.py refuses a library whose ops it would misread (one built from an older source) */
+#define RK_ABI_VERSION 1
+int64_t rk_abi(void) { return RK_ABI_VERSION * 1000 + (int64_t)sizeof(rk_op); }
+
 static inline float facing(const float *g, int64_t fs, int64_t js, int64_t f, const float *dir, float out[3]) {
     float s;
     for (int j = 0; j < 3; j++)

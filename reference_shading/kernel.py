@@ -7,13 +7,15 @@ takes from Embree's output and the per-face records, fused multiply-adds, normal
 intermediate arrays never leave the registers: the G-buffer's cost over raw embreex drops by about
 a third (benchmarks/README.md). ctypes releases the GIL during the call.
 
-LIB is None when the library is not built or READKIT_NO_KERNEL=1 (to measure or test the numpy path).
+LIB is None when the library is not built or READKIT_NO_KERNEL=1 (to measure or test the numpy path),
+and, with a warning, when it cannot be loaded or was built from another version of the C source.
 """
 from __future__ import annotations
 
 import ctypes
 import importlib.machinery
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +33,9 @@ class Op(ctypes.Structure):
                 ("risky", ctypes.c_void_p), ("ng", ctypes.c_void_p), ("ng_fs", ctypes.c_int64), ("ng_js", ctypes.c_int64)]
 
 
+ABI_VERSION = 1                                                 # RK_ABI_VERSION in _gbuffer_kernel.c
+
+
 def _load():
     if os.environ.get("READKIT_NO_KERNEL") == "1":
         return None
@@ -40,7 +45,14 @@ def _load():
         if path.exists():
             try:
                 lib = ctypes.CDLL(str(path))
-            except OSError:
+                lib.rk_abi.restype = ctypes.c_int64
+                abi = lib.rk_abi()
+            except (OSError, AttributeError) as exc:
+                warnings.warn(f"{path}: not loadable ({exc}); hits are read in numpy", RuntimeWarning, stacklevel=2)
+                return None
+            if abi != ABI_VERSION * 1000 + ctypes.sizeof(Op):
+                warnings.warn(f"{path}: built from another version of _gbuffer_kernel.c (abi {abi}); hits are read "
+                              f"in numpy until it is rebuilt (pip install -e .)", RuntimeWarning, stacklevel=2)
                 return None
             i64, ptr = ctypes.c_int64, ctypes.c_void_p
             lib.rk_read_cast.argtypes = [i64, i64, i64, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ctypes.POINTER(Op), i64]

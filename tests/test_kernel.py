@@ -135,3 +135,14 @@ def test_unexpected_hit_arrays_are_refused_not_misread():
     o, d = primary_rays(orbit_camera(g.bounds, "front", height_px=16))
     with pytest.raises(TypeError, match="unexpected type or layout"):
         vis.gbuffer(o, d, {"t", "normal"}, compact=True)
+
+
+@needs_kernel
+def test_a_library_built_from_another_source_version_is_not_used(monkeypatch):
+    """The ops are a C struct: a stale build (another ABI) would misread them, so it is refused with a
+    warning and the numpy path runs."""
+    monkeypatch.setattr(kernel, "ABI_VERSION", kernel.ABI_VERSION + 1)
+    with pytest.warns(RuntimeWarning, match="another version"):
+        assert kernel._load() is None
+    monkeypatch.undo()
+    assert kernel._load() is not None
