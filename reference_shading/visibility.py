@@ -434,12 +434,12 @@ class Visibility:
         hit = np.empty(n, bool)
         index = np.empty(n, np.intp)
         out = {k: np.empty((n, c) if c else n, dt, order="F") for k, (c, dt) in _PER_HIT.items() if k in want}
-        rest = [k for k in out if k != "t"]
+        rest = {k: x for k, x in out.items() if k != "t"}     # the per-hit arrays read from the records
         size = min(n, max(_CAST, _CHUNK))       # the most hits of one cast, and so of one run
         ramp = _ramp(size)
-        compiled = self._compiled_reader({k: out[k] for k in rest}, out.get("t"), d, hit, index)
+        compiled = self._compiled_reader(rest, out.get("t"), d, hit, index)
         if rest and not compiled:                # per-run temporaries, reused (one thread reads at a time)
-            fill = self._attribute_filler({k: out[k] for k in rest}, d, index, size)
+            fill = self._attribute_filler(rest, d, index, size)
             face_all, u_all, v_all = np.empty(size, np.int32), np.empty(size, np.float32), np.empty(size, np.float32)
 
         def cast(a, b) -> tuple:               # rays [a, b): Embree's output, and which rays hit
