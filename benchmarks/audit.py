@@ -17,7 +17,7 @@ as the command does):
 - colour conversion: readkit.colour.to_perceptual is wrapped with a timing counter here (in this
   script, not in the library), in readkit.colour and in every readkit module that imported it.
 - stages: the report's timings (load, render.stage.*, analyze, report, accuracy) plus writing the
-  files. The coarse accuracy run (readkit.accuracy.add_accuracy, called by run_audit) is one stage;
+  files. The coarse accuracy run (readkit.audit.accuracy.add_accuracy, called by run_audit) is one stage;
   its rays count towards the floor and its colour conversions towards colour_vs_total.
 
 It ends with
@@ -44,7 +44,7 @@ from reference_shading.visibility import Visibility  # noqa: E402
 
 ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
 
-PHASES = ("audit", "accuracy")          # the main run, and the coarse run of readkit.accuracy inside it
+PHASES = ("audit", "accuracy")          # the main run, and the coarse run of readkit.audit.accuracy inside it
 state = {"phase": "audit"}
 # seconds per phase; overhead = the whole replay incl. ray preparation (subtracted from the stages)
 floor = {p: {"primary": 0.0, "shadow": 0.0, "overhead_primary": 0.0, "overhead_shadow": 0.0} for p in PHASES}
@@ -149,13 +149,13 @@ def timed_to_perceptual(rgb, space="cam16ucs", *args, **kwargs):
             by[2] += 1
 
 
-import readkit.accuracy  # noqa: E402
+import readkit.audit.accuracy  # noqa: E402
 
-_add_accuracy = readkit.accuracy.add_accuracy
+_add_accuracy = readkit.audit.accuracy.add_accuracy
 
 
 def add_accuracy(*args, **kwargs):
-    """readkit.accuracy.add_accuracy with the phase marked, so its rays and colour time are kept apart."""
+    """readkit.audit.accuracy.add_accuracy with the phase marked, so its rays and colour time are kept apart."""
     state["phase"] = "accuracy"
     try:
         return _add_accuracy(*args, **kwargs)
@@ -163,7 +163,7 @@ def add_accuracy(*args, **kwargs):
         state["phase"] = "audit"
 
 
-readkit.accuracy.add_accuracy = add_accuracy
+readkit.audit.accuracy.add_accuracy = add_accuracy
 
 for name, module in list(sys.modules.items()):
     if (name == "readkit" or name.startswith("readkit.")) and getattr(module, "to_perceptual", None) is _to_perceptual:
@@ -174,7 +174,7 @@ for name, module in list(sys.modules.items()):
 
 def main(roster=ROSTER) -> None:
     from readkit.commands.audit import page_html
-    from readkit.report_json import dumps_report, write_atomic
+    from readkit.report.json_report import dumps_report, write_atomic
     from reference_shading.memory import keep_freed_memory
 
     keep_freed_memory()                             # as the readkit command does at start-up

@@ -10,6 +10,8 @@ import argparse
 import importlib
 import sys
 
+from readkit.messages import one_line
+
 COMMANDS = {
     "render": "readkit.commands.render",
     "audit": "readkit.commands.audit",
@@ -26,13 +28,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
     for name, module_name in COMMANDS.items():
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name != module_name:
-                raise
-            continue
-        modules[name] = module
+        module = modules[name] = importlib.import_module(module_name)
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks on errors")
         module.add_arguments(p)
@@ -51,21 +47,14 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         if args.debug:
             raise
-        print(f"readkit: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"readkit: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:           # a bug, not bad input: still one line, the traceback with --debug
         if args.debug:
             raise
-        print(f"readkit: error: internal error ({type(exc).__name__}: {_one_line(exc)}); "
+        print(f"readkit: error: internal error ({type(exc).__name__}: {one_line(exc)}); "
               "run with --debug for the traceback", file=sys.stderr)
         return 2
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc) or type(exc).__name__
-    if isinstance(exc, OSError) and exc.filename:
-        text = f"{exc.filename}: {exc.strerror or text}"
-    return " ".join(text.split())
 
 
 if __name__ == "__main__":

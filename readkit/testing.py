@@ -15,11 +15,10 @@ resolution) for quick tests and CI smoke runs.
 """
 from __future__ import annotations
 
-import math
-import shutil
 from pathlib import Path
 
-from .audit_result import AuditResult
+from readkit.audit.result import AuditResult
+from readkit.inputs.roster_copy import reduced_roster
 
 PASSING = ("pass", "warn")
 _CACHE: dict = {}
@@ -29,7 +28,7 @@ _CACHE: dict = {}
 
 def cached_audit(path, only=None, cache: dict | None = None) -> AuditResult:
     """run_audit(path, only=only), once per (resolved path, only) in `cache` (default: this module's)."""
-    from .audit import run_audit
+    from readkit.audit import run_audit
 
     cache = _CACHE if cache is None else cache
     only_key = None if only is None else (only if isinstance(only, str) else ",".join(only))
@@ -50,7 +49,7 @@ def report_of(report_or_roster) -> dict:
         return report_or_roster
     path = Path(report_or_roster)
     if path.suffix.lower() == ".json":
-        from .report_json import load_report
+        from readkit.report.json_report import load_report
         return load_report(path)
     return cached_audit(path).report
 
@@ -147,158 +146,5 @@ def audit_fixture(path, *, only=None, scope: str = "session"):
     return _audit
 
 
-# ----------------------------------------------------------------------------------- small rosters
-
-def reduced_roster(roster_path, out_dir, *, classes=None, views=None, silhouette_sizes=None,
-                   height_px=None, spp=None, thumbnail_px=None, copy_meshes=True, name=None,
-                   edit=None) -> Path:
-    """Write a smaller copy of a roster into out_dir/roster.toml and return its path.
-
-    classes / views / silhouette_sizes: keep only these (in the roster's order for classes);
-    height_px, spp, thumbnail_px: quality overrides; name: a new roster name. copy_meshes: copy each
-    kept class's mesh (and sidecar) into out_dir/meshes/ and point at it (so a test can break one),
-    else point at the original by absolute path. `edit(doc)` may change the parsed TOML dict before
-    it is written. Texture paths are made absolute. The roster's `generate` is run first (by loading
-    it) and dropped from the copy.
-    """
-    import tomllib
-
-    from .roster import load_roster
-
-    src = Path(roster_path)
-    load_roster(src)                      # validates and builds generated meshes
-    doc = tomllib.loads(src.read_text(encoding="utf-8"))
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    doc.pop("generate", None)
-    if name is not None:
-        doc["name"] = name
-    if views is not None:
-        doc["views"] = list(views)
-    if silhouette_sizes is not None:
-        doc["silhouette_sizes"] = [int(s) for s in silhouette_sizes]
-    q = doc.setdefault("quality", {})
-    for k, v in (("height_px", height_px), ("spp", spp), ("thumbnail_px", thumbnail_px)):
-        if v is not None:
-            q[k] = int(v)
-    all_classes = doc.get("classes", {})
-    keep = list(all_classes) if classes is None else [c for c in all_classes if c in set(classes)]
-    missing = [c for c in (classes or []) if c not in all_classes]
-    if missing:
-        raise ValueError(f"{src}: classes.{missing[0]}: no such class")
-    doc["classes"] = {c: dict(all_classes[c]) for c in keep}
-    for c, cdoc in doc["classes"].items():
-        for key in ("mesh", "sidecar"):
-            if key not in cdoc:
-                continue
-            orig = (src.parent / cdoc[key]).resolve()
-            if copy_meshes:
-                dst = out_dir / "meshes" / f"{c}{''.join(orig.suffixes) or orig.suffix}"
-                if key == "sidecar":
-                    dst = out_dir / "meshes" / f"{c}.sidecar{orig.suffix}"
-                dst.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(orig, dst)
-                cdoc[key] = dst.relative_to(out_dir).as_posix()
-            else:
-                cdoc[key] = orig.as_posix()
-    _absolute_textures(doc, src.parent)
-    if edit is not None:
-        edit(doc)
-    path = out_dir / "roster.toml"
-    path.write_text(toml_dumps(doc), encoding="utf-8")
-    return path
-
-
-# Material keys whose string value is an image path (see reference_shading.scene_io.material_from_dict):
-# the *_texture keys, a warp ramp given as an image, and an X-Toon params.texture.
-_TEXTURE_KEYS = {"warp", "texture"}
-
-
-def _absolute_textures(doc, base: Path) -> None:
-    """Make string values of image keys (names ending in _texture or _map, 'warp', 'texture') that
-    name existing files relative to the roster absolute, in place."""
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            if isinstance(v, str) and (k in _TEXTURE_KEYS or k.endswith(("_texture", "_map"))):
-                p = base / v
-                if p.is_file():
-                    doc[k] = p.resolve().as_posix()
-            else:
-                _absolute_textures(v, base)
-    elif isinstance(doc, list):
-        for v in doc:
-            _absolute_textures(v, base)
-
-
-# ----------------------------------------------------------------------------------- a small TOML writer
-
-_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
-
-
-def _toml_string(s: str) -> str:
-    """A TOML basic string: quotes, backslashes and control characters (U+0000-U+001F, U+007F) escaped."""
-    out = []
-    for ch in s:
-        if ch in _ESCAPES:
-            out.append(_ESCAPES[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04X}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def _toml_key(k: str) -> str:
-    if k and k.isascii() and all(ch.isalnum() or ch in "-_" for ch in k):
-        return k
-    return _toml_string(k)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return _toml_string(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise ValueError(f"toml: cannot write a value of type {type(v).__name__}")
-
-
-def _is_table_array(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def toml_dumps(doc: dict, _prefix: str = "") -> str:
-    """A TOML text for a dict of the kinds tomllib reads (tables, arrays of tables, scalars, arrays)."""
-    lines = []
-    tables = []
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            tables.append((k, v))
-        elif _is_table_array(v):
-            tables.append((k, v))
-        else:
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
-    out = "\n".join(lines) + ("\n" if lines else "")
-    for k, v in tables:
-        full = f"{_prefix}{_toml_key(k)}"
-        if isinstance(v, dict):
-            out += f"\n[{full}]\n" + toml_dumps(v, full + ".")
-        else:
-            for item in v:
-                out += f"\n[[{full}]]\n" + toml_dumps(item, full + ".")
-    return out
-
-
 __all__ = ["assert_reads", "audit_fixture", "cached_audit", "describe_finding", "failing_findings",
-           "reduced_roster", "report_of", "toml_dumps"] + (["roster_audit"] if pytest is not None else [])
+           "reduced_roster", "report_of"] + (["roster_audit"] if pytest is not None else [])

@@ -1,4 +1,4 @@
-"""readkit.accuracy: the coarse-run accuracy estimate, on hand values and on an analytic sphere.
+"""readkit.audit.accuracy: the coarse-run accuracy estimate, on hand values and on an analytic sphere.
 
 Known answers (orthographic front view of the unit icosphere of reference_shading.primitives):
 - silhouette area: the convex hull of the vertices projected on the image plane (a convex mesh
@@ -19,9 +19,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from readkit.accuracy import (attach_accuracy, coarse_method, coarse_settings, combine, estimate,
+from readkit.audit.accuracy import (attach_accuracy, coarse_method, coarse_settings, combine, estimate,
                               first_order_error)
-from readkit.roster import Quality
+from readkit.inputs.roster import Quality
 
 
 # ----------------------------------------------------------------------------------- hand values
@@ -132,7 +132,7 @@ def _sphere_run(sphere, quality, shift):
 
 
 def _errors(sphere, heights, spp, which, exact):
-    """Per height: (mean estimate, mean true error) over SHIFTS, via readkit.accuracy.estimate."""
+    """Per height: (mean estimate, mean true error) over SHIFTS, via readkit.audit.accuracy.estimate."""
     out = []
     for h in heights:
         est = true = 0.0
@@ -168,10 +168,11 @@ def test_sphere_lightness_gradient_estimate_matches_the_true_error(sphere):
 def test_add_accuracy_on_a_small_roster(tmp_path):
     from pathlib import Path
 
-    from readkit.accuracy import add_accuracy
-    from readkit.audit import run_audit, select_analyzers
-    from readkit.report_json import validate_report
-    from readkit.roster import load_roster
+    from readkit.audit.accuracy import add_accuracy
+    from readkit.audit import run_audit
+    from readkit.audit.plan import select_analyzers
+    from readkit.report.json_report import validate_report
+    from readkit.inputs.roster import load_roster
     from readkit.testing import reduced_roster
 
     src = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"

@@ -11,14 +11,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import readkit.audit as audit_mod
+import tomli_w
+
+import readkit.audit.render as audit_render
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Threshold
-from readkit.audit import plan_renders, run_audit, select_analyzers
+from readkit.audit import run_audit
+from readkit.audit.plan import plan_renders, select_analyzers
 from readkit.cli import main
-from readkit.report_json import dumps_report, load_report, strip_timings, validate_report
-from readkit.terminal import Progress, verdict_table
-from readkit.testing import reduced_roster, toml_dumps
+from readkit.report.json_report import dumps_report, load_report, strip_timings, validate_report
+from readkit.report.terminal import Progress, verdict_table
+from readkit.testing import reduced_roster
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
@@ -26,8 +29,7 @@ FLAWED = ROOT / "examples" / "tf2_roster_flawed" / "roster.toml"
 SCREENSHOTS = ROOT / "examples" / "screenshots" / "manifest.toml"
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=96, spp=1, thumbnail_px=32)
-CHECK_IDS = ["team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
-             "shadow_hue_shift", "rim_highlight"]
+CHECK_IDS = list(all_analyzers())
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
 PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
@@ -117,7 +119,7 @@ def test_frames_carry_render_data():
                aovs={"coverage": cov, "part": np.array([[2, -1]], np.int32), "ndotl": np.zeros((1, 2, 3)),
                      "depth": np.zeros((1, 2))},
                part_names=["feet", "legs", "chest"], plan=None)
-    fr = audit_mod.frame_from_render(r, {"chest": ["chest"]}, key_light=1)
+    fr = audit_render.frame_from_render(r, {"chest": ["chest"]}, key_light=1)
     assert fr.labels[0, 0] == 2 and fr.label_names[2] == "chest" and fr.key_light == 1
     assert set(fr.aovs) == {"ndotl"}                     # only the AOVs analyzers read
     assert fr.role_mask("chest").tolist() == [[True, False]]
@@ -127,8 +129,8 @@ def test_frames_carry_render_data():
 def test_key_light_is_the_light_named_key():
     from reference_shading.scene import Light
     lights = [Light(name="fill"), Light(name="key"), Light(name="rim")]
-    assert audit_mod.key_light_index(lights) == 1
-    assert audit_mod.key_light_index([Light(name="a"), Light(name="b")]) == 0
+    assert audit_render.key_light_index(lights) == 1
+    assert audit_render.key_light_index([Light(name="a"), Light(name="b")]) == 0
 
 
 # ----------------------------------------------------------------------------------- findings
@@ -185,21 +187,6 @@ def test_per_class_thresholds_regrade_that_class_only(tmp_path, small_result):
             assert c["status"] == old["status"] and c["threshold"] == old["threshold"]
 
 
-def test_regrade_known_answer():
-    from readkit.analyzers.base import Measurement
-    roster_level = {"margin": Threshold(0.15, 0.06), "identification": Threshold(1.0, 0.8)}
-    own = {"margin": Threshold(0.05, 0.02), "identification": Threshold(1.0, 0.8)}
-    m = Measurement("silhouette_distinctiveness", "spy", None, None, 0.04, "distance", roster_level["margin"],
-                    "fail", reason="spy is 0.04 from sniper")
-    r = audit_mod.regrade(m, roster_level, own, "spy")
-    # own: score = 50 + 40 * (0.04 - 0.02) / 0.03 = 76.7 -> warn
-    assert r.status == "warn" and r.threshold == own["margin"]
-    assert r.score == pytest.approx(76.6667, abs=1e-3)
-    assert r.reason.startswith("spy is 0.04 from sniper") and "spy's own thresholds" in r.reason
-    ok = audit_mod.regrade(dataclasses.replace(m, value=0.06), roster_level, own, "spy")
-    assert ok.status == "pass" and ok.reason == ""
-
-
 def test_flawed_roster_fails_the_planted_checks(flawed_result):
     path, result = flawed_result
     rep = result.report
@@ -234,13 +221,13 @@ def test_baseline_of_itself_has_no_new_findings(flawed_small):
     validate_report(again.report)
 
 
-def test_analyzer_that_raises_becomes_an_error_finding(small_roster, monkeypatch):
+def test_analyzer_that_raises_becomes_an_error_finding(small_roster, use_analyzers):
     real = all_analyzers()
 
     def boom(inputs, thresholds):
         raise RuntimeError("rim band\nexploded")
     fake = {k: (dataclasses.replace(a, run=boom) if k == "rim_highlight" else a) for k, a in real.items()}
-    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    use_analyzers(*fake.values())
     rep = run_audit(small_roster, only="rim_highlight,value_gradient", accuracy=False).report
     rim = [c for c in rep["checks"] if c["id"] == "rim_highlight"]
     assert len(rim) == 1 and rim[0]["status"] == "error" and rim[0]["subject"] == "roster"
@@ -264,7 +251,7 @@ def _small_manifest(dst: Path, classes=("scout", "heavy", "spy"), unlabelled=("h
             if key in t:
                 shutil.copyfile(SCREENSHOTS.parent / t[key], dst / t[key])
     path = dst / "manifest.toml"
-    path.write_text(toml_dumps(doc), encoding="utf-8")
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
     return path
 
 
@@ -282,12 +269,12 @@ def test_image_manifest_audit(tmp_path, capsys):
     assert "tf2_screenshots" in stdout
 
 
-def test_image_manifest_marks_geometry_checks_not_applicable(tmp_path, monkeypatch):
+def test_image_manifest_marks_geometry_checks_not_applicable(tmp_path, use_analyzers):
     path = _small_manifest(tmp_path / "shots")
     real = all_analyzers()
     fake = {k: (dataclasses.replace(a, works_on_images=False) if k == "shadow_hue_shift" else a)
             for k, a in real.items()}
-    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    use_analyzers(*fake.values())
     rep = run_audit(path, only="shadow_hue_shift,rim_highlight").report
     shadow = [c for c in rep["checks"] if c["id"] == "shadow_hue_shift"]
     assert [(c["status"], c["reason"]) for c in shadow] == [("incomplete", "not applicable to images (needs geometry)")]
@@ -400,7 +387,7 @@ def test_cli_exit_codes_and_fail_on_new(flawed_small, tmp_path, capsys):
     assert code == 1                                               # --fail-on any is the default
 
 
-def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, monkeypatch):
+def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, use_analyzers):
     out = tmp_path / "out"
     assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -409,7 +396,7 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
     def interrupt(inputs, thresholds):
         raise KeyboardInterrupt
     fake = {k: dataclasses.replace(a, run=interrupt) for k, a in real.items()}
-    monkeypatch.setattr(audit_mod, "all_analyzers", lambda: fake)
+    use_analyzers(*fake.values())
     code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 130 and "interrupted" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
@@ -457,30 +444,19 @@ def test_full_example_roster_passes():
 # ----------------------------------------------------------------------------------- command helpers
 
 def _fake_result(roster="<b>tf2</b>"):
-    from readkit.audit_result import AuditResult
+    from readkit.audit.result import AuditResult
     rep = {"schema": "readkit.report/1", "roster": roster, "status": "fail", "checks": [
         {"key": "spy::-::-::rim_highlight", "id": "rim_highlight", "status": "fail"},
         {"key": "scout::-::-::rim_highlight", "id": "rim_highlight", "status": "pass"}], "timings": {}, "settings": {}}
     return AuditResult(report=rep, measurements=[])
 
 
-def test_placeholder_page_without_the_html_writer(monkeypatch):
-    import sys
-    from readkit.commands import audit as cmd
-    monkeypatch.setitem(sys.modules, "readkit.report_html", None)       # import fails
-    page = cmd.page_html(_fake_result())
-    assert page.startswith("<!doctype html>") and "&lt;b&gt;tf2&lt;/b&gt;" in page and "<b>" not in page
-    assert "spy::-::-::rim_highlight" in page and "scout::" not in page  # only what does not pass
-
-
 def test_html_writer_error_gives_placeholder_and_a_warning(monkeypatch, capsys):
-    import types
-    import sys
     from readkit.commands import audit as cmd
 
     def broken(result):
         raise KeyError("thumbnails")
-    monkeypatch.setitem(sys.modules, "readkit.report_html", types.SimpleNamespace(render_html=broken))
+    monkeypatch.setattr(cmd, "render_html", broken)
     page = cmd.page_html(_fake_result("tf2"))
     assert "report.json has every finding" in page
     assert "HTML report failed (KeyError" in capsys.readouterr().err

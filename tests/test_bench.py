@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from readkit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
+from readkit.audit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
                            reference_config, sizes_with_largest, sweep_plan, tolerance_of, within_tolerance)
 
 ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
@@ -113,7 +113,7 @@ def test_pareto_front_by_hand():
 
 @pytest.fixture(scope="module")
 def tiny_bench(tmp_path_factory):
-    from readkit.bench import run_bench
+    from readkit.audit.bench import run_bench
 
     out = tmp_path_factory.mktemp("bench")
     levels = {"height_px": [24, 32], "spp": [1, 2], "colour_space": ["cam16ucs", "oklab"], "threads": [1]}
@@ -182,7 +182,7 @@ def test_bench_html_has_plots_and_recommendations(tiny_bench):
 
 
 def test_plot_points_one_per_run(tiny_bench):
-    from readkit.bench import plot_points
+    from readkit.audit.bench import plot_points
 
     doc, _ = tiny_bench
     pts = plot_points(doc, "value_gradient")
@@ -202,7 +202,7 @@ def test_bench_command_usage_errors(tmp_path, capsys):
 
 
 def test_recommendation_note_when_only_the_reference_qualifies():
-    from readkit.bench import recommendation_note
+    from readkit.audit.bench import recommendation_note
 
     rows = [_row(100.0, {"a": 0.0, "b": 0.0}), _row(10.0, {"a": 3.0, "b": 0.5}),
             _row(30.0, {"a": 1.5, "b": 1.2}), _row(2.0, {"a": 0.0, "b": 0.0}, coverage=0.5)]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from readkit.image_manifest import load_image_manifest
+from readkit.inputs.image_manifest import load_image_manifest
 
 SHOTS = Path(__file__).resolve().parents[1] / "examples" / "screenshots"
 CLASSES = ["scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic", "sniper", "spy"]

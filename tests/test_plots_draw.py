@@ -1,4 +1,4 @@
-"""readkit.plots draws its line and bar plots with Pillow (issue 6 item 3: the report was a fifth of the
+"""readkit.report.plots draws its line and bar plots with Pillow (issue 6 item 3: the report was a fifth of the
 audit in matplotlib). Known answers: tick values and labels, and where bars and lines land in pixels,
 computed by hand from the figure geometry (320 x 208 px; axes from x 0.17 to 0.97 of the width and
 from 0.12 to 0.80 of the height, y measured down)."""
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from readkit.plots import nice_ticks, plot_uri, series_plot_uri, tick_label
+from readkit.report.plots import nice_ticks, plot_uri, series_plot_uri, tick_label
 
 def decode(uri):
     assert uri.startswith("data:image/png;base64,")

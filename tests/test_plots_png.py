@@ -1,4 +1,4 @@
-"""readkit.plots speed paths: dashed-line pieces drawn through Pillow's core call give the pixels of
+"""readkit.report.plots speed paths: dashed-line pieces drawn through Pillow's core call give the pixels of
 ImageDraw.line, rotated labels are drawn once, and the PNGs written by hand are lossless."""
 import base64
 import io
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageDraw
 
-from readkit import plots
+from readkit.report import plots
 
 
 def _decode(uri: str) -> np.ndarray:

@@ -23,7 +23,7 @@ from PIL import Image
 
 from test_report_html import CHECK_IDS, EVIL, sample_result
 
-from readkit.report_html import CSP, render_html
+from readkit.report.html_report import CSP, render_html
 
 TIMEOUT_S = 60
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

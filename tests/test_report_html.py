@@ -1,4 +1,4 @@
-"""The HTML report (readkit.report_html.render_html, issue 5 item 3): every check id appears, roster
+"""The HTML report (readkit.report.html_report.render_html, issue 5 item 3): every check id appears, roster
 names are escaped, nothing external is referenced, images are data URIs, output is deterministic."""
 from __future__ import annotations
 
@@ -14,13 +14,12 @@ from PIL import Image
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Frame, Inputs, Measurement, Threshold
-from readkit.audit_result import SCHEMA, AuditResult
-from readkit.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
-from readkit.report_html import (CSP, build_context, expected_text, format_number, render_html,
+from readkit.audit.result import SCHEMA, AuditResult
+from readkit.report.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
+from readkit.report.html_report import (CSP, build_context, expected_text, format_number, render_html,
                                  score_band)
 
-CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
-             "shadow_hue_shift", "rim_highlight")
+CHECK_IDS = tuple(all_analyzers())
 EVIL = "<script>alert(1)</script>"
 TEAM_COLOURS = {"red": (0.55, 0.06, 0.05), "blu": (0.10, 0.22, 0.42)}
 
@@ -496,7 +495,7 @@ def test_repeated_keys_find_their_own_measurements():
 
 
 def test_headline_counts_checks_by_their_worst_status():
-    from readkit.report_html import headline
+    from readkit.report.html_report import headline
     rows = [{"status": s} for s in ("fail", "pass", "fail", "warn", "pass", "pass")]
     assert headline(rows) == "6 checks: 2 fail, 1 warns, 3 pass."
     assert headline([{"status": "pass"}]) == "1 check: 1 passes."

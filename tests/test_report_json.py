@@ -1,4 +1,4 @@
-"""report.json: cleaning, rounding, keys, status, baseline marks, schema, atomic writes (readkit.report_json)."""
+"""report.json: cleaning, rounding, keys, status, baseline marks, schema, atomic writes (readkit.report.json_report)."""
 from __future__ import annotations
 
 import json
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from readkit.analyzers.base import Measurement, Threshold
-from readkit.report_json import (apply_baseline, baseline_mark, build_report, dumps_report, finding_dict,
+from readkit.report.json_report import (apply_baseline, baseline_mark, build_report, dumps_report, finding_dict,
                                  json_clean, load_report, overall_status, round_significant,
                                  strip_timings, validate_report, write_atomic, write_report)
 
@@ -122,7 +122,7 @@ def _valid_report():
     (lambda r: r["checks"][0].pop("key"), "checks/0"),
     (lambda r: r["checks"][1].update(score=120.0), "checks/1/score"),
     (lambda r: r.update(schema="readkit.report/2"), "schema"),
-    (lambda r: r["checks"][0].update(id="bogus_check"), "checks/0/id"),
+    (lambda r: r["checks"][0].update(id="Bogus check"), "checks/0/id"),
 ])
 def test_schema_rejects_broken_reports(breakage, where):
     rep = _valid_report()

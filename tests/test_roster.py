@@ -10,7 +10,8 @@ import pytest
 import trimesh
 
 from readkit.analyzers.base import Threshold
-from readkit.roster import CHECK_IDS, load_roster
+from readkit.analyzers import all_analyzers
+from readkit.inputs.roster import load_roster
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -104,7 +105,7 @@ def test_minimal_roster_structure(mini):
     assert r.silhouette_sizes == [64, 32]
     assert (r.quality.height_px, r.quality.spp, r.quality.thumbnail_px) == (96, 2, 48)
     assert r.quality.colour_space == "cam16ucs"
-    assert r.checks == list(CHECK_IDS)
+    assert r.checks == list(all_analyzers())
     assert r.team_names == ["red", "blu"]
     assert r.teams["red"].colour == pytest.approx(srgb_hex("#B8383B"), abs=1e-12)
     assert r.teams["blu"].materials["cloth"].albedo == pytest.approx(srgb_hex("#5885A2"), abs=1e-12)
@@ -276,7 +277,7 @@ def test_scene_part_not_in_mesh_is_named(tmp_path):
 
 
 def test_turn_is_a_rotation_about_up():
-    from readkit.roster import _turn_light
+    from readkit.inputs.roster import _turn_light
     from reference_shading.scene import Light
 
     d = (-0.45, 0.75, 0.5)

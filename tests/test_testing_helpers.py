@@ -1,18 +1,14 @@
-"""readkit.testing: assert_reads messages and selection, the fixtures, reduced_roster and its TOML writer."""
+"""readkit.testing: assert_reads messages and selection, the fixtures, reduced_roster."""
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from readkit.audit_result import AuditResult
-from readkit.report_json import write_report
-from readkit.roster import load_roster
-from readkit.testing import (assert_reads, cached_audit, describe_finding, failing_findings, reduced_roster,
-                             toml_dumps)
+from readkit.audit.result import AuditResult
+from readkit.report.json_report import write_report
+from readkit.inputs.roster import load_roster
+from readkit.testing import assert_reads, cached_audit, describe_finding, failing_findings, reduced_roster
 
 pytest_plugins = ["pytester"]
 
@@ -135,30 +131,12 @@ def test_reduced_roster_keeps_what_was_asked(tmp_path):
         reduced_roster(EXAMPLE, tmp_path / "x", classes=["bogus"])
 
 
-def test_toml_writer_round_trips_the_example():
-    doc = tomllib.loads(EXAMPLE.read_text(encoding="utf-8"))
-    assert tomllib.loads(toml_dumps(doc)) == doc
-
-
-_keys = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs", "Cc")), min_size=1, max_size=8)
-_scalars = st.one_of(st.booleans(), st.integers(-10**12, 10**12), st.text(max_size=12),
-                     st.floats(allow_nan=False, allow_infinity=False))
-_values = st.recursive(_scalars, lambda inner: st.one_of(st.lists(inner, max_size=3),
-                                                         st.dictionaries(_keys, inner, max_size=3)), max_leaves=8)
-
-
-@settings(max_examples=150, deadline=None)
-@given(st.dictionaries(_keys, _values, max_size=4))
-def test_toml_writer_round_trips_generated_documents(doc):
-    assert tomllib.loads(toml_dumps(doc)) == doc
-
-
 def test_reduced_roster_keeps_a_warp_ramp_image_readable(tmp_path):
     """A warp ramp given as an image path relative to the roster still loads from the reduced copy."""
     import numpy as np
     from PIL import Image
 
-    from readkit.roster import load_roster
+    from readkit.inputs.roster import load_roster
     from readkit.testing import reduced_roster
 
     load_roster(EXAMPLE)                                   # builds the example meshes if missing

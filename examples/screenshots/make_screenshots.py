@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from readkit.roster import load_roster
+from readkit.inputs.roster import load_roster
 from reference_shading.plan import Needs
 from reference_shading.render import render
 

@@ -1,22 +1,29 @@
-"""The analyzer registry: one line per analyzer module (each defines ANALYZER)."""
+"""The analyzer registry: one line per analyzer module (each defines ANALYZER = base.Analyzer(...)).
+
+Everything that needs to know the checks — the roster's `checks` and `[thresholds]`, `--only`, the
+render plan, the bench's columns, the report's sections — reads all_analyzers(), never an id.
+"""
 from __future__ import annotations
 
 import importlib
 
-_MODULES = (
-    "readkit.analyzers.team",            # team_separation
-    "readkit.analyzers.silhouette",      # silhouette_distinctiveness
-    "readkit.analyzers.value_gradient",  # value_gradient
-    "readkit.analyzers.chest_contrast",  # chest_contrast
-    "readkit.analyzers.shadow_hue",      # shadow_hue_shift
-    "readkit.analyzers.rim",             # rim_highlight
+MODULES = (
+    "readkit.analyzers.team",
+    "readkit.analyzers.silhouette",
+    "readkit.analyzers.value_gradient",
+    "readkit.analyzers.chest_contrast",
+    "readkit.analyzers.shadow_hue",
+    "readkit.analyzers.rim",
 )
 
 
 def all_analyzers() -> dict:
-    """id -> Analyzer, in report order."""
+    """id -> Analyzer of every registered module, in report order (MODULES order). Two modules
+    declaring the same id are a ValueError."""
     out = {}
-    for name in _MODULES:
+    for name in MODULES:
         a = importlib.import_module(name).ANALYZER
+        if a.id in out:
+            raise ValueError(f"analyzer id {a.id!r} is declared by two registered modules ({name})")
         out[a.id] = a
     return out

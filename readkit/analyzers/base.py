@@ -5,6 +5,8 @@ An analyzer is one module that defines ``ANALYZER = Analyzer(...)`` and is regis
 """
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -13,6 +15,29 @@ import numpy as np
 from reference_shading.plan import Needs
 
 STATUSES = ("pass", "warn", "fail", "incomplete", "error")
+STATUS_RANK = {"pass": 0, "incomplete": 1, "warn": 2, "fail": 3, "error": 4}   # worst wins
+PASS_SCORE = 90.0     # a score from here on passes ...
+WARN_SCORE = 50.0     # ... from here on warns, below it fails (Lighthouse's bands)
+CHECK_ID = r"^[a-z][a-z0-9_]*$"   # what an analyzer id looks like (the report schema's pattern)
+
+
+def score_band(score) -> str:
+    """The band of a 0–100 score: "pass" ≥ PASS_SCORE, "warn" ≥ WARN_SCORE, "fail" below, "none"
+    when unscored."""
+    if score is None:
+        return "none"
+    return "pass" if score >= PASS_SCORE else ("warn" if score >= WARN_SCORE else "fail")
+
+
+def worst_status(statuses) -> str | None:
+    """The worst of some statuses by STATUS_RANK (an unknown status ranks as incomplete); None for none."""
+    statuses = list(statuses)
+    return max(statuses, key=lambda s: STATUS_RANK.get(s, 1)) if statuses else None
+
+
+def finding_key(subject, team, view, check) -> str:
+    """subject::team::view::id with "-" for a missing team or view (the contract's key format)."""
+    return f"{subject}::{team or '-'}::{view or '-'}::{check}"
 
 
 @dataclass(frozen=True)
@@ -21,10 +46,12 @@ class Threshold:
 
     `good` scores 90 (pass from there on), `poor` scores 50 (fail beyond it); linear between and
     beyond, clipped to 0–100. Works for either direction: higher_is_better follows from good > poor.
+    `metric` names what it grades (set by Grading; not part of equality).
     """
 
     good: float
     poor: float
+    metric: str = field(default="", compare=False)
 
     def __post_init__(self):
         if not (np.isfinite(self.good) and np.isfinite(self.poor)) or self.good == self.poor:
@@ -35,18 +62,69 @@ class Threshold:
         return self.good > self.poor
 
     def score(self, value: float) -> float:
-        s = 50.0 + 40.0 * (value - self.poor) / (self.good - self.poor)
+        s = WARN_SCORE + (PASS_SCORE - WARN_SCORE) * (value - self.poor) / (self.good - self.poor)
         return float(np.clip(s, 0.0, 100.0))
 
     def status(self, value: float) -> str:
         if value is None or not np.isfinite(value):
             return "incomplete"
-        s = self.score(value)
-        return "pass" if s >= 90.0 else ("warn" if s >= 50.0 else "fail")
+        return score_band(self.score(value))
 
     def to_dict(self) -> dict:
         return {"good": self.good, "poor": self.poor,
                 "direction": "higher_is_better" if self.higher_is_better else "lower_is_better"}
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One graded quantity of a check: its unit (as people read it) and its default threshold."""
+
+    unit: str
+    threshold: Threshold
+    description: str = ""
+
+
+class Grading(Mapping):
+    """The thresholds one check grades with: metric -> Threshold at roster level (this Mapping), and
+    per subject (a class with its own [classes.<c>.thresholds.<id>]) via for_subject. Every
+    Threshold handed out carries its metric name, so a Measurement knows what graded it."""
+
+    def __init__(self, roster_level: Mapping, subjects: Mapping | None = None):
+        self._roster = {k: _named(k, t) for k, t in roster_level.items()}
+        self._subjects = {s: {k: _named(k, t) for k, t in own.items()} for s, own in (subjects or {}).items()}
+
+    @classmethod
+    def of(cls, thresholds, defaults: Mapping) -> "Grading":
+        """`thresholds` as a Grading (a plain mapping is roster level only), the analyzer's defaults
+        filling any metric it does not name."""
+        if isinstance(thresholds, Grading):
+            return thresholds
+        return cls({**defaults, **dict(thresholds or {})})
+
+    @property
+    def subjects(self) -> frozenset:
+        """The subjects graded with thresholds of their own."""
+        return frozenset(self._subjects)
+
+    def for_subject(self, subject) -> dict[str, Threshold]:
+        """metric -> Threshold for one subject: its own where it has them, else the roster's."""
+        return self._subjects.get(subject, self._roster)
+
+    def __getitem__(self, metric):
+        return self._roster[metric]
+
+    def __iter__(self):
+        return iter(self._roster)
+
+    def __len__(self):
+        return len(self._roster)
+
+    def __repr__(self):
+        return f"Grading({self._roster!r}, subjects={self._subjects!r})"
+
+
+def _named(metric: str, t: Threshold) -> Threshold:
+    return t if t.metric == metric else Threshold(t.good, t.poor, metric)
 
 
 @dataclass
@@ -127,7 +205,12 @@ class Measurement:
 
     @property
     def key(self) -> str:
-        return f"{self.subject}::{self.team or '-'}::{self.view or '-'}::{self.check}"
+        return finding_key(self.subject, self.team, self.view, self.check)
+
+    @property
+    def metric(self) -> str | None:
+        """The metric that graded this finding (its threshold's), or None when ungraded."""
+        return (self.threshold.metric or None) if self.threshold is not None else None
 
     @property
     def score(self) -> float | None:
@@ -152,14 +235,40 @@ def incomplete(check, subject, team, view, unit, reason, threshold=None, **kw) -
     return Measurement(check, subject, team, view, None, unit, threshold, "incomplete", reason=reason, **kw)
 
 
+INPUT_KINDS = ("frames", "thumbnails", "silhouettes")   # what an analyzer can read from Inputs
+
+
 @dataclass(frozen=True)
 class Analyzer:
-    id: str
+    """Everything the rest of readkit knows about a check, declared next to the code that measures.
+
+    The roster's `checks` and `[thresholds]`, `--only`, the render plan, the bench's columns, the
+    report's sections and the schema's contract test all read this declaration from the registry
+    (readkit.analyzers.all_analyzers); none of them names a check id.
+    """
+
+    id: str                        # matches CHECK_ID, e.g. "team_separation"
     title: str                     # what passing means, e.g. "Teams read apart at a glance"
     failure_title: str             # e.g. "RED and BLU are too close to tell apart"
+    label: str                     # a short column label for tables, e.g. "team"
     explanation: str               # one paragraph for the report
     needs: Needs                   # what it needs from a render (the plan renders only that)
-    thresholds: dict[str, Threshold]
-    run: Callable[[Inputs, dict[str, Threshold]], list[Measurement]]
+    metrics: dict[str, Metric]     # metric name -> unit and default threshold
+    run: Callable[[Inputs, Grading], list[Measurement]]
+    reads: frozenset = frozenset({"frames"})   # which of INPUT_KINDS it reads
+    evidence: frozenset = frozenset()          # the evidence kinds its findings carry
     works_on_images: bool = True   # can run on a plain RGBA image (+ optional label map)
-    needs_silhouettes: bool = False
+
+    def __post_init__(self):
+        if not re.match(CHECK_ID, self.id):
+            raise ValueError(f"analyzer id {self.id!r}: expected lower-case letters, digits and _ ({CHECK_ID})")
+        if not self.metrics:
+            raise ValueError(f"analyzer {self.id}: expected at least one metric")
+        unknown = set(self.reads) - set(INPUT_KINDS)
+        if unknown:
+            raise ValueError(f"analyzer {self.id}: reads {sorted(unknown)}: expected some of {INPUT_KINDS}")
+
+    @property
+    def thresholds(self) -> dict[str, Threshold]:
+        """metric -> its default Threshold (named)."""
+        return {k: _named(k, m.threshold) for k, m in self.metrics.items()}

@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
                                      half_resolution, perceptual_on_mask, take_rows)
 from readkit.colour import SPACE_LABEL, delta_e
@@ -155,17 +156,20 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                    details=clean(details), evidence=evidence)
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    th = thresholds.get("chest_ratio", THRESHOLDS["chest_ratio"])
-    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
+    grading = Grading.of(thresholds, THRESHOLDS)
+    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["chest_ratio"], key)
+            for key, fr in sorted(inputs.frames.items())]
 
 
-THRESHOLDS = {"chest_ratio": Threshold(good=1.15, poor=0.9)}
+METRICS = {"chest_ratio": Metric("ratio of RMS ΔJ'", Threshold(good=1.15, poor=0.9), "chest band contrast over the strongest other band")}
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 ANALYZER = Analyzer(
     id=ID,
     title="The chest and weapon hold the strongest contrast",
     failure_title="Another body region out-contrasts the chest and weapon",
+    label="chest",
     explanation=("Players read the selected weapon from the chest, where it is held, so that band should "
                  "have the highest contrast on the character. This check measures lightness contrast per "
                  "band (the spread of J', and the edge energy of local detail) and reports the chest band's "
@@ -173,8 +177,6 @@ ANALYZER = Analyzer(
                  "the weapon stands out from what surrounds it (ΔJ' and ΔE). A ratio below 1 means the eye "
                  "goes somewhere else first."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=False,
 )

@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask
 from readkit.colour import SPACE_LABEL
 
@@ -198,19 +199,22 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                    details=clean(details), evidence=evidence)
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    th = thresholds.get("rim_fraction", THRESHOLDS["rim_fraction"])
-    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
+    grading = Grading.of(thresholds, THRESHOLDS)
+    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["rim_fraction"], key)
+            for key, fr in sorted(inputs.frames.items())]
 
 
 # The example roster (rim term on, rim lights) measures 0.40-0.65; with the rim term off and the key light
 # only, 0.06-0.10 (and ~85 % darker edge).
-THRESHOLDS = {"rim_fraction": Threshold(good=0.3, poor=0.15)}
+METRICS = {"rim_fraction": Metric("fraction of edge brighter", Threshold(good=0.3, poor=0.15), "share of the silhouette edge brighter than the interior next to it")}
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 ANALYZER = Analyzer(
     id=ID,
     title="Silhouettes are picked out by rim light",
     failure_title="The silhouette edge is dark (an outline) rather than rim-lit",
+    label="rim",
     explanation=("The style separates a character from the background with rim highlights — a thin bright "
                  "edge, strongest on top, lit from above — instead of dark outlines. This check compares a "
                  "thin band just inside the silhouette with the interior right next to it and reports the "
@@ -218,8 +222,6 @@ ANALYZER = Analyzer(
                  "the rim light comes from above. A low rim share means the figure relies on its outline or "
                  "its fill to separate from the background."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=False,
 )

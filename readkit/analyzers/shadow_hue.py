@@ -47,7 +47,8 @@ from functools import lru_cache
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
@@ -367,18 +368,21 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     return m
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    th = thresholds.get("cool_shift", THRESHOLDS["cool_shift"])
-    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
+    grading = Grading.of(thresholds, THRESHOLDS)
+    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["cool_shift"], key)
+            for key, fr in sorted(inputs.frames.items())]
 
 
 # a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
-THRESHOLDS = {"cool_shift": Threshold(good=3.0, poor=0.6)}
+METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=3.0, poor=0.6), "shift of the shadow pool toward blue beyond plain darkening")}
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 ANALYZER = Analyzer(
     id=ID,
     title="Shadows go cool, not black",
     failure_title="Shadows go black or stay warm",
+    label="shadow",
     explanation=("The illustrative style shifts hue from warm on the lit side to cool in shadow and keeps "
                  "the shadow side light and coloured, with the most saturated, slightly reddened colour at "
                  "the terminator. Using the render's per-pixel n·l and albedo, this check bins the character "
@@ -388,8 +392,6 @@ ANALYZER = Analyzer(
                  "plain image it compares the dark and bright pixels of each same-coloured region and says "
                  "the result is an estimate."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "ndotl", "albedo"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=False,
 )

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 
 CHECK = "silhouette_distinctiveness"
 UNIT_DISTANCE = "1 − IoU (aligned, mirror-min)"
@@ -147,10 +148,12 @@ def silhouette_distance(a, b) -> float:
 # The analyzer
 # --------------------------------------------------------------------------------------------------
 
-THRESHOLDS = {
-    "margin": Threshold(good=0.15, poor=0.06),          # distance to the nearest other class
-    "identification": Threshold(good=1.0, poor=0.8),    # same-view accuracy at the smallest size
+METRICS = {
+    "margin": Metric(UNIT_DISTANCE, Threshold(good=0.15, poor=0.06), "distance to the nearest other class"),
+    "identification": Metric(UNIT_ACCURACY, Threshold(good=1.0, poor=0.8),
+                             "same-view identification accuracy at the smallest size"),
 }
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 
 def _collect(inputs: Inputs):
@@ -262,7 +265,7 @@ def _identify(norm, classes, views, sizes, query_size, protocol):
     return correct, total, conf
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
     """Per class: distance to the nearest other class (margin); for the roster: identification accuracy.
 
     Per class (subject = class, view None): value = min over views of the margin at the smallest
@@ -271,8 +274,8 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
     smallest size (module docstring), with the most confusable pair, the confusion matrix and the
     distance matrix in details.
     """
-    th_m = thresholds.get("margin", THRESHOLDS["margin"])
-    th_id = thresholds.get("identification", THRESHOLDS["identification"])
+    grading = Grading.of(thresholds, THRESHOLDS)
+    th_id = grading["identification"]
     masks, source = _collect(inputs)
     if not masks:
         return [incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
@@ -295,7 +298,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
         for c in classes:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
                                   "needs the non-empty silhouettes of at least two classes to compare outlines",
-                                  threshold=th_m, details={"skipped": skipped}))
+                                  threshold=grading.for_subject(c)["margin"], details={"skipped": skipped}))
         out.append(incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
                               "needs the non-empty silhouettes of at least two classes to compare outlines",
                               threshold=th_id, details={"skipped": skipped}))
@@ -325,6 +328,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
 
     # per-class margins
     for i, c in enumerate(classes):
+        th_m = grading.for_subject(c)["margin"]
         per_view: dict = {}
         best = None                                     # (margin, view, nearest) at the smallest size
         for v in views:
@@ -415,6 +419,7 @@ ANALYZER = Analyzer(
     id=CHECK,
     title="Each class is recognisable from its silhouette",
     failure_title="Two classes have confusable silhouettes",
+    label="silh",
     explanation=(
         "Players tell classes apart by outline before anything else: body proportions, hats, weapons. "
         "This check compares the filled coverage masks of every class in every view and at every size "
@@ -424,8 +429,7 @@ ANALYZER = Analyzer(
         "class must stay far enough from its nearest neighbour, and every silhouette must still be "
         "picked out as its own class at the smallest size. The most confusable pair is shown side by side."),
     needs=Needs(shading=False, aovs=frozenset({"coverage"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=True,
+    reads=frozenset({"silhouettes"}),
 )

@@ -32,7 +32,8 @@ import numpy as np
 
 from reference_shading.colour import linear_to_srgb8
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Frame, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Frame, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 from readkit.analyzers.bands import finite_rows, perceptual_pixels, take_rows
 from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, grayscale, hue_difference,
                             simulate_cvd, to_perceptual, warmth)
@@ -43,11 +44,13 @@ CVD_SEVERITIES = (1.0, 0.6)              # full, and partial (anomalous trichrom
 CVD_VARIANTS = tuple(f"{k}_{s:.1f}" for k in CVD_KINDS for s in CVD_SEVERITIES)
 THUMBNAIL_FACTOR = 4                     # area downsample when no thumbnails are given
 
-THRESHOLDS = {
-    "delta_e": Threshold(good=16.0, poor=8.0),         # team-mean ΔE, normal vision
-    "delta_e_cvd": Threshold(good=8.0, poor=4.0),      # worst team-mean ΔE over the CVD simulations
-    "warm_cool": Threshold(good=0.5, poor=0.0),        # warmth(warm team) - warmth(cool team), in [-2, 2]
+METRICS = {
+    "delta_e": Metric("ΔE", Threshold(good=16.0, poor=8.0), "team-mean ΔE, normal vision"),
+    "delta_e_cvd": Metric("ΔE", Threshold(good=8.0, poor=4.0), "worst team-mean ΔE over the CVD simulations"),
+    "warm_cool": Metric("warmth difference", Threshold(good=0.5, poor=0.0),
+                        "warmth(warm team) − warmth(cool team), in [−2, 2]"),
 }
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -407,9 +410,11 @@ def _roster(means: dict, classes, views, teams, space, th) -> Measurement:
                                       "xlabel": f"{ta} class", "ylabel": f"closest {tb} ({unit})", "kind": "bar"}})
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    """Team separation per class × view and across the roster (module docstring)."""
-    th = {k: thresholds.get(k, v) for k, v in THRESHOLDS.items()}
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
+    """Team separation per class × view and across the roster (module docstring); each class is graded
+    with its own thresholds where it has them."""
+    grading = Grading.of(thresholds, THRESHOLDS)
+    th = dict(grading)
     space = inputs.colour_space
     if space not in SPACE_LABEL:
         return [incomplete(CHECK, "roster", None, None, "ΔE",
@@ -427,6 +432,7 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
     out: list[Measurement] = []
     means: dict = {}
     for cls in classes:
+        th_c = grading.for_subject(cls)
         for view in views:
             fa, fb = inputs.frames.get((cls, ta, view)), inputs.frames.get((cls, tb, view))
             if fa is None and fb is None:
@@ -435,15 +441,15 @@ def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
                 missing = ta if fa is None else tb
                 out.append(incomplete(CHECK, cls, f"{ta}|{tb}", view, unit,
                                       f"no {missing} frame of {cls} in the {view} view to compare with",
-                                      threshold=th["delta_e"]))
+                                      threshold=th_c["delta_e"]))
                 continue
             ka, kb = inputs.thumbnails.get((cls, ta, view)), inputs.thumbnails.get((cls, tb, view))
             thumbs = (ka, kb) if ka is not None and kb is not None else None
             try:
-                found, res = _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th)
+                found, res = _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th_c)
             except ValueError as exc:
                 out.append(incomplete(CHECK, cls, f"{ta}|{tb}", view, unit, f"{cls} {view}: {exc}",
-                                      threshold=th["delta_e"]))
+                                      threshold=th_c["delta_e"]))
                 continue
             out.extend(found)
             if res is not None:
@@ -460,6 +466,7 @@ ANALYZER = Analyzer(
     id=CHECK,
     title="RED and BLU read apart at a glance",
     failure_title="RED and BLU are too close to tell apart",
+    label="team",
     explanation=(
         "Friend or foe is the first thing a player reads, and it is carried by colour: RED warm, BLU cool. "
         "For each class and view this check compares the RED and BLU renders of the same pose pixel by "
@@ -470,8 +477,7 @@ ANALYZER = Analyzer(
         "deutan, tritan, full and partial), in grayscale and at gameplay thumbnail size. Across the "
         "roster, no RED character may come close to any BLU character of another class."),
     needs=Needs(shading=True, aovs=frozenset({"coverage"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=False,
+    reads=frozenset({"frames", "thumbnails"}),
 )

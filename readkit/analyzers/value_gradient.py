@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import Analyzer, Inputs, Measurement, Threshold, incomplete, measure
+from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+                                   measure)
 from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
                                      height_fraction_rows, perceptual_on_mask)
 from readkit.colour import SPACE_LABEL
@@ -119,25 +120,26 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     return m
 
 
-def run(inputs: Inputs, thresholds: dict[str, Threshold]) -> list[Measurement]:
-    th = thresholds.get("chest_minus_feet", THRESHOLDS["chest_minus_feet"])
-    return [measure_frame(fr, inputs.colour_space, th, key) for key, fr in sorted(inputs.frames.items())]
+def run(inputs: Inputs, thresholds) -> list[Measurement]:
+    grading = Grading.of(thresholds, THRESHOLDS)
+    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["chest_minus_feet"], key)
+            for key, fr in sorted(inputs.frames.items())]
 
 
-THRESHOLDS = {"chest_minus_feet": Threshold(good=8.0, poor=0.0)}
+METRICS = {"chest_minus_feet": Metric("ΔJ'", Threshold(good=8.0, poor=0.0), "chest minus feet mean lightness")}
+THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 ANALYZER = Analyzer(
     id=ID,
     title="Value rises from dark feet to a light chest",
     failure_title="The value gradient does not lead the eye to the chest",
+    label="value",
     explanation=("TF2 characters are darker toward the feet and lighter toward the chest, so the eye settles "
                  "where the weapon is held. This check measures perceptual lightness (J') per body region "
                  "(feet, legs, waist, chest — from part labels, or height bands of the silhouette when there "
                  "are none), the chest-minus-feet difference and the rank correlation of lightness with "
                  "height. A negative or small difference means the feet draw as much attention as the chest."),
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
-    thresholds=THRESHOLDS,
+    metrics=METRICS,
     run=run,
-    works_on_images=True,
-    needs_silhouettes=False,
 )

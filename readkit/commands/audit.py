@@ -10,6 +10,11 @@ import html
 import sys
 from pathlib import Path
 
+from readkit.audit import run_audit
+from readkit.report.html_report import render_html
+from readkit.report.json_report import dumps_report, write_atomic_group
+from readkit.report.terminal import Progress, verdict_table
+
 HELP = "audit a roster: does it read? writes DIR/report.json and DIR/index.html; exit 0 pass, 1 fail, 2 bad input"
 
 
@@ -27,7 +32,7 @@ def add_arguments(p) -> None:
 
 
 def placeholder_html(report: dict) -> str:
-    """A minimal page when the HTML report module is not available: verdict and a pointer to report.json."""
+    """A minimal page when the HTML report could not be written: verdict and a pointer to report.json."""
     rows = "".join(f"<li>{html.escape(c['key'])}: {html.escape(c['status'])}</li>"
                    for c in report["checks"] if c["status"] != "pass")
     return ("<!doctype html><html><head><meta charset=\"utf-8\"><title>readkit report: "
@@ -38,12 +43,8 @@ def placeholder_html(report: dict) -> str:
 
 
 def page_html(result) -> str:
-    """render_html(result) from readkit.report_html when it is importable, else the placeholder page.
-    An error inside the HTML writer is reported on stderr and the placeholder is written instead."""
-    try:
-        from readkit.report_html import render_html
-    except ImportError:
-        return placeholder_html(result.report)
+    """readkit.report.html_report.render_html(result); an error inside the HTML writer is reported on
+    stderr and the placeholder page is written instead, so that report.json is never lost to it."""
     try:
         return render_html(result)
     except (KeyboardInterrupt, SystemExit):
@@ -55,10 +56,6 @@ def page_html(result) -> str:
 
 
 def run(args) -> int:
-    from readkit.audit import run_audit
-    from readkit.report_json import dumps_report, write_atomic_group
-    from readkit.terminal import Progress, verdict_table
-
     if args.fail_on == "new" and args.baseline is None:
         raise ValueError("--fail-on new: needs --baseline OLD/report.json to know which failures are new")
     if not args.roster.is_file():

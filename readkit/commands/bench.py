@@ -1,6 +1,6 @@
 """readkit bench ROSTER.toml --out DIR [--quick]: time against error for every setting that costs time.
 
-Writes DIR/bench.json and DIR/index.html and prints the table (readkit.bench has the method).
+Writes DIR/bench.json and DIR/index.html and prints the table (readkit.audit.bench has the method).
 Exit codes: 0 done, 2 bad input or usage.
 """
 from __future__ import annotations
@@ -20,13 +20,13 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from readkit.bench import run_bench, table
+    from readkit.audit.bench import run_bench, table
 
     if not args.roster.is_file():
         raise ValueError(f"{args.roster}: roster file not found")
     out = args.out
     if out is None:
-        from readkit.roster import load_roster
+        from readkit.inputs.roster import load_roster
         out = Path("reports") / f"{load_roster(args.roster).name}-bench"
     doc = run_bench(args.roster, out, quick=args.quick,
                     progress=lambda msg: print(msg, file=sys.stderr, flush=True))

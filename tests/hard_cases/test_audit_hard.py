@@ -14,12 +14,12 @@ import pytest
 import trimesh
 
 from hard_helpers import EXAMPLE, ROSTER, box_glb, run_cli
+from readkit.analyzers import all_analyzers
 from readkit.audit import run_audit
-from readkit.report_json import validate_report
+from readkit.report.json_report import validate_report
 from readkit.testing import reduced_roster
 
-CHECK_IDS = ["team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
-             "shadow_hue_shift", "rim_highlight"]
+CHECK_IDS = list(all_analyzers())
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=64, spp=1, thumbnail_px=32)
 
@@ -173,7 +173,7 @@ def test_one_broken_class_is_errors_and_the_rest_is_audited(tmp_path, capsys, ho
 def test_missing_mesh_still_stops_a_plain_load(tmp_path):
     """load_roster's default stays strict (check_meshes=True); check_meshes=False defers the error
     to Roster.geometry(class) for that class only."""
-    from readkit.roster import load_roster
+    from readkit.inputs.roster import load_roster
 
     path = reduced_roster(EXAMPLE, tmp_path, classes=["scout", "spy"], views=["front"])
     (tmp_path / "meshes" / "spy.glb").unlink()
@@ -188,7 +188,7 @@ def test_missing_mesh_still_stops_a_plain_load(tmp_path):
 
 
 def test_missing_sidecar_and_team_mesh_are_deferred_too(tmp_path):
-    from readkit.roster import load_roster
+    from readkit.inputs.roster import load_roster
 
     box_glb(tmp_path / "box.glb")
     text = ROSTER.replace('labels = "node"', 'labels = "sidecar"\nsidecar = "nope.json"')

@@ -493,7 +493,7 @@ def test_label_map_above_the_pixel_limit(tmp_path, capsys, monkeypatch):
         line = assert_one_error_line(err, "manifest.toml: images[0].", "above the safety limit of 10 pixels")
         assert "a.png" in line or "l.png" in line
     (tmp_path / "big.png").write_bytes(png_bytes(8, 8, 8, 0))
-    from readkit.image_manifest import read_label_map
+    from readkit.inputs.image_manifest import read_label_map
 
     with pytest.raises(ValueError, match=r"^w: label map is above the safety limit of 10 pixels$"):
         read_label_map(tmp_path / "big.png", 1, "w")

@@ -11,8 +11,8 @@ import trimesh
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from hard_helpers import ROSTER, SCENE, box_glb, png_bytes
-from readkit.image_manifest import load_image_manifest
-from readkit.roster import load_roster
+from readkit.inputs.image_manifest import load_image_manifest
+from readkit.inputs.roster import load_roster
 from reference_shading.meshio import load_geometry
 from reference_shading.scene_io import load_scene
 from reference_shading.textures import read_image
@@ -188,10 +188,10 @@ def retyped(draw, text: str):
 
 
 def _dump(doc) -> str | None:
-    from readkit.testing import toml_dumps
+    import tomli_w
 
     try:
-        return toml_dumps(doc)
+        return tomli_w.dumps(doc)
     except (TypeError, ValueError):
         return None       # a shape TOML cannot write (e.g. a list mixing tables and scalars)
 

@@ -32,15 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
-from readkit.analyzers.base import Threshold
+from readkit.analyzers import all_analyzers
+from readkit.analyzers.base import Grading, Threshold
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
                                         material_from_dict, parse_bool, parse_choice, parse_colour,
                                         parse_number, parse_scale,
                                         read_toml)
 
-CHECK_IDS = ("team_separation", "silhouette_distinctiveness", "value_gradient", "chest_contrast",
-             "shadow_hue_shift", "rim_highlight")
 COLOUR_SPACES = ("cam16ucs", "oklab", "cielab")
 LABEL_SOURCES = ("auto", "node", "material", "sidecar")
 UP_AXES = ("+Y", "+Z", "-Y", "-Z", "+X", "-X")
@@ -155,7 +154,7 @@ class Roster:
     silhouette_sizes: list[int] = field(default_factory=lambda: list(DEFAULT_SILHOUETTE_SIZES))
     thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
     quality: Quality = field(default_factory=Quality)
-    checks: list[str] = field(default_factory=lambda: list(CHECK_IDS))
+    checks: list[str] = field(default_factory=lambda: list(all_analyzers()))
     generate: str | None = None
     _geometry: dict = field(default_factory=dict, repr=False, compare=False)
     missing: dict[str, str] = field(default_factory=dict)   # class -> "<file>: classes.<c>.<key>: file not found: ..."
@@ -180,22 +179,19 @@ class Roster:
 
     def thresholds_for(self, class_name: str | None, check_id: str,
                        defaults: dict[str, Threshold] | None = None) -> dict[str, Threshold]:
-        """The thresholds of one check for one class: analyzer defaults, then the roster's
-        [thresholds.<id>], then the class's [classes.<c>.thresholds.<id>].
-
-        Top-level good/poor of [thresholds.<id>] are stored under the key <id>; when the analyzer's
-        defaults have exactly one threshold under another key, they override that one.
-        """
-        out = dict(defaults or {})
-        layers = [self.thresholds.get(check_id, {})]
+        """metric -> Threshold of one check for one class (None: the roster level): the analyzer's
+        defaults, then the roster's [thresholds.<id>], then the class's [classes.<c>.thresholds.<id>]."""
+        out = {**(defaults or {}), **self.thresholds.get(check_id, {})}
         if class_name is not None:
-            layers.append(self._class(class_name).thresholds.get(check_id, {}))
-        for layer in layers:
-            for key, thr in layer.items():
-                if key == check_id and check_id not in out and len(out) == 1:
-                    key = next(iter(out))
-                out[key] = thr
+            out.update(self._class(class_name).thresholds.get(check_id, {}))
         return out
+
+    def grading(self, analyzer) -> Grading:
+        """The Grading of one analyzer: roster-level thresholds, and each class that has its own."""
+        defaults = analyzer.thresholds
+        own = {c: self.thresholds_for(c, analyzer.id, defaults) for c, spec in self.classes.items()
+               if analyzer.id in spec.thresholds}
+        return Grading(self.thresholds_for(None, analyzer.id, defaults), own)
 
     def geometry(self, class_name: str, team: str | None = None):
         """The class's Geometry (the team's own mesh when the class gives one), loaded once and
@@ -296,9 +292,10 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     sizes = [parse_number(s, f"{f}: silhouette_sizes[{i}]", 2, 4096, integer=True) for i, s in enumerate(sizes_doc)]
     _unique(sizes, f"{f}: silhouette_sizes")
 
-    checks = _string_list(doc.get("checks", list(CHECK_IDS)), f"{f}: checks", nonempty=True)
+    registry = all_analyzers()
+    checks = _string_list(doc.get("checks", list(registry)), f"{f}: checks", nonempty=True)
     for i, c in enumerate(checks):
-        parse_choice(c, f"{f}: checks[{i}]", CHECK_IDS)
+        parse_choice(c, f"{f}: checks[{i}]", tuple(registry))
     _unique(checks, f"{f}: checks")
 
     quality = _quality(doc.get("quality", {}), f"{f}: quality")
@@ -329,12 +326,14 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
 
 
 def _quality(d, where) -> Quality:
+    """[quality]: a missing key keeps Quality's default (the one place the defaults are written)."""
     check_keys(d, _QUALITY_KEYS, where)
-    height = parse_number(d.get("height_px", 256), f"{where}.height_px", 2, 8192, integer=True)
-    spp = parse_number(d.get("spp", 4), f"{where}.spp", 1, 1024, integer=True)
-    thumb = parse_number(d.get("thumbnail_px", 48), f"{where}.thumbnail_px", 2, 8192, integer=True)
-    space = parse_choice(d.get("colour_space", "cam16ucs"), f"{where}.colour_space", COLOUR_SPACES)
-    threads = parse_number(d.get("threads", 0), f"{where}.threads", 0, 1024, integer=True)
+    q = Quality()
+    height = parse_number(d.get("height_px", q.height_px), f"{where}.height_px", 2, 8192, integer=True)
+    spp = parse_number(d.get("spp", q.spp), f"{where}.spp", 1, 1024, integer=True)
+    thumb = parse_number(d.get("thumbnail_px", q.thumbnail_px), f"{where}.thumbnail_px", 2, 8192, integer=True)
+    space = parse_choice(d.get("colour_space", q.colour_space), f"{where}.colour_space", COLOUR_SPACES)
+    threads = parse_number(d.get("threads", q.threads), f"{where}.threads", 0, 1024, integer=True)
     return Quality(height_px=height, spp=spp, thumbnail_px=thumb, colour_space=space, threads=threads)
 
 
@@ -351,20 +350,28 @@ def _threshold(d, where) -> Threshold:
 
 
 def _thresholds(d, where) -> dict[str, dict[str, Threshold]]:
-    """[thresholds.<id>] good/poor (stored under <id>) and/or [thresholds.<id>.<metric>] good/poor."""
+    """check id -> metric -> Threshold, from [thresholds.<id>.<metric>] good/poor tables, or a flat
+    [thresholds.<id>] good/poor for a check with one metric (the analyzers declare their metrics)."""
     d = _table(d, where)
+    registry = all_analyzers()
     out: dict[str, dict[str, Threshold]] = {}
     for check_id, t in d.items():
         at = f"{where}.{check_id}"
-        if check_id not in CHECK_IDS:
-            raise ValueError(f"{at}: unknown check id (expected one of {', '.join(CHECK_IDS)})")
+        if check_id not in registry:
+            raise ValueError(f"{at}: unknown check id (expected one of {', '.join(registry)})")
+        metrics = registry[check_id].metrics
         t = _table(t, at)
         entry: dict[str, Threshold] = {}
         flat = {k: v for k, v in t.items() if not isinstance(v, dict)}
         if flat:
-            entry[check_id] = _threshold(flat, at)
+            if len(metrics) != 1:
+                raise ValueError(f"{at}: expected one [{at.split(': ', 1)[1]}.<metric>] table per metric "
+                                 f"({', '.join(metrics)}), found good/poor for the whole check")
+            entry[next(iter(metrics))] = _threshold(flat, at)
         for metric, sub in t.items():
             if isinstance(sub, dict):
+                if metric not in metrics:
+                    raise ValueError(f"{at}.{metric}: unknown metric (metrics of {check_id}: {', '.join(metrics)})")
                 entry[metric] = _threshold(sub, f"{at}.{metric}")
         if not entry:
             raise ValueError(f"{at}: expected good and poor numbers, found an empty table")
@@ -582,4 +589,4 @@ def _unique(items, where) -> None:
         seen.add(x)
 
 
-__all__ = ["CHECK_IDS", "COLOUR_SPACES", "ClassSpec", "Quality", "Rig", "Roster", "Team", "load_roster"]
+__all__ = ["COLOUR_SPACES", "ClassSpec", "Quality", "Rig", "Roster", "Team", "load_roster"]

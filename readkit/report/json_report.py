@@ -28,13 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .analyzers.base import STATUSES, Measurement
-from .audit_result import SCHEMA
+from readkit.analyzers.base import STATUSES, Measurement, finding_key
+from readkit.audit.result import SCHEMA
 
 SIGNIFICANT_DIGITS = 6
 SCHEMA_PATH = Path(__file__).with_name("schema") / "report.schema.json"
 BASELINE_MARKS = ("new", "fixed", "unchanged")
-_STATUS_RANK = {"pass": 0, "incomplete": 1, "warn": 1, "fail": 2, "error": 3}
 
 
 # ----------------------------------------------------------------------------------- JSON cleaning
@@ -77,11 +76,6 @@ def json_clean(obj, digits: int = SIGNIFICANT_DIGITS):
 
 # ----------------------------------------------------------------------------------- findings
 
-def finding_key(subject: str, team: str | None, view: str | None, check: str) -> str:
-    """subject::team::view::id with "-" for a missing team or view (the contract's key format)."""
-    return f"{subject}::{team or '-'}::{view or '-'}::{check}"
-
-
 def default_reason(m: Measurement) -> str:
     """A reason for a non-pass finding that came without one: value, unit and the threshold."""
     if m.status == "error":
@@ -101,7 +95,7 @@ def finding_dict(m: Measurement) -> dict:
     score = m.score if m.status not in ("error", "incomplete") else None
     reason = m.reason or ("" if m.status == "pass" else default_reason(m))
     return json_clean({
-        "key": finding_key(m.subject, m.team, m.view, m.check),
+        "key": m.key,
         "id": m.check,
         "subject": m.subject,
         "team": m.team,
@@ -109,6 +103,7 @@ def finding_dict(m: Measurement) -> dict:
         "value": value,
         "unit": m.unit or "",
         "threshold": m.threshold.to_dict() if m.threshold is not None else None,
+        "metric": m.metric,
         "status": m.status,
         "score": score,
         "accuracy": m.accuracy,

@@ -10,7 +10,7 @@ The sweep changes one setting at a time from the roster's defaults (the "base"):
     threads            render threads                      1, all (0)
 
 Each setting is a real audit (readkit.audit.run_audit) of a copy of the roster written with
-readkit.testing.reduced_roster into DIR/rosters/. The reference run takes the highest value of every
+readkit.inputs.roster_copy.reduced_roster into DIR/rosters/. The reference run takes the highest value of every
 numeric axis at once (the base colour space and all threads); each run's report.json is kept
 next to its roster copy. For each setting:
 
@@ -46,7 +46,6 @@ from __future__ import annotations
 import base64
 import dataclasses
 import html
-import inspect
 import io
 import json
 import math
@@ -54,8 +53,15 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from readkit.analyzers import all_analyzers
+from readkit.analyzers.base import PASS_SCORE, WARN_SCORE
+from readkit.audit.run import run_audit
+from readkit.inputs.roster import load_roster
+from readkit.inputs.roster_copy import reduced_roster
+from readkit.report.json_report import json_clean, write_atomic, write_report
+
 TOLERANCE_FRACTION = 0.10
-SCORE_TOLERANCE = 40.0 * TOLERANCE_FRACTION      # score points: good -> poor spans 40 points (90 -> 50)
+SCORE_TOLERANCE = (PASS_SCORE - WARN_SCORE) * TOLERANCE_FRACTION   # score points between good and poor
 REVIEW_TIME_FACTOR = 4.0
 AXES = ("height_px", "spp", "silhouette_sizes", "views", "colour_space", "threads")
 FULL_LEVELS = {"height_px": [64, 128, 256, 512], "spp": [1, 4, 16], "silhouette_sizes": [128, 256, 512],
@@ -126,9 +132,7 @@ def sizes_with_largest(sizes: list[int], largest: int) -> list[int]:
 
 
 def write_variant(roster_path: Path, roster, config: Config, folder: Path, classes=None) -> Path:
-    """A copy of the roster with `config` applied (readkit.testing.reduced_roster), in `folder`."""
-    from .testing import reduced_roster
-
+    """A copy of the roster with `config` applied (readkit.inputs.roster_copy.reduced_roster), in `folder`."""
     def edit(doc):
         doc.setdefault("quality", {})["colour_space"] = config.colour_space
         doc["quality"]["threads"] = int(config.threads)
@@ -142,12 +146,8 @@ def timed_audit(path: Path) -> tuple[dict, float]:
     """(report, wall seconds) of readkit.audit.run_audit(path) without the accuracy pass (when the
     audit has one), so that the times are those of the measurements themselves. The report is
     also written next to the roster copy (report.json) for inspection."""
-    from .audit import run_audit
-    from .report_json import write_report
-
-    kwargs = {"accuracy": False} if "accuracy" in inspect.signature(run_audit).parameters else {}
     t0 = time.perf_counter()
-    result = run_audit(path, **kwargs)
+    result = run_audit(path, accuracy=False)
     wall = time.perf_counter() - t0
     write_report(result.report, Path(path).parent)
     return result.report, wall
@@ -238,7 +238,7 @@ def recommend(rows: list[dict], colour_space: str | None = None) -> dict:
     """{"ci": row index or None, "review": row index or None} (module docstring). With
     `colour_space` (the reference's), rows in another space are shown but never recommended: a
     colour space defines what is measured (thresholds are calibrated in CAM16-UCS, and
-    readkit.accuracy holds it fixed for the same reason), it is not a precision setting."""
+    readkit.audit.accuracy holds it fixed for the same reason), it is not a precision setting."""
     ok = [i for i, r in enumerate(rows) if within_tolerance(r)
           and (colour_space is None or r.get("config", {}).get("colour_space", colour_space) == colour_space)]
     if not ok:
@@ -284,8 +284,6 @@ def run_bench(roster_path, out_dir, *, quick: bool = False, levels: dict | None 
     quick: QUICK_LEVELS on the first QUICK_CLASSES classes from QUICK_BASE. `levels` (axis -> values),
     `classes`, `base` (axis -> value) override the presets (tests use a tiny sweep).
     """
-    from .report_json import json_clean, write_atomic
-    from .roster import load_roster
 
     roster_path = Path(roster_path)
     out_dir = Path(out_dir)
@@ -330,7 +328,7 @@ def run_bench(roster_path, out_dir, *, quick: bool = False, levels: dict | None 
 
     rec = recommend(rows, plan[0][2].colour_space)
     doc = {
-        "schema": "readkit.bench/1",
+        "schema": "readkit.audit.bench/1",
         "roster": roster.name,
         "roster_file": roster_path.name,
         "classes": classes or roster.class_names,
@@ -400,14 +398,11 @@ def _fmt_score(e: dict) -> str:
     return "n/a" if r is None else f"{r:.1f}"
 
 
-CHECK_ABBREV = {"team_separation": "team", "silhouette_distinctiveness": "silh", "value_gradient": "value",
-                "chest_contrast": "chest", "shadow_hue_shift": "shadow", "rim_highlight": "rim"}
-
-
 def table(doc: dict) -> str:
     """The terminal table: one line per row — time, stage groups, per check max |Δ| / tolerance."""
     checks = list(doc["tolerance"]["per_check"]) or sorted({c for r in doc["rows"] for c in r["errors"]})
-    heads = [CHECK_ABBREV.get(c, c[:8]) for c in checks]
+    registry = all_analyzers()
+    heads = [registry[c].label if c in registry else c[:8] for c in checks]
     lines = [f"{'setting':<18}{'value':>16}{'time_s':>8}{'vis':>6}{'shade':>6}{'anal':>6}  "
              + "".join(f"{h:>7}" for h in heads) + "  cover  ok"]
     rec = {v["row"]: k for k, v in doc["recommended"].items() if v}

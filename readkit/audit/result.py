@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .analyzers.base import Measurement
+from readkit.analyzers.base import Measurement
 
 SCHEMA = "readkit.report/1"
 

@@ -1,6 +1,6 @@
 """An accuracy figure on every numeric measurement: how far the number moves on a coarser run.
 
-ANALYZERS.md, "Accuracy and its cost"; issue 6, item 1. The audit runs the same analyzers a second
+ANALYZERS.md, "Accuracy and its cost". The audit runs the same analyzers a second
 time on a coarse variant of the roster (`coarse_settings`: half height_px, a quarter of spp) and sets
 
     accuracy = |value − value_coarse|                       (same unit as the value)
@@ -35,13 +35,18 @@ import math
 import time
 from typing import Callable
 
+from readkit.audit.analyze import run_analyzer
+from readkit.audit.plan import plan_renders
+from readkit.audit.render import audit_inputs, render_roster
+from readkit.report.json_report import finding_dict, json_clean, unique_keys
+
 COARSE_HEIGHT_DIVISOR = 2      # coarse height_px = height_px // 2
 COARSE_SPP_DIVISOR = 4         # coarse spp = spp // 4 (at least 1)
 MIN_COARSE_HEIGHT_PX = 8       # never coarser than this (analyzers need a few pixels per part)
 
 
 def coarse_settings(quality):
-    """The coarse variant of a readkit.roster.Quality: height_px // 2 (at least MIN_COARSE_HEIGHT_PX,
+    """The coarse variant of a readkit.inputs.roster.Quality: height_px // 2 (at least MIN_COARSE_HEIGHT_PX,
     never above the fine height), spp // 4 (at least 1); thumbnail_px, colour_space and threads
     unchanged (module docstring: they define the measurand or do not change the values)."""
     h = int(quality.height_px)
@@ -96,8 +101,6 @@ def attach_accuracy(fine_checks: list[dict], coarse_checks: list[dict], method: 
     (module docstring). Findings without a coarse partner, or without a value on either side, keep
     what the analyzer gave. Accuracies are rounded like the rest of the report (6 significant digits).
     """
-    from .report_json import json_clean
-
     coarse = {c["key"]: c.get("value") for c in coarse_checks}
     for c in fine_checks:
         if c["key"] not in coarse:
@@ -114,24 +117,10 @@ def coarse_roster(roster):
     return dataclasses.replace(roster, quality=coarse_settings(roster.quality))
 
 
-def audit_inputs(roster, rendered, plan):
-    """readkit.analyzers.base.Inputs for a rendered roster, exactly as readkit.audit.run_audit builds them."""
-    from .analyzers.base import Inputs
-
-    return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
-                  thumbnails=rendered.thumbnails, teams=roster.team_names,
-                  settings={**roster.quality.to_dict(), "views": list(roster.views),
-                            "silhouette_sizes": list(roster.silhouette_sizes),
-                            "colour_space": roster.quality.colour_space})
-
-
 def coarse_checks(roster, analyzers: dict, progress=None) -> list[dict]:
     """Render and analyze the coarse roster (readkit.audit's own plan/render/analyze steps) and
-    return its findings as report check dicts (readkit.report_json.finding_dict, unique keys).
+    return its findings as report check dicts (readkit.report.json_report.finding_dict, unique keys).
     `progress` (run_audit's callback) sees the coarse renders as stage "accuracy"."""
-    from .audit import plan_renders, render_roster, run_analyzer
-    from .report_json import finding_dict, unique_keys
-
     coarse = coarse_roster(roster)
     plan = plan_renders(analyzers)
     relabel = None
@@ -166,6 +155,6 @@ def estimate(measure: Callable[[object], float], quality) -> tuple[float, float 
     return value, first_order_error(value, measure(coarse_settings(quality)))
 
 
-__all__ = ["COARSE_HEIGHT_DIVISOR", "COARSE_SPP_DIVISOR", "add_accuracy", "attach_accuracy", "audit_inputs",
+__all__ = ["COARSE_HEIGHT_DIVISOR", "COARSE_SPP_DIVISOR", "add_accuracy", "attach_accuracy",
            "coarse_checks", "coarse_method", "coarse_roster", "coarse_settings", "combine", "estimate",
            "first_order_error"]

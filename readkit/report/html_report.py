@@ -21,15 +21,14 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from . import plots
-from .analyzers.base import STATUSES
-from .audit_result import AuditResult
+from readkit.report import plots
+from readkit.analyzers.base import STATUS_RANK, STATUSES, finding_key, score_band, worst_status
+from readkit.audit.result import AuditResult
 
 TEMPLATE_DIR = Path(__file__).parent / "templates"
 TEMPLATE = "report.html.j2"
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
-STATUS_RANK = {"pass": 0, "incomplete": 1, "warn": 2, "fail": 3, "error": 4}   # worst wins
 RENDER_PX = 128        # longest side of a render thumbnail in the grids
 COMPARE_PX = 80        # longest side of each team image in the previews-by-class table
 FINDING_RENDER_PX = 160  # the renders shown with a finding that needs attention
@@ -84,13 +83,6 @@ def expected_text(threshold) -> str:
     return f"pass at ≤ {format_number(good)}, fail above {format_number(poor)}"
 
 
-def score_band(score) -> str:
-    """Lighthouse colour band of a 0–100 score: pass ≥ 90, warn ≥ 50, fail below, none when unscored."""
-    if score is None:
-        return "none"
-    return "pass" if score >= 90 else ("warn" if score >= 50 else "fail")
-
-
 def status_class(status) -> str:
     """A CSS class for a status string (unknown statuses get a neutral class, never raw text)."""
     return status if status in STATUSES else "other"
@@ -100,17 +92,17 @@ def anchor(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]", "-", str(text))
 
 
-def finding_key(check: dict) -> str:
-    """subject::team::view::id, as base.Measurement.key (ARCHITECTURE.md)."""
+def entry_key(check: dict) -> str:
+    """A report entry's key (subject::team::view::id, made from its fields when it has none)."""
     if check.get("key"):
         return str(check["key"])
-    return f"{check.get('subject')}::{check.get('team') or '-'}::{check.get('view') or '-'}::{check.get('id')}"
+    return finding_key(check.get("subject"), check.get("team"), check.get("view"), check.get("id"))
 
 
 def _measurement_for(index: dict, check: dict):
     """The Measurement behind a report entry: same subject::team::view::id (report_json appends
     "#2", "#3" ... to repeated keys, so among repeats the n-th with the same status), or None."""
-    key = finding_key({k: v for k, v in check.items() if k != "key"})
+    key = entry_key({k: v for k, v in check.items() if k != "key"})
     found = index.get(key, [])
     same = [m for m in found if m.status == check.get("status")] or found
     n = 1
@@ -130,18 +122,8 @@ def _json(obj) -> str:
     return json.dumps(obj, indent=1, ensure_ascii=False, default=default)
 
 
-def _roster_name(report: dict) -> str:
-    r = report.get("roster")
-    if isinstance(r, dict):
-        return str(r.get("name") or r.get("path") or "roster")
-    return str(r) if r else "roster"
-
-
 def _roster_path(report: dict) -> str | None:
     """The roster file as the report gives it (relative; never resolved here)."""
-    r = report.get("roster")
-    if isinstance(r, dict) and r.get("path"):
-        return str(r["path"])
     return str(report["roster_file"]) if report.get("roster_file") else None
 
 
@@ -185,13 +167,6 @@ def _counts(checks: list[dict]) -> dict[str, int]:
     return out
 
 
-def _worst(statuses) -> str | None:
-    statuses = list(statuses)
-    if not statuses:
-        return None
-    return max(statuses, key=lambda s: STATUS_RANK.get(s, 1))
-
-
 def _gauge(score) -> dict:
     """Numbers for the inline SVG gauge: circle of circumference 100, arc length = score."""
     return {"score": None if score is None else int(round(score)),
@@ -214,7 +189,7 @@ def _verdict_rows(result, ids, by_id) -> list[dict]:
         score = _mean_score(checks)
         rows.append({"id": cid, "anchor": "check-" + anchor(cid), "n": len(checks),
                      "title": _title(result.analyzers.get(cid), cid, failing),
-                     "status": _worst(c.get("status", "error") for c in checks) if checks else None,
+                     "status": worst_status(c.get("status", "error") for c in checks) if checks else None,
                      "gauge": _gauge(score), "counts": [(s, counts[s]) for s in counts if counts[s]]})
     return rows
 
@@ -252,10 +227,10 @@ def _class_rows(result, ids, by_id, classes) -> list[dict]:
         for cid in ids:
             mine = [c for c in by_id.get(cid, []) if cls in _subject_classes(c.get("subject"))]
             counts = _counts(mine)
-            cells.append({"id": cid, "status": _worst(c.get("status", "error") for c in mine),
+            cells.append({"id": cid, "status": worst_status(c.get("status", "error") for c in mine),
                           "counts": ", ".join(f"{n} {s}" for s, n in counts.items() if n)})
         rows.append({"name": cls, "cells": cells,
-                     "status": _worst(c["status"] for c in cells if c["status"])})
+                     "status": worst_status(c["status"] for c in cells if c["status"])})
     return rows
 
 
@@ -381,7 +356,7 @@ def _finding(check: dict, m, check_id: str) -> dict:
     threshold = check.get("threshold", m.threshold.to_dict() if m is not None and m.threshold else None)
     score = check.get("score", m.score if m is not None else None)
     return {
-        "key": finding_key(check), "subject": str(check.get("subject")), "team": check.get("team"),
+        "key": entry_key(check), "subject": str(check.get("subject")), "team": check.get("team"),
         "view": check.get("view"), "status": status, "status_class": status_class(status),
         "value": format_number(check.get("value")), "unit": str(check.get("unit") or ""),
         "accuracy": None if check.get("accuracy") is None else format_number(check.get("accuracy")),
@@ -593,7 +568,7 @@ def build_context(result: AuditResult) -> dict:
     return {
         "check_rows": check_rows, "headline": headline(check_rows),
         "csp": CSP,
-        "roster_name": _roster_name(report), "roster_path": _roster_path(report),
+        "roster_name": str(report.get("roster") or "roster"), "roster_path": _roster_path(report),
         "schema": report.get("schema", ""), "status": report.get("status", "error"),
         "status_class": status_class(report.get("status", "error")),
         "overall_counts": [(s, n) for s, n in _counts(checks).items() if n],

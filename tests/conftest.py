@@ -1,0 +1,24 @@
+"""Shared fixtures: `use_analyzers` registers analyzers made inside a test, as the one line in
+readkit/analyzers/__init__.py would (each becomes a module whose ANALYZER it is)."""
+from __future__ import annotations
+
+import sys
+import types
+
+import pytest
+
+import readkit.analyzers
+
+
+@pytest.fixture
+def use_analyzers(monkeypatch):
+    """use_analyzers(*analyzers): the registry holds exactly these, in this order, for the test."""
+    def use(*analyzers):
+        names = []
+        for a in analyzers:
+            module = types.ModuleType(f"readkit_test_analyzer_{a.id}")
+            module.ANALYZER = a
+            monkeypatch.setitem(sys.modules, module.__name__, module)
+            names.append(module.__name__)
+        monkeypatch.setattr(readkit.analyzers, "MODULES", tuple(names))
+    return use
