@@ -204,6 +204,11 @@ def _index(labels: list[str]) -> tuple[np.ndarray, list[str]]:
     return idx, names
 
 
+def default_sidecar(mesh_path) -> str:
+    """The part-label sidecar looked for next to a mesh: <mesh without extension>.parts.json."""
+    return os.path.splitext(os.fspath(mesh_path))[0] + ".parts.json"
+
+
 def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", scale: float = 1.0) -> Geometry:
     """Load an OBJ (+MTL, textures), glTF/GLB (embedded textures) or PLY file as one Geometry.
 
@@ -300,7 +305,7 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     geom.file_materials = files
     n_faces = len(geom.faces)
 
-    side = os.fspath(sidecar) if sidecar is not None else os.path.splitext(path)[0] + ".parts.json"
+    side = os.fspath(sidecar) if sidecar is not None else default_sidecar(path)
     if labels == "sidecar" or (labels == "auto" and os.path.isfile(side)):
         if not os.path.isfile(side):
             raise ValueError(f"{path}: labels='sidecar' but no sidecar file {side}")

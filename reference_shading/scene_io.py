@@ -314,9 +314,17 @@ def _path(value, where) -> str:
     return value
 
 
-def read_toml(path) -> dict:
-    """TOML file -> dict, with a one-line error naming the file (and the line for syntax errors)."""
-    path = Path(path)
+def read_toml(path, top_keys) -> dict:
+    """TOML file -> dict, with a one-line error naming the file (and the line for syntax errors);
+    a top-level key not in `top_keys` is an error naming it and the allowed keys."""
+    doc = _parse_toml(Path(path))
+    unknown = sorted(set(doc) - set(top_keys))
+    if unknown:
+        raise ValueError(f"{path}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(top_keys))})")
+    return doc
+
+
+def _parse_toml(path: Path) -> dict:
     try:
         data = path.read_bytes()
     except FileNotFoundError:
@@ -342,11 +350,8 @@ def load_scene(path) -> tuple[Scene, frozenset]:
     from .result import AOV_NAMES
 
     path = Path(path)
-    doc = read_toml(path)
+    doc = read_toml(path, _SCENE_KEYS)
     where = str(path)
-    unknown = sorted(set(doc) - _SCENE_KEYS)
-    if unknown:
-        raise ValueError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_SCENE_KEYS))})")
     up_name = parse_choice(doc.get("up", "+Y"), f"{where}: up", tuple(UP_AXES))
 
     mesh = doc.get("mesh")

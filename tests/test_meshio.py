@@ -205,3 +205,18 @@ def test_geometry_from_trimesh_and_merge_reindex_by_name():
     assert g.uv is None
     with pytest.raises(ValueError, match="no faces"):
         geometry_from_trimesh(trimesh.Trimesh(np.zeros((3, 3)), np.zeros((0, 3), int)))
+
+
+def test_roster_and_meshio_look_for_the_same_default_sidecar(tmp_path):
+    from readkit.inputs.roster import load_roster
+    from reference_shading.meshio import default_sidecar
+
+    assert default_sidecar(tmp_path / "fig.glb") == str(tmp_path / "fig.parts.json")
+    trimesh.creation.box().export(tmp_path / "fig.ply")
+    roster = tmp_path / "roster.toml"
+    roster.write_text('[materials.paint]\n[teams.red]\n[teams.blu]\n'
+                      '[classes.fig]\nmesh = "fig.ply"\nlabels = "sidecar"\nmaterial = "paint"\n', encoding="utf-8")
+    with pytest.raises(ValueError, match=r"classes\.fig\.sidecar: file not found: .*fig\.parts\.json$"):
+        load_roster(roster)
+    (tmp_path / "fig.parts.json").write_text(json.dumps({"ranges": [["chest", 0, 12]]}), encoding="utf-8")
+    assert load_roster(roster).geometry("fig").part_names == ["chest"]

@@ -116,11 +116,8 @@ def load_image_manifest(path) -> tuple[str, list[ImageEntry]]:
     from PIL import Image
 
     path = Path(path)
-    doc = read_toml(path)
+    doc = read_toml(path, _TOP_KEYS)
     f = str(path)
-    unknown = sorted(set(doc) - _TOP_KEYS)
-    if unknown:
-        raise ValueError(f"{f}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
     name = doc.get("name", path.parent.name)
     if not isinstance(name, str) or not name:
         raise ValueError(f"{f}: name: expected a non-empty string, found {name!r}")

@@ -34,6 +34,7 @@ import numpy as np
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Grading, Threshold
+from reference_shading.meshio import default_sidecar
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
                                         material_from_dict, parse_bool, parse_choice, parse_colour,
@@ -267,12 +268,9 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     only (the audit turns it into error findings and audits the other classes).
     """
     path = Path(path)
-    doc = read_toml(path)
+    doc = read_toml(path, _TOP_KEYS)
     f = str(path)
     base = path.parent
-    unknown = sorted(set(doc) - _TOP_KEYS)
-    if unknown:
-        raise ValueError(f"{f}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
 
     name = _string(doc.get("name", path.parent.name or path.stem), f"{f}: name")
     generate = doc.get("generate")
@@ -445,8 +443,7 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     if "sidecar" in d:
         sidecar = base / _string(d["sidecar"], f"{at}.sidecar")   # existence: _missing_files
     if labels == "sidecar" and sidecar is None:
-        default = mesh.parent / (mesh.name + ".parts.json")
-        sidecar = default if default.is_file() else None   # meshio then looks for <mesh>.parts.json
+        sidecar = Path(default_sidecar(mesh))        # the one meshio looks for: a missing one is named
     up = parse_choice(d.get("up", "+Y"), f"{at}.up", UP_AXES)
     scale = parse_scale(d.get("scale", 1.0), f"{at}.scale")
     roles = _roles(d["roles"], f"{at}.roles") if "roles" in d else {k: list(v) for k, v in default_roles.items()}
