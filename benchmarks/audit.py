@@ -1,4 +1,4 @@
-"""The whole example-roster audit against the floor set by the rays it casts (issue 6, item 3).
+"""The whole example-roster audit against the floor set by the rays it casts.
 
 Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/audit.py [ROSTER.toml]   (the variable is also set below)
 

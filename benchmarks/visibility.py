@@ -1,4 +1,4 @@
-"""Visibility throughput: our G-buffer pass against raw embreex on the same rays (issue 2, Benchmark).
+"""Visibility throughput: our G-buffer pass against raw embreex on the same rays.
 
 Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/visibility.py   (the variable is also set below)
 

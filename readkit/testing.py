@@ -1,7 +1,7 @@
 """Threshold assertions for a studio's own tests (docs/testing.md has an example).
 
     from readkit.testing import assert_reads
-    assert_reads("art/roster.toml", ids=["team_separation"], min_score=80)
+    assert_reads("art/roster.toml", ids=["<check id>", ...], min_score=80)
 
 Use the pytest fixtures with ``pytest_plugins = ["readkit.testing"]`` in a conftest.py:
 

@@ -14,7 +14,8 @@ from PIL import Image
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Frame, Inputs, Measurement, Threshold
-from readkit.audit.result import SCHEMA, AuditResult
+from readkit.audit.result import AuditResult
+from readkit.report.json_report import SCHEMA
 from readkit.report.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
 from readkit.report.html_report import (CSP, build_context, expected_text, format_number, render_html,
                                  score_band)

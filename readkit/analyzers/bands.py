@@ -179,8 +179,8 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
 
     The same values as converting rgb[mask] directly (the conversion is per pixel), but each pixel of
     one rgb array object is converted once per colour space: value, chest, rim, team and shadow-hue
-    analyzers all read the figure pixels of the same frames (issue 6: convert only the pixels read,
-    once). The cache lives as long as the array object (weak reference) and is checked against the
+    analyzers all read the figure pixels of the same frames (so only the pixels read are converted,
+    and once). The cache lives as long as the array object (weak reference) and is checked against the
     array's current values on the pixels returned, so an array edited in place is converted again.
     """
     if space not in SPACES:
@@ -221,7 +221,8 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
 def half_resolution(frame: Frame) -> Frame | None:
     """The frame at half resolution (2x2 box mean of colour, alpha and float AOVs; nearest for labels).
 
-    Used for the cheap accuracy estimate "change at half resolution" (issue 6 refines it).
+    Used for the cheap accuracy estimate "change at half resolution" (the audit's coarse run,
+    readkit.audit.accuracy, adds its own).
     None when the frame is smaller than 2x2. The chest, shadow-hue and rim analyzers all halve the
     same frames: the half frame is kept while `frame` lives and handed out again as long as the frame's
     fields are the same objects with the same values, so its colours are converted once

@@ -247,7 +247,7 @@ class Analyzer:
     (readkit.analyzers.all_analyzers); none of them names a check id.
     """
 
-    id: str                        # matches CHECK_ID, e.g. "team_separation"
+    id: str                        # matches CHECK_ID: lower-case words joined by _
     title: str                     # what passing means, e.g. "Teams read apart at a glance"
     failure_title: str             # e.g. "RED and BLU are too close to tell apart"
     label: str                     # a short column label for tables, e.g. "team"

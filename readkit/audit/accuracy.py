@@ -14,7 +14,7 @@ about 1x that of the lightness gradient), not an under-estimate while the method
 
 What is held fixed, because it defines the measurand rather than its precision: the silhouette
 sizes (the smallest is the gameplay size the silhouette check is about), the thumbnail height (the
-gameplay size of team_separation), the colour space, the views.
+gameplay size the thumbnail-reading checks are about), the colour space, the views.
 
 Rule when an analyzer already gives its own estimate (e.g. "change at half resolution (2x2 box
 mean)", a binomial standard error): the larger of the two is kept, and accuracy_method names both

@@ -1,4 +1,4 @@
-"""`readkit bench`: what accuracy costs in time (issue 6, item 2; ANALYZERS.md "Accuracy and its cost").
+"""`readkit bench`: what accuracy costs in time (ANALYZERS.md "Accuracy and its cost").
 
 The sweep changes one setting at a time from the roster's defaults (the "base"):
 

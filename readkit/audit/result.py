@@ -1,6 +1,6 @@
 """What an audit produces, handed from the audit (readkit.audit) to the writers (JSON, HTML, terminal).
 
-`report` is exactly the JSON document of the contract (ARCHITECTURE.md, schema "readkit.report/1");
+`report` is exactly the JSON document of the contract (readkit.report.json_report);
 everything else is evidence for people (pictures and plot data), never written to report.json.
 """
 from __future__ import annotations
@@ -10,9 +10,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from readkit.analyzers.base import Measurement
-
-SCHEMA = "readkit.report/1"
-
 
 @dataclass
 class AuditResult:

@@ -6,7 +6,7 @@ trimesh.Scene (and carries a material of the same name), so part labels come thr
 name or by material name: feet, legs, waist, chest, arms, hands, head, hat, weapon, and per class
 extras (backpack, tank, coat, bandolier ...).
 
-The silhouette features follow the class descriptions of issue 3 (heavy broad with a big gun at the
+The silhouette features follow the classes' familiar descriptions (heavy broad with a big gun at the
 chest; scout slim with a cap and a bat; soldier helmet and rocket launcher on the shoulder; pyro mask,
 tank and flamethrower; demoman grenade launcher; engineer hard hat and wrench; medic long coat and
 medigun; sniper wide brim and long rifle; spy slim suit and knife).

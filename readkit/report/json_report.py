@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from readkit.analyzers.base import STATUSES, Measurement, finding_key
-from readkit.audit.result import SCHEMA
 
+SCHEMA = "readkit.report/1"
 SIGNIFICANT_DIGITS = 6
 SCHEMA_PATH = Path(__file__).with_name("schema") / "report.schema.json"
 BASELINE_MARKS = ("new", "fixed", "unchanged")
@@ -338,6 +338,6 @@ def strip_timings(report: dict) -> dict:
     return {k: v for k, v in report.items() if k != "timings"}
 
 
-__all__ = ["SIGNIFICANT_DIGITS", "apply_baseline", "baseline_mark", "build_report", "dumps_report",
-           "finding_dict", "finding_key", "json_clean", "load_report", "overall_status",
+__all__ = ["SCHEMA", "SIGNIFICANT_DIGITS", "apply_baseline", "baseline_mark", "build_report", "dumps_report",
+           "finding_dict", "json_clean", "load_report", "overall_status",
            "round_significant", "strip_timings", "validate_report", "write_atomic", "write_report"]

@@ -12,7 +12,7 @@ software/date metadata in the PNG), so the same AuditResult gives the same page 
 The plots are drawn with Pillow (`_Canvas`: axes, "nice" ticks, grid, lines with matplotlib's dash
 patterns and markers, bars, legend) at SUPERSAMPLE times the size and box-reduced, which antialiases
 them. They used to be matplotlib figures: ~0.1 s each, a fifth of the audit's wall time for the
-example roster (benchmarks/README.md, issue 6 item 3); this takes a few milliseconds. Sizes and
+example roster (benchmarks/README.md, "benchmarks/audit.py"); this takes a few milliseconds. Sizes and
 margins are those of the matplotlib figures they replace (4.0 × 2.6 in at 80 dpi = 320 × 208 px).
 """
 from __future__ import annotations
