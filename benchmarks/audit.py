@@ -73,8 +73,7 @@ def _raw_primary(vis, origins, dirs, local=False, coverage_only=False):
     """The same query as Visibility.gbuffer: closest hit with hit data, or (coverage alone) the
     occlusion query it uses then."""
     t_all = time.perf_counter()
-    o = np.ascontiguousarray(origins, np.float32) if local else vis._local_origins(origins)
-    d = vis._dirs(dirs, len(o))
+    o, d = vis._rays(origins, dirs, local)
     t0 = time.perf_counter()
     if coverage_only:
         _split_run(vis.threads, len(o), lambda a, b: vis._scene.run(o[a:b], d[a:b], query="OCCLUDED"))
@@ -89,8 +88,7 @@ def _raw_primary(vis, origins, dirs, local=False, coverage_only=False):
 
 def _raw_shadow(vis, origins, dirs, tmax):
     t_all = time.perf_counter()
-    o = vis._local_origins(origins)
-    d = vis._dirs(dirs, len(o))
+    o, d = vis._rays(origins, dirs)
     tm = np.array(np.broadcast_to(np.asarray(tmax, dtype=np.float32), (len(o),)), dtype=np.float32)
     t0 = time.perf_counter()
     _split_run(vis.threads, len(o),

@@ -1,24 +1,36 @@
-"""Two versions of reference_shading/visibility.py against raw embreex, alternating in one process.
+"""Two versions of the G-buffer pass (reference_shading.visibility) against raw embreex, alternating in one process.
 
-Run:  python benchmarks/compare_visibility.py OLD_VISIBILITY.py [--threads N] [--repeats K]
-      e.g.  git show HEAD~1:reference_shading/visibility.py > /tmp/old_visibility.py
+Run:  python benchmarks/compare_visibility.py OLD [--threads N] [--repeats K]
+OLD is the other version's reference_shading/ directory, loaded whole under another package name,
+so that its visibility.py runs with its own raycast.py, face_tables.py and gbuffer.py:
+      e.g.  mkdir /tmp/old && git archive HEAD~1 reference_shading | tar -x -C /tmp/old
+            cp reference_shading/_gbuffer_kernel*.so /tmp/old/reference_shading/   # if the C source is the same
+            python benchmarks/compare_visibility.py /tmp/old/reference_shading --threads 2
+(its kernel.py loads the compiled kernel built in that directory: without the copy, or when the
+copy was built from another version of the C source, the old version reads hits in numpy). OLD may
+also be a single visibility.py from before it was split into those files (commit cbca276 and
+earlier), loaded beside the installed package and importing from it:
+      e.g.  git show cbca276:reference_shading/visibility.py > /tmp/old_visibility.py
             python benchmarks/compare_visibility.py /tmp/old_visibility.py --threads 2
 
 On a 2-core VM the same code moves by 3-25 % between runs of benchmarks/visibility.py (the second
-vCPU is intermittently slow), more than most single changes gain. Here the old file is loaded
-beside the installed one (under another module name, importing the same package) and the three
-calls - raw embreex, old G-buffer, new G-buffer - alternate on the same rays (old and new taking
-turns at coming second, which runs ~1.5 % faster), so that both versions see the same machine. Cases and G-buffer keys as in benchmarks/visibility.py; prints the fastest
-and the median of K repetitions per case and the benchmark's ratio, raw 1-thread / G-buffer over
-the sum of the cases, for both versions.
+vCPU is intermittently slow), more than most single changes gain. Here the three calls - raw
+embreex, old G-buffer, new G-buffer - alternate on the same rays (old and new taking turns at
+coming second, which runs ~1.5 % faster), so that both versions see the same machine. Cases and
+G-buffer keys as in benchmarks/visibility.py; prints the fastest and the median of K repetitions
+per case and the benchmark's ratio, raw 1-thread / G-buffer over the sum of the cases, for both
+versions.
 """
 import os
 
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
+import importlib  # noqa: E402
 import importlib.util  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -29,6 +41,15 @@ from visibility import WANT, blob_geometry, figure_geometry, raw_scene  # noqa: 
 
 
 def load_old(path: str):
+    """The other version's visibility module (see the module docstring for the two forms of path)."""
+    path = Path(path)
+    if path.is_dir():
+        spec = importlib.util.spec_from_file_location("_old_reference_shading", path / "__init__.py",
+                                                      submodule_search_locations=[str(path)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = package              # its relative imports find its own modules
+        spec.loader.exec_module(package)
+        return importlib.import_module(f"{spec.name}.visibility")
     spec = importlib.util.spec_from_file_location("reference_shading._old_visibility", path)
     module = importlib.util.module_from_spec(spec)
     module.__package__ = "reference_shading"          # its relative imports use the installed package
@@ -38,7 +59,8 @@ def load_old(path: str):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("old", help="path of the other visibility.py")
+    parser.add_argument("old", help="the other version's reference_shading/ directory "
+                                    "(or a visibility.py from before the split)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args()

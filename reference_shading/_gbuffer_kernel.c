@@ -1,5 +1,5 @@
 /* The compact G-buffer's per-hit reading in one pass over a cast of Embree's output (optional:
-   reference_shading/kernel.py loads it with ctypes; without it, visibility.py does the same in numpy).
+   reference_shading/kernel.py loads it with ctypes; without it, gbuffer.py does the same in numpy).
 
    For every ray i of the cast that hit (prim[i] >= 0), in ray order, row r = at, at + 1, ...:
      hit[i] = 1 (0 on a miss); index[r] = ray0 + i; t[r] = tfar[i];
@@ -16,7 +16,7 @@
      ZERO2     0, 0
    Element (f, j) of a source is src[f fs + j js]: fs = record stride, js = 1 for the per-face
    records; fs = 1, js = faces for a transposed table. The arithmetic is exactly numpy's path in
-   visibility.py (fused multiply-adds where it uses OpenCV's accumulateProduct, plain products and
+   gbuffer.py (fused multiply-adds where it uses OpenCV's accumulateProduct, plain products and
    sums where it uses numpy): both give the same bits, which tests/test_kernel.py checks. */
 #include <math.h>
 #include <stdint.h>

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from reference_shading import kernel, visibility
+from reference_shading import kernel, raycast
 from reference_shading.camera import orbit_camera, primary_rays
+from reference_shading.gbuffer import GBUFFER_KEYS
 from reference_shading.scene import Geometry
-from reference_shading.visibility import GBUFFER_KEYS, Visibility
+from reference_shading.visibility import Visibility
 
 
 def test_the_kernel_is_built_where_ci_requires_it():
@@ -100,7 +101,7 @@ def test_the_risky_mesh_takes_the_guard_and_the_fallback(monkeypatch):
     """Not a vacuous comparison: some hits of the risky mesh get the geometric normal."""
     g = risky_geometry()
     vis = Visibility(g, threads=1)
-    assert vis._risky_normals() is not None
+    assert vis._face_tables.risky_normals() is not None
     o, d = primary_rays(orbit_camera(g.bounds, "front", pitch=30, height_px=48))
     fast, slow = both_paths(monkeypatch, vis, o, d, {"normal", "geometric_normal"})
     assert np.sum(np.all(fast["normal"] == fast["geometric_normal"], axis=1)) > 10
@@ -113,7 +114,7 @@ def test_several_casts_on_one_and_two_threads(monkeypatch, threads):
     g = icosphere_geometry()
     vis = Visibility(g, threads=threads)
     o, d = primary_rays(orbit_camera(g.bounds, "side", height_px=200, spp=9))     # 360k rays: 3 casts
-    assert len(o) > 2 * visibility._CAST
+    assert len(o) > 2 * raycast.CAST
     for want in ({"t", "face_id", "normal", "uv", "part"}, set(GBUFFER_KEYS)):
         assert_same_bits(*both_paths(monkeypatch, vis, o, d, want), (threads, sorted(want)))
 

@@ -9,9 +9,10 @@ import pytest
 import trimesh
 
 from reference_shading.camera import orbit_camera, primary_rays
+from reference_shading.gbuffer import GBUFFER_KEYS
 from reference_shading.meshio import geometry_from_trimesh
 from reference_shading.scene import Geometry
-from reference_shading.visibility import GBUFFER_KEYS, Visibility
+from reference_shading.visibility import Visibility
 
 
 def triangle_geometry(z=0.0):
@@ -365,7 +366,7 @@ def test_face_ids_ride_in_the_record_only_where_they_cost_no_extra_line(want, pa
     g = Geometry(m.vertices, m.faces, m.vertex_normals, m.vertices[:, :2], part, ["p"],
                  np.arange(nf, dtype=np.int32) % 5, ["m"])
     vis = Visibility(g, threads=1)
-    stride, columns, packed = vis._record(want | {"face_id"})
+    stride, columns, packed = vis._face_tables.record(want | {"face_id"})
     assert stride == 16
     assert {"table": None, "column": None}.get(layout, layout) == packed
     assert ("face_id" in columns) == (layout == "column")
@@ -389,17 +390,17 @@ def test_only_faces_with_near_unit_agreeing_corner_normals_skip_the_zero_length_
     F = np.array([[0, 1, 2], [1, 3, 2], [0, 1, 3]])
     N = np.array([[1, 0, 0], [1e-9, 0, 0], [1, 0, 0], [-1, 0, 0]], float)
     g = Geometry(V, F, N, None, np.zeros(3, int), ["p"], np.zeros(3, int), ["m"])
-    np.testing.assert_array_equal(Visibility(g, threads=1)._risky_normals(), [True, True, True])
+    np.testing.assert_array_equal(Visibility(g, threads=1)._face_tables.risky_normals(), [True, True, True])
     N2 = np.array([[0, 0, 1], [0, 0.6, 0.8], [0.6, 0, 0.8], [0, 0, 2.5]], float)   # last: too long
     g2 = Geometry(V, F, N2, None, np.zeros(3, int), ["p"], np.zeros(3, int), ["m"])
-    np.testing.assert_array_equal(Visibility(g2, threads=1)._risky_normals(), [False, True, True])
-    assert Visibility(sphere_geometry(2), threads=1)._risky_normals() is None
+    np.testing.assert_array_equal(Visibility(g2, threads=1)._face_tables.risky_normals(), [False, True, True])
+    assert Visibility(sphere_geometry(2), threads=1)._face_tables.risky_normals() is None
 
 
 def test_morton_order_of_the_cube_corners():
     """Z-order with x as the lowest bit: (0,0,0) (1,0,0) (0,1,0) (1,1,0) (0,0,1) ... whatever the
     input order; points in one cell keep their input order."""
-    from reference_shading.visibility import _morton_order
+    from reference_shading.raycast import _morton_order
     corners = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
     shuffle = np.array([5, 2, 7, 0, 3, 6, 1, 4])
     order = _morton_order(corners[shuffle], np.zeros(3), np.ones(3))
@@ -411,7 +412,7 @@ def test_morton_order_of_the_cube_corners():
 def test_interpolated_zero_normals_stay_zero_with_the_guard():
     """_interpolate(normalize=True) keeps a zero-length result at 0 (not NaN); only nonzero=True,
     for faces that cannot vanish, drops the guard."""
-    from reference_shading.visibility import _interpolate
+    from reference_shading.gbuffer import _interpolate
     tab = np.zeros((9, 2), np.float32)
     tab[0, 1] = 3.0                                   # face 1: base normal (3, 0, 0); face 0: all zero
     cols = [np.empty(2, np.float32) for _ in range(3)]

@@ -26,7 +26,7 @@ class Surface:
     k_s: np.ndarray      # (N,) specular mask
     k_spec: np.ndarray   # (N,) specular exponent (> 0)
     k_r: np.ndarray      # (N,) rim mask
-    # n is unit length already (the renderer's G-buffer normalizes it, reference_shading.visibility):
+    # n is unit length already (the renderer's G-buffer normalizes it, reference_shading.gbuffer):
     # the models use it as given instead of normalizing it again
     unit_normals: bool = False
     # (3,) the v every sample shares (an orthographic camera), else None: models may use it in place
