@@ -5,10 +5,8 @@ light; pixels are the mean of their covered samples (straight colour) with cover
 Continuous AOVs are averaged over a pixel's covered samples; discrete ones (face_id, part, material)
 come from its first covered sample in stratum order, so they are exact labels, never blends.
 
-Shadows: cast shadows come from shadow rays, attached shadows from the shading model. A shadow ray
-is cast only where the geometric normal faces the light (ng·l > 0); elsewhere the surface faces away
-and the model's own falloff (Lambert clamp, half-Lambert wrap) decides, as in the engine, where
-characters are not self-shadowed by their own back faces.
+Lights at the shading points (direction, colour x attenuation, shadow rays) come from
+reference_shading.lights.
 """
 from __future__ import annotations
 
@@ -19,11 +17,12 @@ import numpy as np
 
 from . import parallel
 from .camera import look_at_basis, primary_rays
+from .lights import light_samples, lights_at
 from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan
 from .result import Render
-from .scene import Light, Material, Scene
+from .scene import Material, Scene
 from .shading import get_model
-from .shading.common import LightSample, Surface, dot, gather_rows, normalize
+from .shading.common import Surface, dot, empty_columns, gather_rows, normalize
 from .shading.ramps import sample_texture
 from .visibility import Visibility
 
@@ -110,11 +109,6 @@ def _view_depth(cam, p):
     return dot(p - np.asarray(cam.position), np.asarray(forward, dtype=p.dtype)[None, :])
 
 
-def _columns(n: int, c: int, dtype=np.float32) -> np.ndarray:
-    """An empty (n, c) column-major array: each channel contiguous, the layout the shading reads."""
-    return np.empty((n, c), dtype=dtype, order="F")
-
-
 def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock) -> dict:
     """Per covered sample (the compact G-buffer `gb`): rgb (when shading) and the light-dependent
     AOVs asked for. Positions, light directions and shadow rays in float64; shading in float32."""
@@ -128,7 +122,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     view_dir = None                              # the v every sample shares (orthographic), for the models
     if cam.projection == "orthographic":
         view_dir = -np.asarray(dirs[0] if len(dirs) else (0.0, 0.0, 1.0), np.float32)
-        v = _columns(n_s, 3)
+        v = empty_columns(n_s, 3)
         v[:] = view_dir
     else:
         v = normalize(np.asarray(cam.position, np.float64)[None, :] - p).astype(np.float32)
@@ -136,20 +130,16 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
 
     materials = _used(mat_id)                    # the material ids present
     k_d, k_s, k_spec, k_r = _material_inputs(scene.materials, mat_id, uv, materials)
-    lights = []           # (l (M,3), colour x attenuation (M,3), visibility or None, shared l (3,) or None)
-    for i, light in enumerate(scene.lights):
-        l, c = _light_at(light, p)
-        s = _visibility(vis, p, ng, l, light) if (i in plan.shadow_lights and n_s) else None
-        lights.append((l, c, s, l[0].copy() if light.kind == "directional" and n_s else None))
+    lights = lights_at(scene.lights, plan.shadow_lights, vis, p, ng)
     out: dict[str, np.ndarray] = {}
     if "albedo" in needs.aovs:
         out["albedo"] = k_d
     if "ndotl" in needs.aovs:
-        out["ndotl"] = np.stack([dot(n, l) for l, _, _, _ in lights], axis=-1) if lights else np.zeros((n_s, 0))
+        out["ndotl"] = np.stack([dot(n, light.l) for light in lights], axis=-1) if lights else np.zeros((n_s, 0))
     if "ndotv" in needs.aovs:
         out["ndotv"] = dot(n, v)
     if "shadow" in needs.aovs:
-        out["shadow"] = (np.stack([np.ones(n_s) if s is None else s for _, _, s, _ in lights], axis=-1)
+        out["shadow"] = (np.stack([np.ones(n_s) if light.shadow is None else light.shadow for light in lights], axis=-1)
                          if lights else np.zeros((n_s, 0)))
     clock.lap("shadows")
     if not needs.shading:
@@ -160,7 +150,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     # that differ only per sample share one model call (_shading_groups); samples are independent,
     # so each group's are shaded in cache-sized pieces unless _per_sample says otherwise. Threads do
     # not pay here: on pieces this size numpy's per-call overhead under the GIL dominates.
-    rgb = _columns(n_s, 3)
+    rgb = empty_columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
     for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan):
@@ -184,10 +174,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
                               depth=pick(depth), k_d=pick(k_d), k_s=pick(k_s), k_spec=pick(k_spec), k_r=pick(k_r),
                               unit_normals=True,      # Visibility normalizes them (or falls back to ng)
                               view_dir=view_dir)
-            samples = [LightSample(l=pick(l).astype(np.float32, copy=False),
-                                   c=_light_colour(pick(c), None if s is None else pick(s)), direction=shared)
-                       for l, c, s, shared in lights]
-            shaded = model.shade(surface, samples, ambient, up,
+            shaded = model.shade(surface, light_samples(lights, pick), ambient, up,
                                  _per_sample_params(material, varying, pick(mat_id)) if varying else material, terms)
             for ch in range(3):
                 if rows is None:
@@ -276,19 +263,11 @@ def _used(ids) -> np.ndarray:
     return np.flatnonzero(np.bincount(ids)) if len(ids) else np.zeros(0, np.intp)
 
 
-def _light_colour(c, visible) -> np.ndarray:
-    """c x shadow visibility (1 lit, 0 shadowed; None = no shadow rays) as float32 columns."""
-    out = _columns(len(c), 3)
-    for ch in range(3):
-        out[:, ch] = c[:, ch] if visible is None else c[:, ch] * visible
-    return out
-
-
 def _material_inputs(materials: list[Material], mat_id, uv, used):
     """k_d (M,3), k_s, k_spec, k_r (M,) float32 per sample, from constants or textures (SHADING.md §2
     for the exponent map). used: the material ids present in mat_id, ascending (_used)."""
     n_s = len(mat_id)
-    k_d = _columns(n_s, 3)
+    k_d = empty_columns(n_s, 3)
     k_s = np.zeros(n_s, np.float32)
     k_spec = np.ones(n_s, np.float32)
     k_r = np.zeros(n_s, np.float32)
@@ -324,41 +303,6 @@ def _texels(tex, uv) -> np.ndarray:
     """sample_texture as (N, C) rows for any texture of shape (H,W) or (H,W,C), C = 1..4."""
     out = sample_texture(tex, uv)
     return out[:, None] if out.ndim == 1 else out
-
-
-def _light_at(light: Light, p):
-    """Unit direction to the light and c = colour x intensity x attenuation, per sample (M,3):
-    float32 for a directional light, float64 for a point light (computed from float64 positions)."""
-    colour = np.asarray(light.colour, float) * light.intensity
-    if light.kind == "directional":       # the same for every sample: float32 straight away
-        l = _columns(len(p), 3)
-        l[:] = normalize(np.asarray(light.direction, float)[None, :])[0]
-        c = _columns(len(p), 3)
-        c[:] = colour
-        return l, c
-    to_light = np.asarray(light.position, float)[None, :] - p
-    d = np.sqrt(dot(to_light, to_light))
-    a0, a1, a2 = light.attenuation
-    att = 1.0 / np.maximum(a0 + a1 * d + a2 * d * d, 1e-12)    # 1 / (a0 + a1 d + a2 d²)
-    l = normalize(to_light)   # a light exactly at the surface point: l = 0, so n·l = 0 (finite, unlit)
-    return l, colour[None, :] * att[:, None]
-
-
-def _visibility(vis: Visibility, p, ng, l, light: Light) -> np.ndarray:
-    """1 where the light is visible, 0 where something lies between; only where ng faces the light."""
-    s = np.ones(len(p), np.float32)
-    facing = np.flatnonzero(dot(ng, l) > 0)
-    if len(facing) == 0:
-        return s
-    o = vis.shadow_origins(p[facing], ng[facing])
-    if light.kind == "directional":
-        tmax = np.full(len(facing), np.inf, np.float32)
-    else:
-        tmax = (np.sqrt(dot(np.asarray(light.position)[None, :] - o, np.asarray(light.position)[None, :] - o))
-                * (1 - 1e-4)).astype(np.float32)
-    blocked = vis.occluded(o, l[facing].astype(np.float32), tmax)
-    s[facing[blocked]] = 0.0
-    return s
 
 
 def _pixel_runs(pix):

@@ -74,6 +74,11 @@ def normalize(x, fallback=None):
     return out
 
 
+def empty_columns(n: int, c: int) -> np.ndarray:
+    """An empty (n, c) float32 column-major array: each channel contiguous, the layout the shading reads."""
+    return np.empty((n, c), dtype=np.float32, order="F")
+
+
 def gather_rows(table, idx) -> np.ndarray:
     """table[idx] for an (M,) or (M,C) table; (N,C) results come column-major (each channel
     contiguous), the layout in which elementwise numpy over channels runs at full speed (a
