@@ -17,7 +17,6 @@ import numpy as np
 
 Vec3 = tuple[float, float, float]
 
-SHADING_MODELS = ("lambert", "half_lambert", "gooch", "lake", "xtoon", "tf2")
 TF2_VARIANTS = ("engine", "paper")
 
 
@@ -62,7 +61,7 @@ class Material:
     """
 
     name: str = "default"
-    model: str = "tf2"                       # one of SHADING_MODELS
+    model: str = "tf2"                       # a name in the reference_shading.shading registry
     variant: str = "engine"                  # tf2 only: "engine" (Source SDK skin shader) or "paper"
     albedo: Vec3 = (0.8, 0.8, 0.8)           # k_d, linear RGB
     albedo_texture: np.ndarray | None = None

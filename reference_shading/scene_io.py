@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from .colour import hex_to_linear
-from .scene import (SHADING_MODELS, TF2_VARIANTS, VIEW_YAW, AmbientCube, Camera, Light, Material,
-                    Scene)
+from .scene import TF2_VARIANTS, VIEW_YAW, AmbientCube, Camera, Light, Material, Scene
+from .shading import get_model, model_names
 
 
 def check_keys(d: dict, allowed, where: str) -> None:
@@ -155,7 +155,7 @@ def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default
     for key, value in d.items():
         at = f"{where}.{key}"
         if key == "model":
-            kw[key] = parse_choice(value, at, SHADING_MODELS)
+            kw[key] = parse_choice(value, at, model_names())
         elif key == "variant":
             kw[key] = parse_choice(value, at, TF2_VARIANTS)
         elif key in ("albedo", "phong_tint"):
@@ -191,8 +191,6 @@ def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default
 def _validate_for_model(material: Material, where: str) -> None:
     """The shading model's own checks (params, textures) at load time, named by file and key."""
     import re
-
-    from .shading import get_model
 
     try:
         get_model(material.model).validate_material(material)

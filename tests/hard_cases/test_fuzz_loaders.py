@@ -15,6 +15,7 @@ from readkit.image_manifest import load_image_manifest
 from readkit.roster import load_roster
 from reference_shading.meshio import load_geometry
 from reference_shading.scene_io import load_scene
+from reference_shading.shading import model_names
 from reference_shading.textures import read_image
 
 FUZZ = settings(max_examples=40, deadline=None, derandomize=True,
@@ -282,7 +283,7 @@ MATERIAL_VALUES = [0, 1, -1, 0.5, 1e-300, 1e300, 150, 1e6, [0, 0, 0], [1, 1, 1],
 
 
 @FUZZ
-@given(model=st.sampled_from(["lambert", "half_lambert", "gooch", "lake", "xtoon", "tf2"]), data=st.data())
+@given(model=st.sampled_from(model_names()), data=st.data())
 def test_material_keys_load_with_a_named_error_or_render_sane(model, data):
     """Any values for the numeric Material keys: a named ValueError at load time, or a material that
     renders finite and non-negative (no overflow to inf, no exponent that underflows to 0)."""

@@ -18,7 +18,8 @@ from reference_shading.camera import orbit_camera
 from reference_shading.plan import Needs
 from reference_shading.primitives import primitive_geometry
 from reference_shading.render import render
-from reference_shading.scene import SHADING_MODELS, AmbientCube, Light, Material, Scene
+from reference_shading.scene import AmbientCube, Light, Material, Scene
+from reference_shading.shading import model_names
 
 H = 32
 SPHERE = primitive_geometry("sphere", subdivisions=3)
@@ -56,7 +57,7 @@ directions = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v
 
 
 @settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-@given(model=st.sampled_from(SHADING_MODELS), variant=st.sampled_from(["engine", "paper"]),
+@given(model=st.sampled_from(model_names()), variant=st.sampled_from(["engine", "paper"]),
        exponent=st.one_of(st.just(1.0), st.just(150.0), st.floats(1.0, 150.0)),
        light=directions, yaw=st.floats(-180, 180), pitch=st.floats(-85, 85), shadows=st.booleans(),
        intensity=st.floats(0.0, 20.0))
@@ -97,7 +98,7 @@ def _degenerate_sphere():
                                face_part=np.zeros(len(F), np.int32), face_material=np.zeros(len(F), np.int32))
 
 
-@pytest.mark.parametrize("model", SHADING_MODELS)
+@pytest.mark.parametrize("model", model_names())
 def test_zero_length_normals_and_zero_area_triangles(model):
     g = _degenerate_sphere()
     r = render(scene_of(g, Material(model=model), pitch=20.0), Needs(shading=True, aovs=ALL_AOVS))
@@ -144,7 +145,7 @@ def test_warp_ramps_of_one_and_4096_texels(texels):
         np.testing.assert_allclose(r.linear[covered], np.tile([0.15, 0.25, 0.35], (covered.sum(), 1)), atol=1e-5)
 
 
-@pytest.mark.parametrize("model", SHADING_MODELS)
+@pytest.mark.parametrize("model", model_names())
 @pytest.mark.parametrize("shadows", [False, True])
 def test_point_light_exactly_at_a_surface_point(model, shadows):
     """A point light on a vertex of the sphere (distance 0 there): finite, non-negative."""
@@ -178,7 +179,7 @@ def test_light_turned_by_a_tenth_of_a_degree_lambert_bound(shadows):
     assert diff.max() > 0.1 * bound               # the light did move
 
 
-@pytest.mark.parametrize("model", [m for m in SHADING_MODELS if m != "lake"])
+@pytest.mark.parametrize("model", [m for m in model_names() if m != "lake"])
 def test_light_turned_by_a_tenth_of_a_degree_every_model(model):
     """Every model (specular exponent 25, rims): every pixel within 0.02 (linear), the mean within
     1e-3. The bound: the steepest term is boost x (r.v)^k with k = 25, slope <= k, times
@@ -261,7 +262,7 @@ def test_meshes_of_zero_size_or_zero_area_render(tmp_path, obj, view):
     assert_sane(r)
 
 
-@pytest.mark.parametrize("model", SHADING_MODELS)
+@pytest.mark.parametrize("model", model_names())
 def test_inverted_normals_face_away_from_the_eye(model):
     """Every shading normal flipped (n.v < 0 on every visible pixel, SHADING.md §5 first trap):
     the render is finite and non-negative, and the ndotv AOV really is negative."""
