@@ -55,7 +55,7 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
     clock.lap("setup")
 
     cam = scene.camera
-    h, w, spp = cam.height, cam.width, max(1, cam.spp)
+    h, w, spp = cam.height, cam.width, cam.spp          # validate_scene: spp an integer >= 1
     origins, dirs = primary_rays(cam, origin=vis.offset)   # float32, re-centred like the Embree scene
     clock.lap("rays")
 
@@ -94,8 +94,8 @@ def validate_scene(scene: Scene) -> None:
     cam = scene.camera
     if cam.width < 1 or cam.height < 1:
         raise ValueError(f"scene {scene.name}: camera: image size must be at least 1x1, found {cam.width}x{cam.height}")
-    if cam.spp < 1:
-        raise ValueError(f"scene {scene.name}: camera.spp: expected >= 1, found {cam.spp}")
+    if not isinstance(cam.spp, (int, np.integer)) or cam.spp < 1:     # pixel = sample index // spp
+        raise ValueError(f"scene {scene.name}: camera.spp: expected an integer >= 1, found {cam.spp!r}")
     if len(scene.materials) < len(scene.geometry.material_names or [0]):
         raise ValueError(f"scene {scene.name}: materials: {len(scene.geometry.material_names)} material slots in "
                          f"the mesh but {len(scene.materials)} materials")

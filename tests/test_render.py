@@ -118,6 +118,14 @@ def test_background_is_empty_and_coverage_is_exact(sphere_geometry):
     assert abs(result.mask.sum() - np.pi * (W / SPAN) ** 2) < 0.02 * np.pi * (W / SPAN) ** 2
 
 
+@pytest.mark.parametrize("spp", [0, -4, 2.0, 2.5])
+def test_samples_per_pixel_must_be_a_positive_integer(sphere_geometry, sphere_vis, spp):
+    """The renderer maps samples to pixels by sample index // spp: validation refuses what that
+    cannot divide by (nothing downstream clamps it)."""
+    with pytest.raises(ValueError, match=rf"camera.spp: expected an integer >= 1, found {spp!r}"):
+        render(_scene(sphere_geometry, spp=spp), visibility=sphere_vis)
+
+
 def test_two_renders_are_bit_identical(sphere_geometry):
     a = render(_scene(sphere_geometry, spp=4), Needs(aovs=frozenset({"normal", "albedo", "part"})), threads=2)
     b = render(_scene(sphere_geometry, spp=4), Needs(aovs=frozenset({"normal", "albedo", "part"})), threads=1)
