@@ -172,7 +172,8 @@ for name, module in list(sys.modules.items()):
 
 def main(roster=ROSTER) -> None:
     from readkit.commands.audit import page_html
-    from readkit.report.json_report import dumps_report, write_atomic
+    from readkit.files import write_atomic
+    from readkit.report.json_report import dumps_report
     from reference_shading.memory import keep_freed_memory
 
     keep_freed_memory()                             # as the readkit command does at start-up

@@ -12,9 +12,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from readkit.analyzers.base import Measurement, Threshold
+from readkit.files import write_atomic
 from readkit.report.json_report import (apply_baseline, baseline_mark, build_report, dumps_report, finding_dict,
-                                 json_clean, load_report, overall_status, round_significant,
-                                 strip_timings, validate_report, write_atomic, write_report)
+                                        json_clean, load_report, overall_status, round_significant,
+                                        strip_timings, validate_report, write_report)
 
 
 def _m(check="value_gradient", subject="scout", team="red", view="front", value=15.0, status=None,

@@ -58,7 +58,8 @@ from readkit.analyzers.base import PASS_SCORE, WARN_SCORE
 from readkit.audit.run import run_audit
 from readkit.inputs.roster import load_roster
 from readkit.inputs.roster_copy import reduced_roster
-from readkit.report.json_report import json_clean, write_atomic, write_report
+from readkit.files import write_atomic
+from readkit.report.json_report import json_clean, write_report
 
 TOLERANCE_FRACTION = 0.10
 SCORE_TOLERANCE = (PASS_SCORE - WARN_SCORE) * TOLERANCE_FRACTION   # score points between good and poor

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from readkit.audit import run_audit
 from readkit.report.html_report import render_html
-from readkit.report.json_report import dumps_report, write_atomic_group
+from readkit.files import write_atomic_group
+from readkit.report.json_report import dumps_report
 from readkit.report.terminal import Progress, verdict_table
 
 HELP = "audit a roster: does it read? writes DIR/report.json and DIR/index.html; exit 0 pass, 1 fail, 2 bad input"

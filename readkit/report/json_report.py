@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from readkit.analyzers.base import STATUSES, Measurement, finding_key
+from readkit.analyzers.base import STATUSES, Measurement
+from readkit.files import write_atomic
 
 SCHEMA = "readkit.report/1"
 SIGNIFICANT_DIGITS = 6
@@ -230,104 +229,6 @@ def dumps_report(report: dict) -> str:
     return json.dumps(report, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
-def write_atomic(path, text: str) -> Path:
-    """Write `text` to `path` atomically: a temporary file in the same folder, fsync, os.replace.
-    A failure (or KeyboardInterrupt) before the replace leaves any previous file untouched."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _file_mode(path))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
-
-def write_atomic_group(files: dict) -> list[Path]:
-    """Write several files so that they change together: every text goes to a temporary file first,
-    then the renames run back to back with Ctrl-C held off, and a failure part-way rolls the renamed
-    ones back: either all the old files or all the new ones remain (report.json never next to an
-    index.html of another run)."""
-    import signal
-    import threading
-
-    staged = []
-    try:
-        for path, text in files.items():
-            path = Path(path)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-            staged.append((tmp, path))
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(tmp, _file_mode(path))
-    except BaseException:
-        for tmp, _ in staged:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-        raise
-    # keep the old files reachable (hard links) until every rename has gone through; on any failure
-    # roll the renamed ones back, so the folder never mixes two runs
-    backups = []
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-    try:
-        for tmp, path in staged:
-            bak = None
-            if path.exists():
-                bak = path.with_name(f".{path.name}.{os.getpid()}.bak")
-                if bak.exists():
-                    bak.unlink()
-                os.link(path, bak)
-            backups.append((path, bak))
-        done = []
-        try:
-            for tmp, path in staged:
-                os.replace(tmp, path)
-                done.append(path)
-        except BaseException:
-            for path, bak in backups:
-                if path in done:
-                    if bak is not None:
-                        os.replace(bak, path)
-                    else:
-                        path.unlink()
-            for tmp, path in staged:
-                if path not in done and os.path.exists(tmp):
-                    os.unlink(tmp)
-            raise
-    finally:
-        for _, bak in backups:
-            if bak is not None and bak.exists():
-                bak.unlink()
-        if main:
-            signal.signal(signal.SIGINT, previous)
-    return [path for _, path in staged]
-
-
-def _file_mode(path: Path) -> int:
-    """The mode to give the new file: the old file's, else 0o666 minus the process umask."""
-    try:
-        return path.stat().st_mode & 0o777
-    except OSError:
-        mask = os.umask(0)
-        os.umask(mask)
-        return 0o666 & ~mask
-
-
 def write_report(report: dict, out_dir) -> Path:
     """DIR/report.json, atomically."""
     return write_atomic(Path(out_dir) / "report.json", dumps_report(report))
@@ -340,4 +241,4 @@ def strip_timings(report: dict) -> dict:
 
 __all__ = ["SCHEMA", "SIGNIFICANT_DIGITS", "apply_baseline", "baseline_mark", "build_report", "dumps_report",
            "finding_dict", "json_clean", "load_report", "overall_status",
-           "round_significant", "strip_timings", "validate_report", "write_atomic", "write_report"]
+           "round_significant", "strip_timings", "validate_report", "write_report"]
