@@ -12,6 +12,7 @@ artists' tools as a display (sRGB-ish) colour and is decoded with srgb_to_linear
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -101,6 +102,40 @@ _UP = {  # rotation taking the file's up axis to +Y (right-handed, rows act on c
     "-X": np.array([[0, 1, 0], [-1, 0, 0], [0, 0, 1]], float),    # (x, y, z) -> (y, -x, z)
 }
 LABEL_MODES = ("auto", "node", "material", "sidecar")
+
+
+def up_rotation(up: str) -> np.ndarray:
+    """The rotation (3x3, acting on column vectors) that load_geometry applies for a file's `up`."""
+    return _UP[up].copy()
+
+
+def orient_outward(geom: Geometry) -> Geometry:
+    """The geometry with every connected body whose faces wind inward (negative signed volume about
+    its centroid) flipped: its faces reversed and its vertices' normals negated. Bodies that already
+    wind outward, and open pieces with no volume, are left as they are."""
+    import trimesh
+
+    faces = np.asarray(geom.faces)
+    if not len(faces):
+        return geom
+    mesh = trimesh.Trimesh(geom.vertices, faces, process=False)
+    body = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(faces))
+    v = np.asarray(geom.vertices, np.float64)
+    flip = np.zeros(len(faces), bool)
+    for b in np.unique(body):
+        f = faces[body == b]
+        c = v[np.unique(f)].mean(axis=0)
+        a, p, q = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
+        if np.einsum("ij,ij->i", a, np.cross(p, q)).sum() < 0:
+            flip[body == b] = True
+    if not flip.any():
+        return geom
+    new_faces = faces.copy()
+    new_faces[flip] = faces[flip][:, ::-1]
+    normals = np.array(geom.vertex_normals, copy=True)
+    flipped_vertices = np.unique(faces[flip])
+    normals[flipped_vertices] *= -1
+    return dataclasses.replace(geom, faces=new_faces, vertex_normals=normals)
 
 
 def _gltf_json(path: str) -> dict:

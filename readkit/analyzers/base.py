@@ -236,6 +236,7 @@ def incomplete(check, subject, team, view, unit, reason, threshold=None, **kw) -
 
 
 INPUT_KINDS = ("frames", "thumbnails", "silhouettes")   # what an analyzer can read from Inputs
+ASSUMPTIONS = ("upright", "outward_normals")   # what it may assume of a subject (asset diagnostics can refute)
 
 
 @dataclass(frozen=True)
@@ -257,6 +258,7 @@ class Analyzer:
     run: Callable[[Inputs, Grading], list[Measurement]]
     reads: frozenset = frozenset({"frames"})   # which of INPUT_KINDS it reads
     evidence: frozenset = frozenset()          # the evidence kinds its findings carry
+    assumes: frozenset = frozenset()           # ASSUMPTIONS its measure relies on
     works_on_images: bool = True   # can run on a plain RGBA image (+ optional label map)
 
     def __post_init__(self):
@@ -264,9 +266,10 @@ class Analyzer:
             raise ValueError(f"analyzer id {self.id!r}: expected lower-case letters, digits and _ ({CHECK_ID})")
         if not self.metrics:
             raise ValueError(f"analyzer {self.id}: expected at least one metric")
-        unknown = set(self.reads) - set(INPUT_KINDS)
-        if unknown:
-            raise ValueError(f"analyzer {self.id}: reads {sorted(unknown)}: expected some of {INPUT_KINDS}")
+        for what, allowed in (("reads", INPUT_KINDS), ("assumes", ASSUMPTIONS)):
+            unknown = set(getattr(self, what)) - set(allowed)
+            if unknown:
+                raise ValueError(f"analyzer {self.id}: {what} {sorted(unknown)}: expected some of {allowed}")
 
     @property
     def thresholds(self) -> dict[str, Threshold]:

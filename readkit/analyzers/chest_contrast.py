@@ -179,4 +179,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
+    assumes=frozenset({"upright", "outward_normals"}),
 )

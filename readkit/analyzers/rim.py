@@ -224,4 +224,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
     metrics=METRICS,
     run=run,
+    assumes=frozenset({"upright", "outward_normals"}),
 )

@@ -394,4 +394,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "ndotl", "albedo"})),
     metrics=METRICS,
     run=run,
+    assumes=frozenset({"outward_normals"}),
 )

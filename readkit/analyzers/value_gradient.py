@@ -142,4 +142,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
+    assumes=frozenset({"upright", "outward_normals"}),
 )

@@ -23,6 +23,7 @@ from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
 from readkit.audit.render import Progress, Rendered, audit_inputs, previews, render_roster, rgba8
 from readkit.audit.result import AuditResult
+from readkit.inputs.diagnostics import blocked, diagnose_roster
 from readkit.inputs.image_manifest import load_image_manifest
 from readkit.inputs.roster import load_roster
 from readkit.messages import one_line, relative_text
@@ -61,6 +62,7 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     roster_path = Path(roster_path)
     roster = load_roster(roster_path, check_meshes=False)   # a missing mesh: that class's error findings
     analyzers = select_analyzers(only, roster.checks)
+    diagnostics = diagnose_roster(roster)
     base_doc = None
     if baseline is not None:
         base_doc = baseline if isinstance(baseline, dict) else load_report(baseline)
@@ -79,7 +81,7 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     measurements: list[Measurement] = []
     for i, (cid, analyzer) in enumerate(analyzers.items()):
         ta = time.perf_counter()
-        measurements.extend(run_analyzer(analyzer, inputs, roster))
+        measurements.extend(run_analyzer(analyzer, inputs, roster, blocked(diagnostics)))
         for cls, reason in rendered.broken.items():
             measurements.append(error_finding(cid, cls, reason))
         timings[f"analyze.{cid}"] = time.perf_counter() - ta
@@ -96,6 +98,7 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     settings = audit_settings(roster, analyzers, plan, rendered)
     report = build_report(roster.name, roster_path.name, measurements, timings, settings, base_doc)
     report["source"] = "roster"
+    report["diagnostics"] = [json_clean(d.to_dict()) for d in diagnostics]
     timings["report"] = time.perf_counter() - t
     if accuracy and (rendered.frames or rendered.silhouettes):
         _add_accuracy(report, roster, analyzers, timings, progress)

@@ -20,7 +20,7 @@ Layout (top level):
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
                          thresholds, ambient, lights, override (Material keys applied to all its
-                         materials), file_albedo; teams.<team>.mesh
+                         materials), file_albedo, fix_normals; teams.<team>.mesh
 """
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ import numpy as np
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Grading, Threshold
-from reference_shading.meshio import default_sidecar
+from reference_shading.meshio import default_sidecar, orient_outward
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
                                         material_from_dict, parse_bool, parse_choice, parse_colour,
@@ -57,7 +57,7 @@ _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient", "override", "lights", "file_albedo"}
+               "thresholds", "ambient", "override", "lights", "file_albedo", "fix_normals"}
 _CLASS_TEAM_KEYS = {"parts", "mesh"}
 
 
@@ -133,6 +133,7 @@ class ClassSpec:
     lights: list[Light] | None = None                  # replaces the rig's lights for this class
     team_meshes: dict[str, Path] = field(default_factory=dict)   # team -> its own mesh (e.g. texture variants)
     file_albedo: bool = False                          # albedo colour/texture per part from the mesh file
+    fix_normals: bool = False                          # flip bodies whose faces wind inward (meshio.orient_outward)
     materials: dict[str, dict[str, Material]] = field(default_factory=dict)  # team -> library, when overridden
 
     def mesh_for(self, team: str | None) -> Path:
@@ -211,6 +212,8 @@ class Roster:
                                      up=spec.up, scale=spec.scale)
             except ValueError as exc:
                 raise ValueError(f"{where}: {exc}") from None
+            if spec.fix_normals:
+                geom = orient_outward(geom)
             self._geometry[mesh] = geom
         return self._geometry[mesh]
 
@@ -475,6 +478,7 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
         if "mesh" in tdoc:
             team_meshes[tname] = base / _string(tdoc["mesh"], f"{at}.teams.{tname}.mesh")
     file_albedo = parse_bool(d.get("file_albedo", False), f"{at}.file_albedo")
+    fix_normals = parse_bool(d.get("fix_normals", False), f"{at}.fix_normals")
     thresholds = _thresholds(d.get("thresholds", {}), f"{at}.thresholds")
     ambient = ambient_from_dict(d["ambient"], f"{at}.ambient") if "ambient" in d else None
     lights = None
@@ -492,7 +496,8 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
                      thresholds=thresholds, ambient=ambient, override=override, materials=materials,
-                     lights=lights, team_meshes=team_meshes, file_albedo=file_albedo)
+                     lights=lights, team_meshes=team_meshes, file_albedo=file_albedo,
+                     fix_normals=fix_normals)
 
 
 def _with_file_albedo(source, geom, library, spec: ClassSpec, team: str, where: str) -> list[Material]:

@@ -61,6 +61,13 @@ def verdict_table(report: dict, out_dir=None) -> str:
         lines.append(f"{r['id']:<{width}}  " + " ".join(f"{r[s]:>4}" for s, _ in _COLUMNS) + f"  {worst}")
     if not rows:
         lines.append("(no findings)")
+    for d in report.get("diagnostics", []):       # what looks misread in the assets, warnings first
+        if d["severity"] == "warning":
+            lines.append(f"warning: {d['subject']}: {d['message']}")
+    infos = [d for d in report.get("diagnostics", []) if d["severity"] != "warning"]
+    if infos:
+        lines.append(f"{len(infos)} asset note{'s' if len(infos) != 1 else ''} "
+                     f"({', '.join(sorted({d['id'] for d in infos}))}): see the report")
     status = report["status"]
     extra = ""
     if "baseline" in report:
