@@ -23,8 +23,8 @@ from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
 from readkit.audit.render import Progress, Rendered, audit_inputs, previews, render_roster, rgba8
 from readkit.audit.result import AuditResult
-from readkit.inputs.diagnostics import blocked, diagnose_roster
-from readkit.inputs.image_manifest import load_image_manifest
+from readkit.inputs.diagnostics import Diagnostic, blocked, diagnose_image, diagnose_roster
+from readkit.inputs.image_manifest import NoFigure, load_image_manifest
 from readkit.inputs.roster import load_roster
 from readkit.messages import one_line, relative_text
 from readkit.report.json_report import build_report, json_clean, load_report
@@ -160,11 +160,17 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
     t = time.perf_counter()
     frames: dict = {}
     broken: list[tuple[tuple[str, str, str], str]] = []
+    figureless: list[tuple[tuple[str, str, str], str]] = []
+    diagnostics = []
     for i, e in enumerate(entries):
         try:
             frames[e.key] = e.frame()
+            diagnostics.extend(diagnose_image(e.key, frames[e.key]))
         except (KeyboardInterrupt, SystemExit, MemoryError):
             raise
+        except NoFigure as exc:
+            figureless.append((e.key, f"{manifest_path.name}: images[{i}]: {exc}"))
+            diagnostics.append(Diagnostic("no_alpha", "::".join(e.key), "warning", str(exc)))
         except Exception as exc:
             broken.append((e.key, relative_text(f"{manifest_path}: images[{i}]: {one_line(exc)}", base)))
         if progress:
@@ -182,6 +188,8 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
             measurements.extend(run_analyzer(analyzer, inputs, None))
             for (cls, team, view), reason in broken:
                 measurements.append(error_finding(cid, cls, reason, team, view))
+            for (cls, team, view), reason in figureless:
+                measurements.append(Measurement(cid, cls, team, view, None, "", None, "incomplete", reason=reason))
         else:
             measurements.append(Measurement(cid, "roster", None, None, None, "", None, "incomplete",
                                             reason=NOT_FOR_IMAGES))
@@ -201,6 +209,7 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
                 "readkit_version": __version__}
     report = build_report(name, manifest_path.name, measurements, timings, settings, base_doc)
     report["source"] = "images"
+    report["diagnostics"] = [json_clean(d.to_dict()) for d in diagnostics]
     renders = {k: rgba8(fr.rgb, fr.alpha) for k, fr in frames.items()}
     preview_images = previews(frames) if frames else {}
     timings["report"] = time.perf_counter() - t

@@ -135,6 +135,20 @@ def diagnose_roster(roster) -> list[Diagnostic]:
     return out
 
 
+def diagnose_image(key: tuple[str, str, str], frame) -> list[Diagnostic]:
+    """Diagnostics of one image of an image manifest: a figure that touches the picture's border is
+    cut off (its silhouette and its height bands are not the figure's)."""
+    mask = frame.mask
+    edges = {"top": mask[0].any(), "bottom": mask[-1].any(), "left": mask[:, 0].any(), "right": mask[:, -1].any()}
+    touching = [side for side, hit in edges.items() if hit]
+    if not mask.any() or not touching:
+        return []
+    subject = "::".join(key)
+    return [Diagnostic("figure_at_border", subject, "warning",
+                       f"the figure of {' '.join(key)} touches the image's {', '.join(touching)} edge: it may be cut "
+                       "off there (crop with a margin, or check the mask)", {"edges": touching})]
+
+
 def blocked(diagnostics: list[Diagnostic]) -> dict[str, dict[str, str]]:
     """subject -> assumption -> the message of the first diagnostic that blocks it."""
     out: dict[str, dict[str, str]] = {}

@@ -14,9 +14,16 @@ estimate) run on plain RGBA images with an optional label map. A manifest (TOML)
     class = "scout"
     team = "red"
     view = "front"                           # default "front"
-    image = "scout_red.png"                  # RGBA (alpha = coverage); RGB means fully opaque
+    image = "scout_red.png"                  # RGBA (alpha = coverage), or RGB with one of:
+    mask = "scout_red_mask.png"              #   a grey image, white (>= 128) where the figure is
+    background = "#7F7F7F"                   #   or the flat background colour (sRGB) to key out:
+                                             #   pixels within BACKGROUND_TOLERANCE of it (per 8-bit
+                                             #   channel) are background
     labels = "scout_labels.png"              # optional per image, overrides the class's
     label_names = [...]
+
+An RGB image (a screenshot, concept art, a JPEG) with neither `mask` nor `background` has no figure
+to measure: its checks are incomplete with that reason (the whole rectangle is never the figure).
 
 Paths are relative to the manifest. Errors are ValueErrors "<file>: <dotted.key>: <what>" as for
 the roster file; unknown keys are errors. `load_image_manifest(path) -> (name, [ImageEntry])`.
@@ -30,11 +37,16 @@ from pathlib import Path
 import numpy as np
 
 from reference_shading.scene import VIEW_YAW
-from reference_shading.scene_io import check_keys, parse_choice, read_toml
+from reference_shading.scene_io import check_keys, parse_choice, parse_colour, read_toml
 
 _TOP_KEYS = {"name", "classes", "images"}
 _CLASS_KEYS = {"labels", "label_names", "roles"}
-_IMAGE_KEYS = {"class", "team", "view", "image", "labels", "label_names", "roles"}
+_IMAGE_KEYS = {"class", "team", "view", "image", "labels", "label_names", "roles", "mask", "background"}
+BACKGROUND_TOLERANCE = 12      # 8-bit sRGB levels per channel: JPEG noise on a flat backdrop stays inside
+
+
+class NoFigure(ValueError):
+    """An image whose figure cannot be told from its background (no alpha, mask or background)."""
 
 
 @dataclass
@@ -48,6 +60,8 @@ class ImageEntry:
     labels: Path | None = None
     label_names: list[str] = field(default_factory=list)
     roles: dict[str, list[str]] = field(default_factory=dict)
+    mask: Path | None = None                 # grey image, white = figure (for images without alpha)
+    background: str | None = None            # "#RRGGBB" to key out (for images without alpha)
 
     @property
     def key(self) -> tuple[str, str, str]:
@@ -60,12 +74,18 @@ class ImageEntry:
         from reference_shading.textures import read_image
 
         arr = read_image(self.image, f"{self.image.name}", colour=True)
-        if arr.shape[2] in (1, 2):
-            rgb = np.repeat(arr[..., :1], 3, axis=2)
-            alpha = arr[..., 1] if arr.shape[2] == 2 else np.ones(arr.shape[:2], np.float32)
+        grey = arr.shape[2] in (1, 2)
+        rgb = np.repeat(arr[..., :1], 3, axis=2) if grey else arr[..., :3]
+        if arr.shape[2] in (2, 4):
+            alpha = arr[..., -1]
+        elif self.mask is not None:
+            alpha = self._mask_alpha(arr.shape[:2])
+        elif self.background is not None:
+            alpha = self._keyed_alpha(rgb)
         else:
-            rgb = arr[..., :3]
-            alpha = arr[..., 3] if arr.shape[2] == 4 else np.ones(arr.shape[:2], np.float32)
+            raise NoFigure(f"{self.image.name} has no alpha channel: give mask = \"<file>\" (white = figure) or "
+                           "background = \"#RRGGBB\" in its [[images]] table, so the figure can be told from "
+                           "the background")
         labels = None
         if self.labels is not None:
             labels = read_label_map(self.labels, len(self.label_names), str(self.labels.name))
@@ -75,6 +95,23 @@ class ImageEntry:
         return Frame(rgb=np.ascontiguousarray(rgb, np.float32), alpha=np.ascontiguousarray(alpha, np.float32),
                      labels=labels, label_names=list(self.label_names), roles=dict(self.roles),
                      source="image")
+
+
+    def _mask_alpha(self, shape) -> np.ndarray:
+        from reference_shading.textures import read_image
+
+        m = read_image(self.mask, f"{self.mask.name}", colour=False)
+        if m.shape[:2] != shape:
+            raise ValueError(f"{self.mask}: mask is {m.shape[1]}x{m.shape[0]}, the image {shape[1]}x{shape[0]}")
+        return (m[..., 0] >= 0.5).astype(np.float32)
+
+    def _keyed_alpha(self, rgb_linear) -> np.ndarray:
+        """1 where the pixel differs from `background` by more than BACKGROUND_TOLERANCE levels."""
+        from reference_shading.colour import hex_to_linear, linear_to_srgb8
+
+        bg = linear_to_srgb8(np.asarray(hex_to_linear(self.background), np.float64)).astype(np.int16)
+        diff = np.abs(linear_to_srgb8(rgb_linear).astype(np.int16) - bg).max(axis=-1)
+        return (diff > BACKGROUND_TOLERANCE).astype(np.float32)
 
 
 class _Refused(ValueError):
@@ -176,8 +213,22 @@ def load_image_manifest(path) -> tuple[str, list[ImageEntry]]:
         seen.add(key)
         if not roles:
             roles = {n: [n] for n in names}
+        mask = None
+        if "mask" in e:
+            if not isinstance(e["mask"], str) or not e["mask"]:
+                raise ValueError(f"{at}.mask: expected a file path, found {e['mask']!r}")
+            mask = base / e["mask"]
+            if not mask.is_file():
+                raise ValueError(f"{at}.mask: file not found: {mask}")
+        background = None
+        if "background" in e:
+            parse_colour(e["background"], f"{at}.background")
+            if not isinstance(e["background"], str):
+                raise ValueError(f"{at}.background: expected \"#RRGGBB\", found {e['background']!r}")
+            background = e["background"]
         entries.append(ImageEntry(class_name=e["class"], team=e["team"], view=view, image=image,
-                                  labels=labels, label_names=list(names), roles=roles))
+                                  labels=labels, label_names=list(names), roles=roles, mask=mask,
+                                  background=background))
     return name, entries
 
 
