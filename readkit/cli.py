@@ -16,6 +16,7 @@ COMMANDS = {
     "render": "readkit.commands.render",
     "audit": "readkit.commands.audit",
     "bench": "readkit.commands.bench",
+    "init": "readkit.commands.init",
 }
 
 
