@@ -213,13 +213,7 @@ def load_image_manifest(path) -> tuple[str, list[ImageEntry]]:
         seen.add(key)
         if not roles:
             roles = {n: [n] for n in names}
-        mask = None
-        if "mask" in e:
-            if not isinstance(e["mask"], str) or not e["mask"]:
-                raise ValueError(f"{at}.mask: expected a file path, found {e['mask']!r}")
-            mask = base / e["mask"]
-            if not mask.is_file():
-                raise ValueError(f"{at}.mask: file not found: {mask}")
+        mask = _file(e, "mask", at, base)
         background = None
         if "background" in e:
             parse_colour(e["background"], f"{at}.background")
@@ -232,16 +226,23 @@ def load_image_manifest(path) -> tuple[str, list[ImageEntry]]:
     return name, entries
 
 
+def _file(d: dict, key: str, at: str, base: Path) -> Path | None:
+    """The existing file that d[key] names relative to `base`, or None when the key is absent."""
+    if key not in d:
+        return None
+    if not isinstance(d[key], str) or not d[key]:
+        raise ValueError(f"{at}.{key}: expected a file path, found {d[key]!r}")
+    path = base / d[key]
+    if not path.is_file():
+        raise ValueError(f"{at}.{key}: file not found: {path}")
+    return path
+
+
 def _label_info(d: dict, at: str, base: Path):
     """(labels path or None, label names, roles) from a class or image table."""
-    labels = None
+    labels = _file(d, "labels", at, base)
     names: list[str] = []
-    if "labels" in d:
-        if not isinstance(d["labels"], str) or not d["labels"]:
-            raise ValueError(f"{at}.labels: expected a file path, found {d['labels']!r}")
-        labels = base / d["labels"]
-        if not labels.is_file():
-            raise ValueError(f"{at}.labels: file not found: {labels}")
+    if labels is not None:
         if "label_names" not in d:
             raise ValueError(f"{at}.label_names: missing; a label map needs the names of its indices 1..n")
     if "label_names" in d:
