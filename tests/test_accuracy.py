@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
+from assets import EXAMPLE
 from readkit.audit.accuracy import (attach_accuracy, coarse_method, coarse_settings, combine, estimate,
                               first_order_error)
 from readkit.inputs.roster import Quality
@@ -166,8 +167,6 @@ def test_sphere_lightness_gradient_estimate_matches_the_true_error(sphere):
 # ----------------------------------------------------------------------------------- on a real audit
 
 def test_add_accuracy_on_a_small_roster(tmp_path):
-    from pathlib import Path
-
     from readkit.audit.accuracy import add_accuracy
     from readkit.audit import run_audit
     from readkit.audit.plan import select_analyzers
@@ -175,8 +174,7 @@ def test_add_accuracy_on_a_small_roster(tmp_path):
     from readkit.inputs.roster import load_roster
     from readkit.testing import reduced_roster
 
-    src = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
-    path = reduced_roster(src, tmp_path, classes=["scout", "heavy"], views=["front"],
+    path = reduced_roster(EXAMPLE, tmp_path, classes=["scout", "heavy"], views=["front"],
                           silhouette_sizes=[64, 32], height_px=48, spp=4, copy_meshes=False)
     result = run_audit(path, accuracy=False)          # the analyzers' own estimates only
     own = {c["key"]: c["accuracy"] for c in result.report["checks"]}

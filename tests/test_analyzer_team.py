@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from assets import srgb_hex
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.team import ANALYZER, downsample_frame
 
@@ -21,8 +22,7 @@ DEUTAN_RED, DEUTAN_GREEN = "#D0442C", "#5C9018"     # found by search: ΔE ≈ 8
 
 
 def lin(hex_colour: str) -> np.ndarray:
-    c = np.array([int(hex_colour[i:i + 2], 16) / 255.0 for i in (1, 3, 5)])
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.array(srgb_hex(hex_colour))
 
 
 from cam16_reference import cam16ucs  # noqa: E402  (independent CAM16-UCS path, tests/cam16_reference.py)

@@ -14,19 +14,14 @@ import pytest
 import tomli_w
 
 import readkit.audit.render as audit_render
+from assets import EXAMPLE, FLAWED, SCREENSHOTS, run_cli
 from readkit.analyzers import all_analyzers
-from readkit.analyzers.base import Threshold
 from readkit.audit import run_audit
 from readkit.audit.plan import plan_renders, select_analyzers
-from readkit.cli import main
 from readkit.report.json_report import dumps_report, load_report, strip_timings, validate_report
 from readkit.report.terminal import Progress, verdict_table
 from readkit.testing import reduced_roster
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
-FLAWED = ROOT / "examples" / "tf2_roster_flawed" / "roster.toml"
-SCREENSHOTS = ROOT / "examples" / "screenshots" / "manifest.toml"
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=96, spp=1, thumbnail_px=32)
 CHECK_IDS = list(all_analyzers())
@@ -58,12 +53,6 @@ def flawed_small(tmp_path_factory):
     """Two flawed classes, one view: heavy's inverted value gradient fails, scout reads."""
     return reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed_small"), classes=["scout", "heavy"],
                           views=["front"], silhouette_sizes=[32], height_px=96, spp=1, thumbnail_px=32)
-
-
-def _cli(capsys, *argv):
-    code = main(["audit", *map(str, argv)])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 # ----------------------------------------------------------------------------------- the plan
@@ -257,7 +246,7 @@ def _small_manifest(dst: Path, classes=("scout", "heavy", "spy"), unlabelled=("h
 
 def test_image_manifest_audit(tmp_path, capsys):
     path = _small_manifest(tmp_path / "shots")
-    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out")
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out")
     rep = load_report(tmp_path / "out" / "report.json")
     validate_report(rep)
     assert code == 0 and rep["source"] == "images" and rep["roster"] == "tf2_screenshots"
@@ -286,7 +275,7 @@ def test_image_manifest_marks_geometry_checks_not_applicable(tmp_path, use_analy
 def test_unreadable_image_becomes_error_findings(tmp_path, capsys):
     path = _small_manifest(tmp_path / "shots")
     (tmp_path / "shots" / "heavy_red.png").write_bytes(b"\x89PNG not really")
-    code, _, err = _cli(capsys, path, "--out", tmp_path / "out", "--only", "value_gradient,team_separation")
+    code, _, err = run_cli(capsys, "audit", path, "--out", tmp_path / "out", "--only", "value_gradient,team_separation")
     assert code == 2 and "heavy_red.png" in err
     rep = load_report(tmp_path / "out" / "report.json")
     errors = [c for c in rep["checks"] if c["status"] == "error"]
@@ -303,7 +292,7 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "heavy.glb").write_bytes(b"\x00garbage\xffnot a glb" * 10)
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, path, "--out", out, "--no-accuracy")
+    code, stdout, err = run_cli(capsys, "audit", path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     validate_report(rep)
@@ -323,7 +312,7 @@ def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "spy.glb").unlink()
     out = tmp_path / "out"
-    code, _, err = _cli(capsys, path, "--out", out, "--no-accuracy")
+    code, _, err = run_cli(capsys, "audit", path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     errors = [c for c in rep["checks"] if c["status"] == "error"]
@@ -334,7 +323,7 @@ def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
 
 def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, capsys):
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, small_roster, "--out", out)
+    code, stdout, err = run_cli(capsys, "audit", small_roster, "--out", out)
     assert code == 0
     rep = load_report(out / "report.json")
     assert (out / "index.html").read_text(encoding="utf-8").lower().startswith("<!doctype html")
@@ -342,7 +331,7 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
     for cid in CHECK_IDS:
         assert any(line.startswith(cid) for line in stdout.splitlines())
     assert "readkit: render" not in err                            # stderr is not a TTY: no progress
-    code, stdout, _ = _cli(capsys, small_roster, "--out", out, "--json", "--only", "value_gradient",
+    code, stdout, _ = run_cli(capsys, "audit", small_roster, "--out", out, "--json", "--only", "value_gradient",
                            "--no-accuracy")
     assert code == 0
     doc = json.loads(stdout)
@@ -356,40 +345,40 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
 
 def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code, _, _ = _cli(capsys, small_roster, "--only", "value_gradient", "--no-accuracy")
+    code, _, _ = run_cli(capsys, "audit", small_roster, "--only", "value_gradient", "--no-accuracy")
     assert code == 0 and (tmp_path / "reports" / "tf2_example" / "report.json").is_file()
 
 
 def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
-    code, _, err = _cli(capsys, small_roster, "--only", "bogus", "--out", tmp_path)
+    code, _, err = run_cli(capsys, "audit", small_roster, "--only", "bogus", "--out", tmp_path)
     assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err
     assert not (tmp_path / "report.json").exists()
-    code, _, err = _cli(capsys, tmp_path / "nope.toml")
+    code, _, err = run_cli(capsys, "audit", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in err
-    code, _, err = _cli(capsys, small_roster, "--fail-on", "new")
+    code, _, err = run_cli(capsys, "audit", small_roster, "--fail-on", "new")
     assert code == 2 and "--baseline" in err
-    code, _, err = _cli(capsys, small_roster, "--baseline", tmp_path / "missing.json", "--out", tmp_path)
+    code, _, err = run_cli(capsys, "audit", small_roster, "--baseline", tmp_path / "missing.json", "--out", tmp_path)
     assert code == 2 and "missing.json" in err
-    code, _, _ = _cli(capsys, small_roster, "--fail-on", "sometimes")
+    code, _, _ = run_cli(capsys, "audit", small_roster, "--fail-on", "sometimes")
     assert code == 2
 
 
 def test_cli_exit_codes_and_fail_on_new(flawed_small, tmp_path, capsys):
     path = flawed_small
     out = tmp_path / "out"
-    code, stdout, _ = _cli(capsys, path, "--out", out, "--only", "value_gradient", "--no-accuracy")
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 1 and "heavy" in stdout
-    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out2", "--only", "value_gradient",
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out2", "--only", "value_gradient",
                            "--baseline", out / "report.json", "--fail-on", "new", "--no-accuracy")
     assert code == 0 and "0 new" in stdout
-    code, _, _ = _cli(capsys, path, "--out", tmp_path / "out3", "--only", "value_gradient",
+    code, _, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out3", "--only", "value_gradient",
                       "--baseline", out / "report.json", "--no-accuracy")
     assert code == 1                                               # --fail-on any is the default
 
 
 def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, use_analyzers):
     out = tmp_path / "out"
-    assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
+    assert run_cli(capsys, "audit", small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     real = all_analyzers()
 
@@ -397,7 +386,7 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
         raise KeyboardInterrupt
     fake = {k: dataclasses.replace(a, run=interrupt) for k, a in real.items()}
     use_analyzers(*fake.values())
-    code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
+    code, _, err = run_cli(capsys, "audit", small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 130 and "interrupted" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
 
@@ -473,6 +462,6 @@ def test_bad_roster_file_exit_2_names_the_key(tmp_path, capsys):
     bad = tmp_path / "roster.toml"
     bad.write_text(EXAMPLE.read_text(encoding="utf-8").replace("[quality]", "[quality]\nshininess = 3"),
                    encoding="utf-8")
-    code, _, err = _cli(capsys, bad, "--out", tmp_path / "out")
+    code, _, err = run_cli(capsys, "audit", bad, "--out", tmp_path / "out")
     assert code == 2 and "quality.shininess" in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()

@@ -2,14 +2,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
+from assets import EXAMPLE
 from readkit.audit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
                            reference_config, sizes_with_largest, sweep_plan, tolerance_of, within_tolerance)
 
-ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
 VIEWS = ["front", "three_quarter", "side", "back"]
 
 
@@ -117,7 +116,7 @@ def tiny_bench(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("bench")
     levels = {"height_px": [24, 32], "spp": [1, 2], "colour_space": ["cam16ucs", "oklab"], "threads": [1]}
-    doc = run_bench(ROSTER, out, levels=levels, classes=["scout", "heavy"],
+    doc = run_bench(EXAMPLE, out, levels=levels, classes=["scout", "heavy"],
                     base={"height_px": 24, "spp": 1, "views": 1, "silhouette_sizes": 32})
     return doc, out
 

@@ -2,21 +2,16 @@
 from __future__ import annotations
 
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from assets import SCREENSHOTS, srgb_decode
 from readkit.inputs.image_manifest import load_image_manifest
 
-SHOTS = Path(__file__).resolve().parents[1] / "examples" / "screenshots"
+SHOTS = SCREENSHOTS.parent
 CLASSES = ["scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic", "sniper", "spy"]
-
-
-def srgb8_to_linear(v):
-    c = np.asarray(v, float) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 def test_committed_screenshots_manifest():
@@ -78,7 +73,7 @@ def test_known_answer_frame(tmp_path):
     e = entries[0]
     assert e.key == ("box", "red", "front") and e.roles == {"chest": ["chest"], "feet": ["feet"]}
     f = e.frame()
-    expect = srgb8_to_linear([[[255, 0, 0], [0, 0, 0]], [[0, 128, 255], [188, 188, 188]]])
+    expect = srgb_decode(np.array([[[255, 0, 0], [0, 0, 0]], [[0, 128, 255], [188, 188, 188]]]) / 255.0)
     assert f.rgb == pytest.approx(expect, abs=1e-6)
     assert f.alpha == pytest.approx(np.array([[1.0, 0.0], [128 / 255, 1.0]]), abs=1e-6)
     assert f.labels.tolist() == [[0, -1], [1, 0]]

@@ -10,12 +10,8 @@ import pytest
 import trimesh
 from PIL import Image
 
+from assets import srgb_decode
 from reference_shading.meshio import geometry_from_trimesh, load_geometry, merge_geometries
-
-
-def srgb_decode(c):                      # IEC 61966-2-1, written out independently of the package
-    c = np.asarray(c, float)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 OBJ = """mtllib figure.mtl

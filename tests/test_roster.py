@@ -9,90 +9,18 @@ import numpy as np
 import pytest
 import trimesh
 
+from assets import EXAMPLE, FLAWED, ROOT, box_glb, feet_and_chest, mini_roster, srgb_hex, write_roster
 from readkit.analyzers.base import Threshold
 from readkit.analyzers import all_analyzers
 from readkit.inputs.roster import load_roster
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-
-
-def srgb_hex(h: str) -> tuple[float, float, float]:
-    """Independent sRGB decode (IEC 61966-2-1) of '#RRGGBB'."""
-    out = []
-    for i in (1, 3, 5):
-        c = int(h[i:i + 2], 16) / 255.0
-        out.append(c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4)
-    return tuple(out)
-
-
-def box_glb(path: Path) -> Path:
-    """A tiny two-node GLB (feet box under a chest box) written by the test itself."""
-    scene = trimesh.Scene()
-    feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
-    feet.apply_translation((0, 0.1, 0))
-    chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
-    chest.apply_translation((0, 0.5, 0))
-    scene.add_geometry(feet, node_name="feet", geom_name="feet")
-    scene.add_geometry(chest, node_name="chest", geom_name="chest")
-    path.write_bytes(scene.export(file_type="glb"))
-    return path
-
-
-MINIMAL = """\
-name = "mini"
-views = ["front", "side"]
-silhouette_sizes = [64, 32]
-
-[quality]
-height_px = 96
-spp = 2
-
-[thresholds.team_separation.delta_e]
-good = 30
-poor = 10
-
-[rig]
-ambient = { uniform = "#404040" }
-[[rig.lights]]
-name = "key"
-direction = [0.0, 0.0, 1.0]
-
-[materials.cloth]
-albedo = "#808080"
-[materials.boots]
-albedo = "#202020"
-
-[teams.red]
-colour = "#B8383B"
-[teams.red.materials]
-cloth = { albedo = "#B8383B" }
-[teams.blu]
-colour = "#5885A2"
-[teams.blu.materials]
-cloth = { albedo = "#5885A2" }
-
-[classes.box]
-mesh = "box.glb"
-labels = "node"
-material = "cloth"
-parts = { feet = "boots" }
-"""
+MINIMAL = mini_roster(views=("front", "side"), silhouette_sizes=(64, 32), height_px=96, spp=2, thumbnail_px=None,
+                      thresholds="[thresholds.team_separation.delta_e]\ngood = 30\npoor = 10\n")
 
 
 @pytest.fixture
 def mini(tmp_path):
-    box_glb(tmp_path / "box.glb")
-    path = tmp_path / "roster.toml"
-    path.write_text(MINIMAL)
-    return path
-
-
-def write(tmp_path, text) -> Path:
-    if not (tmp_path / "box.glb").exists():
-        box_glb(tmp_path / "box.glb")
-    p = tmp_path / "roster.toml"
-    p.write_text(text)
-    return p
+    return write_roster(tmp_path, MINIMAL)
 
 
 # ------------------------------------------------------------------------------ structure
@@ -127,7 +55,7 @@ poor = 20
 good = 5
 poor = 1
 """
-    r = load_roster(write(tmp_path, text))
+    r = load_roster(write_roster(tmp_path, text))
     defaults = {"delta_e": Threshold(25, 12), "delta_e_cvd": Threshold(12, 6)}
     assert r.thresholds_for(None, "team_separation", defaults) == {
         "delta_e": Threshold(30, 10), "delta_e_cvd": Threshold(12, 6)}
@@ -138,7 +66,7 @@ poor = 1
 
 
 def test_example_roster_structure(tmp_path):
-    shutil.copy(EXAMPLES / "tf2_roster" / "roster.toml", tmp_path / "roster.toml")
+    shutil.copy(EXAMPLE, tmp_path / "roster.toml")
     r = load_roster(tmp_path / "roster.toml")        # generates the nine meshes into tmp/_build
     assert r.name == "tf2_example"
     assert r.class_names == ["scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic",
@@ -162,7 +90,7 @@ def test_example_roster_structure(tmp_path):
 
 
 def test_flawed_roster_loads_with_its_flaws(tmp_path):
-    shutil.copy(EXAMPLES / "tf2_roster_flawed" / "roster.toml", tmp_path / "roster.toml")
+    shutil.copy(FLAWED, tmp_path / "roster.toml")
     r = load_roster(tmp_path / "roster.toml")
     assert r.classes["spy"].mesh == r.classes["sniper"].mesh
     assert r.classes["demoman"].materials["red"]["shirt"].model == "lambert"
@@ -209,7 +137,7 @@ def test_flawed_roster_loads_with_its_flaws(tmp_path):
      r"rig.lights\[0\].direction: expected a list of 3 numbers"),
 ])
 def test_bad_roster_names_file_and_key(tmp_path, edit, message):
-    path = write(tmp_path, edit(MINIMAL))
+    path = write_roster(tmp_path, edit(MINIMAL))
     with pytest.raises(ValueError, match=message) as info:
         load_roster(path)
     text = str(info.value)
@@ -220,13 +148,13 @@ def test_missing_file_and_missing_classes(tmp_path):
     with pytest.raises(ValueError, match="nope.toml: file not found"):
         load_roster(tmp_path / "nope.toml")
     with pytest.raises(ValueError, match=r"roster.toml: classes: missing"):
-        load_roster(write(tmp_path, MINIMAL.split("[classes.box]")[0]))
+        load_roster(write_roster(tmp_path, MINIMAL.split("[classes.box]")[0]))
 
 
 def test_generate_runs_when_a_mesh_is_missing(tmp_path):
     text = MINIMAL.replace('mesh = "box.glb"', 'mesh = "_build/heavy.glb"').replace(
         'name = "mini"', 'name = "mini"\ngenerate = "readkit.examples.tf2_characters"')
-    r = load_roster(write(tmp_path, text))
+    r = load_roster(write_roster(tmp_path, text))
     assert (tmp_path / "_build" / "heavy.glb").is_file() and r.classes["box"].mesh.is_file()
 
 
@@ -255,7 +183,7 @@ def test_scene_materials_lights_camera(mini):
 
 
 def test_scene_turntable_off_keeps_lights_fixed(tmp_path):
-    r = load_roster(write(tmp_path, MINIMAL.replace('[[rig.lights]]', 'turntable = false\n[[rig.lights]]')))
+    r = load_roster(write_roster(tmp_path, MINIMAL.replace('[[rig.lights]]', 'turntable = false\n[[rig.lights]]')))
     d = r.scene("box", "red", "back", height_px=32, spp=1).lights[0].direction
     assert d == pytest.approx((0.0, 0.0, 1.0))
 
@@ -271,7 +199,7 @@ def test_scene_errors_name_class_team_view(mini):
 
 
 def test_scene_part_not_in_mesh_is_named(tmp_path):
-    r = load_roster(write(tmp_path, MINIMAL.replace('parts = { feet = "boots" }', 'parts = { boots = "boots" }')))
+    r = load_roster(write_roster(tmp_path, MINIMAL.replace('parts = { feet = "boots" }', 'parts = { boots = "boots" }')))
     with pytest.raises(ValueError, match=r"classes.box.parts.boots: no such part in the mesh"):
         r.scene("box", "red")
 
@@ -317,10 +245,7 @@ def obj_asset(dirpath: Path) -> Path:
 def one_node_glb(path: Path, material_names=None) -> Path:
     """One GLB node holding both boxes (feet faces 0-11, chest faces 12-23); with material_names,
     two nodes named 'n0', 'n1' whose materials carry those names instead."""
-    feet = trimesh.creation.box(extents=(0.4, 0.2, 0.4))
-    feet.apply_translation((0, 0.1, 0))
-    chest = trimesh.creation.box(extents=(0.4, 0.6, 0.3))
-    chest.apply_translation((0, 0.5, 0))
+    feet, chest = feet_and_chest()
     scene = trimesh.Scene()
     if material_names is None:
         scene.add_geometry(trimesh.util.concatenate([feet, chest]), node_name="figure", geom_name="figure")
@@ -442,7 +367,7 @@ def test_corrupt_mesh_error_names_the_class(tmp_path):
 
 def test_documented_example_loads(tmp_path):
     """README.md's annotated roster example is a valid roster (the docs cannot drift)."""
-    doc = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    doc = (ROOT / "README.md").read_text()
     text = doc.split("## The roster file", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
     (tmp_path / "meshes").mkdir()
     box_glb(tmp_path / "meshes" / "heavy.glb")
@@ -462,8 +387,7 @@ def test_generated_meshes_from_an_older_builder_are_rebuilt(tmp_path):
     matches (a changed builder), not only when a file is missing; files it did not stamp are left alone."""
     from readkit.examples import tf2_characters
 
-    example = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
-    (tmp_path / "roster.toml").write_text(example.read_text())
+    (tmp_path / "roster.toml").write_text(EXAMPLE.read_text())
     build = tmp_path / "_build"
     tf2_characters.build_roster_meshes(build)
     fresh = (build / "scout.glb").read_bytes()
@@ -477,6 +401,6 @@ def test_generated_meshes_from_an_older_builder_are_rebuilt(tmp_path):
     for p in build.glob("*.glb"):
         (own / p.name).write_bytes(p.read_bytes())
     (own / "scout.glb").write_bytes(fresh[:-4] + b"    ")       # an artist's file: no stamp beside it
-    (tmp_path / "roster.toml").write_text(example.read_text().replace('"_build/', '"own/'))
+    (tmp_path / "roster.toml").write_text(EXAMPLE.read_text().replace('"_build/', '"own/'))
     load_roster(tmp_path / "roster.toml")
     assert (own / "scout.glb").read_bytes() == fresh[:-4] + b"    "

@@ -1,10 +1,9 @@
 """readkit.testing: assert_reads messages and selection, the fixtures, reduced_roster."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
+from assets import EXAMPLE
 from readkit.audit.result import AuditResult
 from readkit.report.json_report import write_report
 from readkit.inputs.roster import load_roster
@@ -12,8 +11,6 @@ from readkit.testing import assert_reads, cached_audit, describe_finding, failin
 
 pytest_plugins = ["pytester"]
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
 
 
 def _check(cid, subject, status, value, score, team="red|blu", view="front", good=25.0, poor=12.0,

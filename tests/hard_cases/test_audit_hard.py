@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 
 import numpy as np
 import pytest
 import trimesh
 
-from hard_helpers import EXAMPLE, ROSTER, box_glb, run_cli
+from assets import EXAMPLE, ROSTER, SCENE, run_cli, write_roster
 from readkit.analyzers import all_analyzers
 from readkit.audit import run_audit
 from readkit.report.json_report import validate_report
@@ -36,13 +35,6 @@ def assert_findings_clean(report):
                 assert 0 <= c["score"] <= 100
 
 
-def _mini(tmp_path, text=ROSTER):
-    box_glb(tmp_path / "box.glb")
-    p = tmp_path / "roster.toml"
-    p.write_text(text, encoding="utf-8")
-    return p
-
-
 @pytest.mark.parametrize("height", [2, 3])
 def test_characters_two_and_three_pixels_tall(tmp_path, height):
     text = ROSTER.replace("height_px = 32", f"height_px = {height}").replace("thumbnail_px = 16",
@@ -50,7 +42,7 @@ def test_characters_two_and_three_pixels_tall(tmp_path, height):
     text = text.replace("silhouette_sizes = [32]", f"silhouette_sizes = [{height}]")
     text = text.replace("[classes.box]", '[classes.box2]\nmesh = "box.glb"\nlabels = "node"\nmaterial = "cloth"\n'
                                          "scale = 1.5\n[classes.box]")
-    rep = run_audit(_mini(tmp_path, text), accuracy=False).report
+    rep = run_audit(write_roster(tmp_path, text), accuracy=False).report
     assert_findings_clean(rep)
     assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)
 
@@ -59,7 +51,7 @@ def test_identical_teams_and_one_class(tmp_path):
     """Both teams the same colour: team separation is 0 and fails; one class: the silhouette check
     cannot compare classes and says so (incomplete, not pass)."""
     text = ROSTER.replace('cloth = { albedo = "#5885A2" }', 'cloth = { albedo = "#B8383B" }')
-    rep = run_audit(_mini(tmp_path, text), only="team_separation,silhouette_distinctiveness", accuracy=False).report
+    rep = run_audit(write_roster(tmp_path, text), only="team_separation,silhouette_distinctiveness", accuracy=False).report
     assert_findings_clean(rep)
     main = [c for c in rep["checks"] if c["id"] == "team_separation" and c["subject"] == "box"
             and c["team"] == "red|blu"]
@@ -190,12 +182,10 @@ def test_missing_mesh_still_stops_a_plain_load(tmp_path):
 def test_missing_sidecar_and_team_mesh_are_deferred_too(tmp_path):
     from readkit.inputs.roster import load_roster
 
-    box_glb(tmp_path / "box.glb")
     text = ROSTER.replace('labels = "node"', 'labels = "sidecar"\nsidecar = "nope.json"')
     text += '[classes.other]\nmesh = "box.glb"\nlabels = "node"\nmaterial = "cloth"\n' \
             '[classes.other.teams.blu]\nmesh = "gone.glb"\n[classes.fine]\nmesh = "box.glb"\nmaterial = "cloth"\n'
-    p = tmp_path / "roster.toml"
-    p.write_text(text)
+    p = write_roster(tmp_path, text)
     with pytest.raises(ValueError, match=r"classes.box.sidecar: file not found: .*nope.json"):
         load_roster(p)
     r = load_roster(p, check_meshes=False)
@@ -211,7 +201,7 @@ def test_interrupted_audit_cli_keeps_the_old_report_and_says_so(tmp_path, capsys
     no temporary file left in the output folder."""
     import reference_shading.render as render_mod
 
-    path = _mini(tmp_path)
+    path = write_roster(tmp_path)
     out = tmp_path / "out"
     assert run_cli(capsys, "audit", path, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] in (0, 1)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -227,7 +217,6 @@ def test_interrupted_audit_cli_keeps_the_old_report_and_says_so(tmp_path, capsys
 def test_interrupted_render_cli_keeps_the_old_files(tmp_path, capsys, monkeypatch):
     """readkit render: every file is written to a temporary and replaced only when all are
     written, so Ctrl-C while writing leaves the previous output whole."""
-    from hard_helpers import SCENE
     import reference_shading.aov_io as aov_io
 
     scene = tmp_path / "s.toml"

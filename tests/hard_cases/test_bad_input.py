@@ -16,16 +16,10 @@ import pytest
 import trimesh
 from PIL import Image
 
-from hard_helpers import ROSTER, SCENE, assert_one_error_line, box_glb, png_bytes, run_cli
+from assets import ROSTER, SCENE, assert_one_error_line, png_bytes, run_cli, srgb_decode, write_roster
 from readkit.cli import main
 from reference_shading import textures
 from reference_shading.textures import read_image
-
-
-def srgb_decode(c):
-    """IEC 61966-2-1 sRGB EOTF, written out independently of reference_shading.colour."""
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
 # ------------------------------------------------------------------------------ scene files
@@ -349,9 +343,7 @@ ROSTER_CASES = [
 
 @pytest.mark.parametrize("edit, needles", [c[1:] for c in ROSTER_CASES], ids=[c[0] for c in ROSTER_CASES])
 def test_bad_roster_is_one_line_naming_file_and_key(tmp_path, capsys, edit, needles):
-    box_glb(tmp_path / "box.glb")
-    path = tmp_path / "roster.toml"
-    path.write_text(edit(ROSTER), encoding="utf-8")
+    path = write_roster(tmp_path, edit(ROSTER))
     code, out, err = run_cli(capsys, "audit", path, "--out", tmp_path / "out")
     assert code == 2
     assert_one_error_line(err, *needles)
@@ -359,9 +351,7 @@ def test_bad_roster_is_one_line_naming_file_and_key(tmp_path, capsys, edit, need
 
 
 def test_good_roster_audits(tmp_path, capsys):
-    box_glb(tmp_path / "box.glb")
-    path = tmp_path / "roster.toml"
-    path.write_text(ROSTER, encoding="utf-8")
+    path = write_roster(tmp_path)
     code, out, err = run_cli(capsys, "audit", path, "--out", tmp_path / "out", "--only", "value_gradient")
     assert code in (0, 1), err
     assert "readkit: error" not in err and (tmp_path / "out" / "report.json").is_file()
@@ -431,9 +421,7 @@ def test_bad_manifest_entries(tmp_path, capsys, extra, needles):
 ])
 def test_bad_cli_arguments(tmp_path, capsys, argv, needles):
     scene = _scene(tmp_path, SCENE)
-    box_glb(tmp_path / "box.glb")
-    roster = tmp_path / "roster.toml"
-    roster.write_text(ROSTER)
+    roster = write_roster(tmp_path)
     argv = [a.format(scene=scene, roster=roster, tmp=tmp_path, dir=tmp_path) for a in argv]
     code, out, err = run_cli(capsys, *argv, *(["--out", tmp_path / "out"] if argv[0] in ("render", "audit") else []))
     assert code == 2

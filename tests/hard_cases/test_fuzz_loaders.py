@@ -10,7 +10,7 @@ import pytest
 import trimesh
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from hard_helpers import ROSTER, SCENE, box_glb, png_bytes
+from assets import ROSTER, SCENE, box_glb, png_bytes
 from readkit.inputs.image_manifest import load_image_manifest
 from readkit.inputs.roster import load_roster
 from reference_shading.meshio import load_geometry
@@ -187,24 +187,24 @@ def retyped(draw, text: str):
     return doc
 
 
-def _dump(doc) -> str | None:
+def _written(path, doc):
+    """path holding doc as TOML; None when TOML cannot write doc's shape (e.g. a list mixing tables
+    and scalars), and there is nothing to load."""
     import tomli_w
 
     try:
-        return tomli_w.dumps(doc)
+        text = tomli_w.dumps(doc)
     except (TypeError, ValueError):
-        return None       # a shape TOML cannot write (e.g. a list mixing tables and scalars)
+        return None
+    path.write_text(text, encoding="utf-8")
+    return path
 
 
 @FUZZ
 @given(doc=retyped(ROSTER))
 def test_load_roster_on_retyped_values(fuzz_dir, doc):
-    text = _dump(doc)
-    if text is None:
-        return
-    p = fuzz_dir / "roster.toml"
-    p.write_text(text, encoding="utf-8")
-    roster = only_value_errors(load_roster, p, check_meshes=False)
+    p = _written(fuzz_dir / "roster.toml", doc)
+    roster = None if p is None else only_value_errors(load_roster, p, check_meshes=False)
     if roster is not None:     # and what loads can make its first scene (or says why not)
         c, t = roster.class_names[0], roster.team_names[0]
         only_value_errors(roster.scene, c, t, roster.views[0])
@@ -213,23 +213,17 @@ def test_load_roster_on_retyped_values(fuzz_dir, doc):
 @FUZZ
 @given(doc=retyped(SCENE))
 def test_load_scene_on_retyped_values(fuzz_dir, doc):
-    text = _dump(doc)
-    if text is None:
-        return
-    p = fuzz_dir / "s.toml"
-    p.write_text(text, encoding="utf-8")
-    only_value_errors(load_scene, p)
+    p = _written(fuzz_dir / "s.toml", doc)
+    if p is not None:
+        only_value_errors(load_scene, p)
 
 
 @FUZZ
 @given(doc=retyped(MANIFEST))
 def test_load_image_manifest_on_retyped_values(fuzz_dir, doc):
-    text = _dump(doc)
-    if text is None:
-        return
-    p = fuzz_dir / "manifest.toml"
-    p.write_text(text, encoding="utf-8")
-    only_value_errors(load_image_manifest, p)
+    p = _written(fuzz_dir / "manifest.toml", doc)
+    if p is not None:
+        only_value_errors(load_image_manifest, p)
 
 
 # ------------------------------------------------------------------------------ model params
@@ -251,7 +245,6 @@ def test_model_params_load_with_a_named_error_or_render_sane(model, data):
 
     from reference_shading.camera import orbit_camera
     from reference_shading.plan import Needs
-    from reference_shading.primitives import primitive_geometry
     from reference_shading.render import render
     from reference_shading.scene import AmbientCube, Light, Scene
     from reference_shading.scene_io import material_from_dict

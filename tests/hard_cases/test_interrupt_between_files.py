@@ -2,13 +2,11 @@
 beside the previous run's index.html)."""
 import os
 
-from hard_helpers import ROSTER, box_glb, run_cli
+from assets import ROSTER, run_cli, write_roster
 
 
 def test_interrupt_between_json_and_html_keeps_both(tmp_path, capsys, monkeypatch):
-    box_glb(tmp_path / "box.glb")
-    roster = tmp_path / "roster.toml"
-    roster.write_text(ROSTER)
+    roster = write_roster(tmp_path)
     out = tmp_path / "out"
     assert run_cli(capsys, "audit", roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] in (0, 1)
     before = {q.name: q.read_bytes() for q in out.iterdir()}

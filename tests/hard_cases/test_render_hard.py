@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from assets import SCENE, png_bytes
 from reference_shading.camera import orbit_camera
 from reference_shading.plan import Needs
 from reference_shading.primitives import primitive_geometry
@@ -225,7 +226,6 @@ def test_warp_ramp_image_files_of_one_and_4096_texels(tmp_path, width, bits):
     """A warp ramp given as a PNG (linear data, row 0 read left to right): 1 x 1 and 4096 x 1, 8 and
     16 bit grey. The scene loads, the ramp has `width` texels with the written values, the render is
     finite and non-negative; with the 1-texel ramp, every fully covered pixel is albedo x ramp."""
-    from hard_helpers import SCENE, png_bytes
     from reference_shading.scene_io import load_scene
 
     top = 255 if bits == 8 else 65535

@@ -10,7 +10,7 @@ import re
 
 import pytest
 
-from hard_helpers import box_glb, run_cli
+from assets import box_glb
 
 EVIL = '<script>alert(1)</script>'
 EVIL_ATTR = '"><img src=x onerror=alert(2)>'
