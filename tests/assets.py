@@ -97,6 +97,19 @@ spp = 1
 """
 
 
+# the two teams of the test rosters: red and blu, differing in their "cloth" material
+TEAMS = """\
+[teams.red]
+colour = "#B8383B"
+[teams.red.materials]
+cloth = { albedo = "#B8383B" }
+[teams.blu]
+colour = "#5885A2"
+[teams.blu.materials]
+cloth = { albedo = "#5885A2" }
+"""
+
+
 def mini_roster(views=("front",), silhouette_sizes=(32,), height_px=32, spp=1, thumbnail_px: int | None = 16,
                 thresholds: str = "") -> str:
     """The text of a roster of one class, "box" (box.glb, labels from node names, feet in "boots",
@@ -119,15 +132,7 @@ direction = [0.0, 0.0, 1.0]
 albedo = "#808080"
 [materials.boots]
 albedo = "#202020"
-[teams.red]
-colour = "#B8383B"
-[teams.red.materials]
-cloth = {{ albedo = "#B8383B" }}
-[teams.blu]
-colour = "#5885A2"
-[teams.blu.materials]
-cloth = {{ albedo = "#5885A2" }}
-[classes.box]
+{TEAMS}[classes.box]
 mesh = "box.glb"
 labels = "node"
 material = "cloth"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from assets import EXAMPLE, FLAWED, ROOT, box_glb, feet_and_chest, mini_roster, srgb_hex, write_roster
+from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, feet_and_chest, mini_roster, srgb_hex, write_roster
 from readkit.analyzers.base import Threshold
 from readkit.analyzers import all_analyzers
 from readkit.inputs.roster import load_roster
@@ -257,19 +257,16 @@ def one_node_glb(path: Path, material_names=None) -> Path:
     return path
 
 
-ASSET_ROSTER = """\
+def asset_roster(mesh, labels, feet, extra=""):
+    """A roster of one class, "fig", from an artist's mesh: the part `feet` (named by `labels`) in
+    "dark", the rest in "cloth"; `extra` goes at the end."""
+    return f"""\
 name = "assets"
 [materials.cloth]
 albedo = "#808080"
 [materials.dark]
 albedo = "#101010"
-[teams.red]
-[teams.red.materials]
-cloth = {{ albedo = "#B8383B" }}
-[teams.blu]
-[teams.blu.materials]
-cloth = {{ albedo = "#5885A2" }}
-[classes.fig]
+{TEAMS}[classes.fig]
 mesh = "{mesh}"
 labels = "{labels}"
 material = "cloth"
@@ -289,7 +286,7 @@ def _faces_of(scene, part):
 def test_obj_with_mtl_through_the_roster(tmp_path, labels, feet, chest):
     obj_asset(tmp_path)
     path = tmp_path / "roster.toml"
-    path.write_text(ASSET_ROSTER.format(mesh="fig.obj", labels=labels, feet=feet, extra=""))
+    path.write_text(asset_roster(mesh="fig.obj", labels=labels, feet=feet, extra=""))
     scene = load_roster(path).scene("fig", "red", "front", height_px=32, spp=1)
     assert sorted(scene.geometry.part_names) == sorted([feet, chest])
     assert _faces_of(scene, feet) == ({"dark"}, 12)
@@ -299,7 +296,7 @@ def test_obj_with_mtl_through_the_roster(tmp_path, labels, feet, chest):
 def test_obj_file_albedo_uses_the_mtl_texture(tmp_path):
     obj_asset(tmp_path)
     path = tmp_path / "roster.toml"
-    path.write_text(ASSET_ROSTER.format(mesh="fig.obj", labels="node", feet="feet", extra="file_albedo = true"))
+    path.write_text(asset_roster(mesh="fig.obj", labels="node", feet="feet", extra="file_albedo = true"))
     scene = load_roster(path).scene("fig", "blu", "front", height_px=32, spp=1)
     mats = {m.name: m for m in scene.materials}
     assert set(mats) == {"feet", "chest"}
@@ -314,7 +311,7 @@ def test_obj_file_albedo_uses_the_mtl_texture(tmp_path):
 def test_glb_parts_by_material_name(tmp_path):
     one_node_glb(tmp_path / "fig.glb", material_names=["boots", "shirt"])
     path = tmp_path / "roster.toml"
-    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="material", feet="boots", extra=""))
+    path.write_text(asset_roster(mesh="fig.glb", labels="material", feet="boots", extra=""))
     scene = load_roster(path).scene("fig", "blu", "side", height_px=32, spp=1)
     assert sorted(scene.geometry.part_names) == ["boots", "shirt"]
     assert _faces_of(scene, "boots") == ({"dark"}, 12) and _faces_of(scene, "shirt") == ({"cloth"}, 12)
@@ -326,7 +323,7 @@ def test_glb_parts_by_sidecar(tmp_path):
     one_node_glb(tmp_path / "fig.glb")
     (tmp_path / "fig.parts.json").write_text(json.dumps({"ranges": [["feet", 0, 12], ["chest", 12, 24]]}))
     path = tmp_path / "roster.toml"
-    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="sidecar", feet="feet",
+    path.write_text(asset_roster(mesh="fig.glb", labels="sidecar", feet="feet",
                                         extra='sidecar = "fig.parts.json"'))
     r = load_roster(path)
     scene = r.scene("fig", "red", "front", height_px=32, spp=1)
@@ -337,7 +334,7 @@ def test_glb_parts_by_sidecar(tmp_path):
     feet_faces = g.faces[g.face_part == g.part_names.index("feet")]
     assert g.vertices[feet_faces][..., 1].max() <= 0.2 + 1e-6      # float32 in the GLB
     # without the sidecar key, <mesh>.parts.json next to the mesh is found
-    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="sidecar", feet="feet", extra=""))
+    path.write_text(asset_roster(mesh="fig.glb", labels="sidecar", feet="feet", extra=""))
     assert sorted(load_roster(path).scene("fig", "red").geometry.part_names) == ["chest", "feet"]
 
 
@@ -346,11 +343,11 @@ def test_team_mesh_and_missing_team_mesh(tmp_path):
     box_glb(tmp_path / "blu.glb")
     path = tmp_path / "roster.toml"
     extra = '[classes.fig.teams.blu]\nmesh = "blu.glb"\n'
-    path.write_text(ASSET_ROSTER.format(mesh="red.glb", labels="node", feet="feet", extra=extra))
+    path.write_text(asset_roster(mesh="red.glb", labels="node", feet="feet", extra=extra))
     r = load_roster(path)
     assert r.classes["fig"].mesh_for("blu") == tmp_path / "blu.glb"
     assert r.geometry("fig", "blu") is not r.geometry("fig", "red")
-    path.write_text(ASSET_ROSTER.format(mesh="red.glb", labels="node", feet="feet",
+    path.write_text(asset_roster(mesh="red.glb", labels="node", feet="feet",
                                         extra=extra.replace("blu.glb", "gone.glb")))
     with pytest.raises(ValueError, match=r"classes.fig.teams.blu.mesh: file not found"):
         load_roster(path)
@@ -359,7 +356,7 @@ def test_team_mesh_and_missing_team_mesh(tmp_path):
 def test_corrupt_mesh_error_names_the_class(tmp_path):
     (tmp_path / "fig.glb").write_bytes(b"glTF garbage")
     path = tmp_path / "roster.toml"
-    path.write_text(ASSET_ROSTER.format(mesh="fig.glb", labels="node", feet="feet", extra=""))
+    path.write_text(asset_roster(mesh="fig.glb", labels="node", feet="feet", extra=""))
     r = load_roster(path)                     # the file exists: reading it is deferred to the scene
     with pytest.raises(ValueError, match=r"roster.toml: classes.fig.mesh: .*fig.glb"):
         r.scene("fig", "red")
