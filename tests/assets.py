@@ -1,5 +1,7 @@
 """What the tests share: paths to the examples; inputs written by hand (a two-box GLB, a mini
-roster, a scene, PNG bytes); a CLI runner; an sRGB decoder written out independently of the package.
+roster, a scene, PNG bytes); a CLI runner; an sRGB decoder written out independently of the package;
+the contract every analyzer's findings keep; HARD_FRAMES, the table of hard input frames every
+analyzer's tests run over.
 
 Imported as `assets` from tests/ and tests/hard_cases/: pyproject's [tool.pytest.ini_options]
 `pythonpath` puts tests/ on sys.path.
@@ -7,6 +9,7 @@ Imported as `assets` from tests/ and tests/hard_cases/: pyproject's [tool.pytest
 from __future__ import annotations
 
 import json
+import math
 import struct
 import zlib
 from pathlib import Path
@@ -14,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from readkit.analyzers.base import STATUSES, Frame
 from readkit.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,3 +167,170 @@ def srgb_decode(c):
 def srgb_hex(h: str) -> tuple[float, float, float]:
     """Linear RGB of '#RRGGBB' by srgb_decode."""
     return tuple(float(x) for x in srgb_decode([int(h[i:i + 2], 16) / 255.0 for i in (1, 3, 5)]))
+
+
+# ------------------------------------------------------------------------------ the finding contract
+
+def no_nan(obj) -> bool:
+    """True when obj is plain JSON data (dict, list, str, int, bool, None) whose floats are all finite."""
+    if isinstance(obj, dict):
+        return all(no_nan(v) for v in obj.values())
+    if isinstance(obj, list):
+        return all(no_nan(v) for v in obj)
+    if isinstance(obj, float):
+        return math.isfinite(obj)
+    return obj is None or isinstance(obj, (int, str, bool))
+
+
+# what an analyzer may return: "error" is the audit's, for an analyzer that raised
+ANALYZER_STATUSES = tuple(s for s in STATUSES if s != "error")
+
+
+def assert_finding_contract(measurements, allow_none: bool = False):
+    """What every analyzer promises of each finding: a status in STATUSES other than "error";
+    incomplete <-> no value and a reason; otherwise a finite value whose score is in [0, 100]; a
+    finite accuracy >= 0 when there is one; details that are strict JSON with finite floats.
+    Returns the findings as a list; none at all fails unless allow_none."""
+    measurements = list(measurements)
+    assert measurements or allow_none, "the analyzer returned no finding at all"
+    for m in measurements:
+        json.dumps(m.details, allow_nan=False)
+        assert no_nan(m.details), m.details
+        assert m.status in ANALYZER_STATUSES, m
+        if m.status == "incomplete":
+            assert m.value is None and m.reason.strip(), m
+        else:
+            assert m.value is not None and np.isfinite(m.value), m
+            if m.threshold is not None:
+                assert 0.0 <= m.score <= 100.0, m
+        if m.accuracy is not None:
+            assert np.isfinite(m.accuracy) and m.accuracy >= 0, m
+    return measurements
+
+
+# ------------------------------------------------------------------------------ hard frames
+
+# The figure of the hard frames: an orthographic unit sphere W px across, seen from +Z, lit by a
+# key light from the upper right; n = (x, y, sqrt(1 - x² - y²)), row 0 at the top.
+W = 32
+_c = (np.arange(W) + 0.5) / (W / 2) - 1
+_X, _Y = np.meshgrid(_c, -_c)
+DISK = _X ** 2 + _Y ** 2 < 1
+NORMAL = np.where(DISK[..., None], np.stack([_X, _Y, np.sqrt(np.clip(1 - _X ** 2 - _Y ** 2, 0, None))], -1), 0.0)
+KEY = np.array([1.0, 0.6, 0.3]) / np.linalg.norm([1.0, 0.6, 0.3])
+NDOTL = np.where(DISK, NORMAL @ KEY, 0.0)
+# part labels in five height bands, top to bottom (the order the analyzers' bands use)
+PARTS = ["head", "chest", "waist", "legs", "feet"]
+ROLES = {p: [p] for p in PARTS}
+
+
+def _bands(mask: np.ndarray) -> np.ndarray:
+    """Part index per pixel: the figure's rows cut into len(PARTS) equal bands, -1 outside it."""
+    rows = np.nonzero(mask.any(axis=1))[0]
+    if rows.size == 0:
+        return np.full(mask.shape, -1)
+    band = (np.arange(mask.shape[0]) - rows[0]) * len(PARTS) // (rows[-1] - rows[0] + 1)
+    return np.where(mask, np.clip(band, 0, len(PARTS) - 1)[:, None], -1)
+
+
+def render_frame(rgb, albedo, mask, normal=None, ndotl=None) -> Frame:
+    """A Frame as an audit's render gives it: straight-alpha rgb (0 outside `mask`), coverage alpha,
+    part labels in height bands with their roles, and the AOVs the shading analyzers read: "normal"
+    (rim_highlight), "ndotl" (one light, the key) and "albedo" (shadow_hue_shift)."""
+    mask = np.asarray(mask, bool)
+    shape = mask.shape
+    rgb = np.where(mask[..., None], np.broadcast_to(np.asarray(rgb, float), shape + (3,)), 0.0)
+    albedo = np.where(mask[..., None], np.broadcast_to(np.asarray(albedo, float), shape + (3,)), 0.0)
+    normal = np.broadcast_to([0.0, 0.0, 1.0], shape + (3,)) if normal is None else normal
+    ndotl = np.full(shape, float(KEY[2])) if ndotl is None else ndotl
+    return Frame(rgb=rgb.copy(), alpha=mask.astype(float), labels=_bands(mask), label_names=list(PARTS),
+                 roles={k: list(v) for k, v in ROLES.items()},
+                 aovs={"normal": np.where(mask[..., None], normal, 0.0), "ndotl": np.where(mask, ndotl, 0.0)[..., None],
+                       "albedo": albedo})
+
+
+def unlabelled(frame: Frame) -> Frame:
+    """frame without part labels, as a plain image has them: analyzers fall back to height bands."""
+    frame.labels, frame.label_names, frame.roles = None, [], {}
+    return frame
+
+
+def as_image(frame: Frame) -> Frame:
+    """frame as a plain RGBA file gives it: no AOVs, no part labels (height bands instead)."""
+    frame.source, frame.aovs = "image", {}
+    return unlabelled(frame)
+
+
+def sphere_frame(rgb, albedo=None) -> Frame:
+    """The sphere figure in `rgb` (a colour, or (W,W,3)), its albedo `albedo` (default: rgb)."""
+    return render_frame(rgb, rgb if albedo is None else albedo, DISK, NORMAL, NDOTL)
+
+
+def _flat(grey):
+    return lambda: sphere_frame(np.full(3, float(grey)))
+
+
+def _shaded_grey():
+    kd = np.full(3, 0.5)
+    return sphere_frame(kd * (np.clip(NDOTL, 0, 1) + 0.05)[..., None], kd)
+
+
+def _nan():
+    f = _shaded_grey()
+    f.rgb[10:13, 8:20] = np.nan              # a strip of NaN colour inside the figure
+    f.alpha[0, 0] = np.nan                   # NaN coverage in the background
+    f.aovs["ndotl"][20:22, 6:26, 0] = np.nan
+    f.aovs["albedo"][16, 16] = np.nan
+    f.aovs["normal"][5, 16] = np.nan
+    return f
+
+
+def _one_pixel():
+    m = np.ones((1, 1), bool)
+    return render_frame(np.full(3, 0.5), np.full(3, 0.5), m)
+
+
+def _transparent():
+    m = np.zeros((8, 8), bool)
+    f = render_frame(np.full(3, 0.5), np.full(3, 0.5), m)
+    f.rgb[:] = 0.5                           # colour everywhere, covered nowhere
+    return f
+
+
+def _two_rows():
+    m = np.zeros((6, 12), bool)
+    m[2:4, 3:9] = True
+    return render_frame((0.6, 0.3, 0.2), (0.6, 0.3, 0.2), m)
+
+
+def _thin_line():
+    m = np.zeros((20, 20), bool)
+    m[:, 9] = True
+    return render_frame(np.full(3, 0.5), np.full(3, 0.5), m)
+
+
+# name -> builder of a fresh Frame (the tests edit frames; each call builds a new one)
+HARD_FRAMES = {
+    "black": _flat(0.0),                     # no light at all: black paint, black pixels
+    "white": _flat(1.0),                     # flat white paint, flat white pixels
+    "grey": _flat(0.18),                     # flat, zero chroma
+    "shaded_grey": _shaded_grey,             # grey paint, Lambert-lit plus a little ambient: zero chroma
+    "hdr": _flat(4.0),                       # flat, above 1 (HDR)
+    "huge": _flat(1e4),                      # flat, far above 1
+    "nan": _nan,                             # NaN colour, coverage, n·l, albedo and normal pixels
+    "one_pixel": _one_pixel,                 # a 1 x 1 frame, covered
+    "transparent": _transparent,             # nothing covered
+    "two_rows": _two_rows,                   # a figure two pixels tall
+    "thin_line": _thin_line,                 # a figure one pixel wide
+}
+# flat achromatic figures: a lightness, no hue, no contrast, no gradient
+FLAT = ("black", "white", "grey", "hdr", "huge")
+# too little figure to measure anything per frame: every per-frame analyzer says incomplete
+NOTHING_TO_MEASURE = ("one_pixel", "transparent")
+
+
+def hard_frame(name: str, source: str = "render") -> Frame:
+    """A fresh HARD_FRAMES[name], as rendered (AOVs and part labels) or, source "image", as a
+    plain image gives it."""
+    frame = HARD_FRAMES[name]()
+    return as_image(frame) if source == "image" else frame

@@ -1,17 +1,14 @@
 """chest_contrast: a known contrast band gives the expected ratio, ordering and weapon contrast."""
-import json
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from assets import FLAT, HARD_FRAMES, NOTHING_TO_MEASURE, assert_finding_contract, hard_frame
+from cam16_reference import cam16ucs as cam16          # the independent CAM16-UCS path
 from readkit.analyzers import chest_contrast as cc
 from readkit.analyzers.base import Frame, Inputs
-
-
-
-from cam16_reference import cam16ucs as cam16  # noqa: E402  (independent CAM16-UCS path)
 
 
 def J(g):
@@ -115,46 +112,25 @@ def test_weapon_contrast_with_labels():
     assert m.details["bands"]["chest"]["rms"] == pytest.approx(std, abs=1e-6)
 
 
-def _no_nan(obj):
-    if isinstance(obj, dict):
-        return all(_no_nan(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(_no_nan(v) for v in obj)
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    return obj is None or isinstance(obj, (int, str, bool))
+@pytest.mark.parametrize("source", ["render", "image"])
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames(name, source):
+    """The shared hard frames, with part labels and (image) with height bands: the finding
+    contract holds; a flat figure is a tie (ratio 1); too little figure is incomplete."""
+    (m,) = assert_finding_contract([run1(hard_frame(name, source))])
+    if name in FLAT:
+        assert m.value == pytest.approx(1.0)
+    if name in NOTHING_TO_MEASURE:
+        assert m.status == "incomplete"
 
 
-def _flat(g):
-    return striped({b: (g, g) for b in BANDS})
-
-
-def _nan():
+def test_nan_pixels_are_left_out():
+    """NaN colour in the legs band and a NaN coverage pixel: the chest stripes still lead clearly."""
     f = striped({"chest": (0.05, 0.5), "legs": (0.10, 0.15)})
     f.rgb[60:62, 40:44] = np.nan
     f.alpha[1, 1] = np.nan
-    return f
-
-
-HARD = {"black": lambda: _flat(0.0), "white": lambda: _flat(1.0), "zero_chroma": lambda: _flat(0.4),
-        "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1))),
-        "transparent": lambda: Frame(rgb=np.zeros((8, 8, 3)), alpha=np.zeros((8, 8))),
-        "nan": _nan}
-
-
-@pytest.mark.parametrize("name", sorted(HARD))
-def test_hard_inputs(name):
-    m = run1(HARD[name]())
-    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
-    assert _no_nan(m.details)
-    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
-    assert m.accuracy is None or math.isfinite(m.accuracy)
-    if name in ("black", "white", "zero_chroma"):
-        assert m.value == pytest.approx(1.0)
-    if name in ("one_pixel", "transparent"):
-        assert m.status == "incomplete"
-    if name == "nan":
-        assert m.value > 1.15
+    (m,) = assert_finding_contract([run1(f)])
+    assert m.value > 1.15
 
 
 @settings(max_examples=20, deadline=None)

@@ -1,12 +1,10 @@
 """rim_highlight: a bright rim passes, a dark outline fails, rim from above is detected, hard inputs."""
-import json
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.ndimage import binary_erosion
 
+from assets import FLAT, HARD_FRAMES, NOTHING_TO_MEASURE, assert_finding_contract, hard_frame
 from readkit.analyzers import rim
 from readkit.analyzers.base import Frame, Inputs
 
@@ -92,44 +90,26 @@ def test_mixed_edge_known_value():
                                                            / EDGE.sum(), abs=1e-9)
 
 
-def _no_nan(obj):
-    if isinstance(obj, dict):
-        return all(_no_nan(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(_no_nan(v) for v in obj)
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    return obj is None or isinstance(obj, (int, str, bool))
+@pytest.mark.parametrize("source", ["render", "image"])
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames(name, source):
+    """The shared hard frames, with the normal AOV and (image) with directions from the mask: the
+    finding contract holds; a flat figure has no rim; too little figure, or one too thin for an
+    interior band, is incomplete."""
+    (m,) = assert_finding_contract([run1(hard_frame(name, source))])
+    if name in FLAT:
+        assert m.value == pytest.approx(0.0)
+    if name in NOTHING_TO_MEASURE + ("thin_line", "two_rows"):
+        assert m.status == "incomplete"
 
 
-def _nan():
+def test_nan_pixels_are_left_out():
+    """NaN colour inside the disk and a NaN coverage pixel: the bright rim is still all rim."""
     f = figure(0.8)
     f.rgb[35:45, 35:45] = np.nan
     f.alpha[0, 0] = np.nan
-    return f
-
-
-HARD = {"black": lambda: figure(0.0, inside=0.0), "white": lambda: figure(1.0, inside=1.0),
-        "zero_chroma": lambda: figure(None, inside=0.5),
-        "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1))),
-        "transparent": lambda: Frame(rgb=np.zeros((8, 8, 3)), alpha=np.zeros((8, 8))),
-        "thin_line": lambda: Frame(rgb=np.full((20, 20, 3), 0.5), alpha=np.pad(np.ones((20, 1)), ((0, 0), (9, 10)))),
-        "nan": _nan}
-
-
-@pytest.mark.parametrize("name", sorted(HARD))
-def test_hard_inputs(name):
-    m = run1(HARD[name]())
-    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
-    assert _no_nan(m.details)
-    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
-    assert m.accuracy is None or math.isfinite(m.accuracy)
-    if name in ("black", "white", "zero_chroma"):
-        assert m.value == pytest.approx(0.0)
-    if name in ("one_pixel", "transparent", "thin_line"):
-        assert m.status == "incomplete"
-    if name == "nan":
-        assert m.value == pytest.approx(1.0)
+    (m,) = assert_finding_contract([run1(f)])
+    assert m.value == pytest.approx(1.0)
 
 
 @settings(max_examples=20, deadline=None)

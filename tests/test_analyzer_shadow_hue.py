@@ -3,20 +3,18 @@
 The frames are built analytically here: an orthographic unit sphere, n = (x, y, sqrt(1 - x² - y²)),
 key light l, and the shading formulas of SHADING.md §2 and §4 written out in the test.
 """
-import json
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from assets import HARD_FRAMES, NOTHING_TO_MEASURE, assert_finding_contract, hard_frame
+from cam16_reference import cam16ucs as cam16          # the independent CAM16-UCS path
 from readkit.analyzers import shadow_hue as sh
 from readkit.analyzers.base import Frame, Inputs
 
 M = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
-
-
-from cam16_reference import cam16ucs as cam16  # noqa: E402  (independent CAM16-UCS path)
 
 
 def hue(rgb):
@@ -156,51 +154,30 @@ def test_image_estimate_is_marked():
         assert (m.status == "pass") == ok
 
 
-def _no_nan(obj):
-    if isinstance(obj, dict):
-        return all(_no_nan(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(_no_nan(v) for v in obj)
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    return obj is None or isinstance(obj, (int, str, bool))
+@pytest.mark.parametrize("source", ["render", "image"])
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames(name, source):
+    """The shared hard frames, from the n·l and albedo AOVs and (image) estimated: the finding
+    contract holds; a black figure, or too few pixels for a shadow and a lit pool, is incomplete;
+    grey shading on grey paint (or a flat achromatic figure) has no shift and fails."""
+    (m,) = assert_finding_contract([run1(hard_frame(name, source))])
+    if name in ("black", "two_rows", "thin_line") + NOTHING_TO_MEASURE:
+        assert m.status == "incomplete"
+    if name in ("white", "grey", "shaded_grey", "hdr", "huge"):
+        assert m.status == "fail" and m.value == pytest.approx(0.0, abs=1e-6)   # grey on grey: no shift
 
 
-def _nan():
+def test_nan_pixels_are_left_out():
+    """NaN colour, n·l and albedo pixels in a Gooch frame: the rest still passes."""
     rgb = gooch()
     rgb[10:14, 10:30] = np.nan
     f = frame(rgb)
     f.aovs["ndotl"][30:33, 5:40, 0] = np.nan
     f.aovs["albedo"][20, 20] = np.nan
-    return f
-
-
-HARD = {"black": lambda: frame(np.zeros((W, W, 3))),
-        "white": lambda: frame(np.ones((W, W, 3)), kd=np.ones(3)),
-        "zero_chroma": lambda: frame(lambert(np.full(3, 0.5)) + 0.05, kd=np.full(3, 0.5)),
-        "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1)),
-                                   aovs={"ndotl": np.zeros((1, 1, 1)), "albedo": np.full((1, 1, 3), 0.5)}),
-        "transparent": lambda: Frame(rgb=np.zeros((8, 8, 3)), alpha=np.zeros((8, 8)),
-                                     aovs={"ndotl": np.zeros((8, 8, 1)), "albedo": np.zeros((8, 8, 3))}),
-        "nan": _nan}
-
-
-@pytest.mark.parametrize("source", ["render", "image"])
-@pytest.mark.parametrize("name", sorted(HARD))
-def test_hard_inputs(name, source):
-    f = HARD[name]()
-    f.source = source
-    m = run1(f)
-    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
-    assert _no_nan(m.details)
-    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
-    assert m.accuracy is None or math.isfinite(m.accuracy)
-    if name in ("black", "one_pixel", "transparent"):
-        assert m.status == "incomplete"
-    if name in ("white", "zero_chroma"):
-        assert m.status == "fail" and m.value == pytest.approx(0.0, abs=1e-6)   # grey on grey: no shift
-    if name == "nan" and source == "render":
-        assert m.status == "pass"
+    (m,) = assert_finding_contract([run1(f)])
+    assert m.status == "pass"
+    f.source = "image"                                  # the estimate: finite, whatever it says
+    assert_finding_contract([run1(f)])
 
 
 def test_bad_aov_shape_is_a_value_error():

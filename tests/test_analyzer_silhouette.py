@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage.draw import disk, polygon, rectangle
 
+from assets import HARD_FRAMES, assert_finding_contract, sphere_frame
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.silhouette import ANALYZER, silhouette_distance
 
@@ -240,6 +241,21 @@ def test_hard_inputs_never_crash():
     # a single class: incomplete, not a pass
     res = ANALYZER.run(Inputs(silhouettes={("a", "front", 32): one}), ANALYZER.thresholds)
     assert all(m.status == "incomplete" for m in res)
+
+
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames_beside_a_plain_figure(name):
+    """Class a's frame is a shared hard frame, class b's a plain disk, silhouettes from the frames'
+    alpha: the finding contract holds; a frame with nothing covered gives class a no silhouette
+    (incomplete with a reason)."""
+    frames = {("a", "red", "front"): HARD_FRAMES[name](), ("b", "red", "front"): sphere_frame(np.full(3, 0.5))}
+    res = assert_finding_contract(ANALYZER.run(Inputs(frames=frames), ANALYZER.thresholds))
+    by = {m.subject: m for m in res}
+    if name == "transparent":
+        assert by["a"].status == "incomplete" and by["a"].reason
+        assert by["roster"].status == "incomplete"                  # one class left: nothing to compare
+    else:
+        assert by["a"].value is not None and by["b"].value is not None
 
 
 def test_falls_back_to_frame_alpha_for_images():

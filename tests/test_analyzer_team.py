@@ -1,15 +1,14 @@
 """team_separation (ANALYZERS.md §1): expected colours computed here with colour-science directly."""
 from __future__ import annotations
 
-import json
-
 import colour
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from assets import srgb_hex
+from assets import FLAT, HARD_FRAMES, assert_finding_contract, srgb_hex
+from cam16_reference import cam16ucs                   # the independent CAM16-UCS path
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.team import ANALYZER, downsample_frame
 
@@ -23,9 +22,6 @@ DEUTAN_RED, DEUTAN_GREEN = "#D0442C", "#5C9018"     # found by search: ΔE ≈ 8
 
 def lin(hex_colour: str) -> np.ndarray:
     return np.array(srgb_hex(hex_colour))
-
-
-from cam16_reference import cam16ucs  # noqa: E402  (independent CAM16-UCS path, tests/cam16_reference.py)
 
 
 def de_cam16(a_lin, b_lin) -> float:
@@ -213,32 +209,33 @@ def test_other_colour_space_is_named():
     assert main.value == pytest.approx(float(np.linalg.norm(ok)), rel=1e-6)
 
 
-def _assert_clean(res):
-    for m in res:
-        json.dumps(m.details, allow_nan=False)
-        assert m.status in ("pass", "warn", "fail", "incomplete")
-        if m.status == "incomplete":
-            assert m.value is None and m.reason
-        else:
-            assert np.isfinite(m.value)
-        if m.accuracy is not None:
-            assert np.isfinite(m.accuracy)
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames_on_both_teams(name):
+    """The same shared hard frame for both teams: the finding contract holds; identical teams are
+    0 apart and fail (incomplete when nothing is covered); a flat achromatic figure has no warm or
+    cool side; one class has no cross-class pair."""
+    frames = {("scout", "red", "front"): HARD_FRAMES[name](), ("scout", "blu", "front"): HARD_FRAMES[name]()}
+    res = assert_finding_contract(ANALYZER.run(Inputs(frames=frames), ANALYZER.thresholds))
+    by = {(m.subject, m.team, m.view): m for m in res}
+    main = by[("scout", "red|blu", "front")]
+    if name == "transparent":
+        assert main.status == "incomplete" and main.reason
+    else:
+        assert main.value == pytest.approx(0.0, abs=1e-9) and main.status == "fail"
+    if name in FLAT:
+        assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
+    assert by[("roster", "red|blu", None)].status == "incomplete"
 
 
-@pytest.mark.parametrize("case", ["black", "white", "gray", "one_pixel", "transparent", "nan", "missing_team",
-                                  "shape_mismatch"])
-def test_hard_inputs(case):
+@pytest.mark.parametrize("case", ["gray", "one_pixel", "nan", "missing_team", "shape_mismatch"])
+def test_hard_pairs(case):
+    """Hard pairs of different frames: two greys, two one-pixel frames, NaN pixels, a missing team,
+    frames of different sizes."""
     n = 8
-    if case == "black":
-        a, b = flat(np.zeros(3)), flat(np.zeros(3))
-    elif case == "white":
-        a, b = flat(np.ones(3)), flat(np.ones(3))
-    elif case == "gray":
+    if case == "gray":
         a, b = flat(np.full(3, 0.2)), flat(np.full(3, 0.6))
     elif case == "one_pixel":
         a, b = flat(lin(TF2_RED), n=1), flat(lin(TF2_BLU), n=1)
-    elif case == "transparent":
-        a, b = flat(lin(TF2_RED), alpha=np.zeros((12, 12))), flat(lin(TF2_BLU), alpha=np.zeros((12, 12)))
     elif case == "nan":
         a, b = flat(lin(TF2_RED)), flat(lin(TF2_BLU))
         a.rgb[:3, :, 1] = np.nan
@@ -250,14 +247,10 @@ def test_hard_inputs(case):
     frames = {("scout", "red", "front"): a}
     if b is not None:
         frames[("scout", "blu", "front")] = b
-    res = ANALYZER.run(Inputs(frames=frames), ANALYZER.thresholds)
-    _assert_clean(res)
+    res = assert_finding_contract(ANALYZER.run(Inputs(frames=frames), ANALYZER.thresholds))
     by = {(m.subject, m.team, m.view): m for m in res}
     main = by[("scout", "red|blu", "front")]
-    if case in ("black", "white"):
-        assert main.value == pytest.approx(0.0, abs=1e-9) and main.status == "fail"
-        assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
-    elif case == "gray":
+    if case == "gray":
         expected = de_cam16(np.full(3, 0.2), np.full(3, 0.6))
         assert main.value == pytest.approx(expected, rel=1e-6)
         assert by[("scout", "red|blu:warm_cool", "front")].status == "incomplete"
@@ -290,7 +283,7 @@ def test_flat_pairs_match_direct_colour_science_and_swap_cleanly(c1, c2):
     h1, h2 = "#%02X%02X%02X" % c1, "#%02X%02X%02X" % c2
     fwd = run({("a", "red", "v"): flat(lin(h1), n=2), ("a", "blu", "v"): flat(lin(h2), n=2)})
     rev = run({("a", "red", "v"): flat(lin(h2), n=2), ("a", "blu", "v"): flat(lin(h1), n=2)})
-    _assert_clean(fwd.values())
+    assert_finding_contract(fwd.values())
     expected = de_cam16(lin(h1), lin(h2))
     assert fwd[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)
     assert rev[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)

@@ -1,11 +1,11 @@
 """value_gradient: known gradients give the expected sign, ordering and magnitude; hard inputs stay finite."""
-import json
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from assets import FLAT, HARD_FRAMES, NOTHING_TO_MEASURE, assert_finding_contract, hard_frame
 from readkit.analyzers import value_gradient as vg
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.bands import body_bands, height_bands
@@ -137,46 +137,26 @@ def test_oklab_unit_names_space():
     assert "Oklab" in m.unit
 
 
-def _no_nan(obj):
-    if isinstance(obj, dict):
-        return all(_no_nan(v) for v in obj.values())
-    if isinstance(obj, list):
-        return all(_no_nan(v) for v in obj)
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    return obj is None or isinstance(obj, (int, str, bool))
+@pytest.mark.parametrize("source", ["render", "image"])
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_hard_frames(name, source):
+    """The shared hard frames, with part labels and (image) with height bands: the finding
+    contract holds; a flat figure has no gradient and no rank correlation; too little figure
+    (or no feet band, two rows tall) is incomplete."""
+    (m,) = assert_finding_contract([run1(hard_frame(name, source))])
+    if name in FLAT:
+        assert m.value == pytest.approx(0.0, abs=1e-9) and m.details["spearman_rho"] is None
+    if name in NOTHING_TO_MEASURE + ("two_rows",):
+        assert m.status == "incomplete"
 
 
-HARD = {
-    "black": lambda: banded(0, 0, 0, 0, 0),
-    "white": lambda: banded(1, 1, 1, 1, 1),
-    "zero_chroma": lambda: banded(0.3, 0.3, 0.3, 0.3, 0.3),
-    "one_pixel": lambda: Frame(rgb=np.full((1, 1, 3), 0.5), alpha=np.ones((1, 1))),
-    "transparent": lambda: Frame(rgb=np.full((16, 16, 3), 0.5), alpha=np.zeros((16, 16))),
-    "nan": lambda: _nan_frame(),
-}
-
-
-def _nan_frame():
+def test_nan_pixels_are_left_out():
+    """NaN colour inside the figure and a NaN coverage pixel outside: the rest gives the known value."""
     f = banded(0.02, 0.06, 0.12, 0.35, 0.2)
     f.rgb[30:40, 40:50] = np.nan
     f.alpha[0, 0] = np.nan
-    return f
-
-
-@pytest.mark.parametrize("name", sorted(HARD))
-def test_hard_inputs(name):
-    m = run1(HARD[name]())
-    assert m.status in ("pass", "warn", "fail", "incomplete")
-    assert (m.value is None and m.status == "incomplete" and m.reason) or math.isfinite(m.value)
-    assert _no_nan(m.details)
-    json.dumps(m.details, allow_nan=False)          # JSON-able, no NaN
-    if name in ("black", "white", "zero_chroma"):
-        assert m.value == pytest.approx(0.0, abs=1e-9) and m.details["spearman_rho"] is None
-    if name in ("one_pixel", "transparent"):
-        assert m.status == "incomplete"
-    if name == "nan":
-        assert m.value == pytest.approx(cam16_J([0.35] * 3) - cam16_J([0.02] * 3), abs=1e-6)
+    (m,) = assert_finding_contract([run1(f)])
+    assert m.value == pytest.approx(cam16_J([0.35] * 3) - cam16_J([0.02] * 3), abs=1e-6)
 
 
 @settings(max_examples=25, deadline=None)

@@ -5,12 +5,11 @@ or "incomplete" with a reason; details are strict JSON; nothing raises.
 """
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from assets import FLAT, HARD_FRAMES, assert_finding_contract
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.silhouette import silhouette_distance
@@ -21,28 +20,11 @@ ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["ches
 NAMES = ["feet", "legs", "waist", "chest", "weapon", "head"]
 
 
-def assert_clean(measurements, allow_none=False):
-    """The finding contract: status known; incomplete <-> no value and a reason; otherwise a finite
-    value whose score is in [0, 100]; details serialise as strict JSON."""
-    assert measurements or allow_none, "an analyzer returned no finding at all"
-    for m in measurements:
-        json.dumps(m.details, allow_nan=False)
-        assert m.status in ("pass", "warn", "fail", "incomplete"), m
-        if m.status == "incomplete":
-            assert m.value is None and m.reason.strip(), m
-        else:
-            assert m.value is not None and np.isfinite(m.value), m
-            if m.threshold is not None:
-                assert 0.0 <= m.score <= 100.0
-        if m.accuracy is not None:
-            assert np.isfinite(m.accuracy) and m.accuracy >= 0
-
-
 def run_all(inputs: Inputs):
     out = {}
     for cid, a in ANALYZERS.items():
         res = a.run(inputs, a.thresholds)
-        assert_clean(res)
+        assert_finding_contract(res)
         out[cid] = res
     return out
 
@@ -111,18 +93,17 @@ def test_every_analyzer_on_arbitrary_frames(a_red, a_blu, b_red, same_b):
     run_all(inputs_of({("a", "red"): a_red, ("a", "blu"): a_blu, ("b", "red"): b_red, ("b", "blu"): b_blu}))
 
 
-@pytest.mark.parametrize("rgb", [(0, 0, 0), (1, 1, 1), (0.18, 0.18, 0.18), (4.0, 4.0, 4.0)],
-                         ids=["black", "white", "zero chroma", "hdr white"])
-def test_flat_achromatic_figures(rgb):
-    """Identical flat achromatic figures on both teams: team separation is exactly 0 (fail) or
-    incomplete; hue-dependent checks are incomplete with a reason (no hue to speak of) or finite."""
-    m = np.zeros((32, 16), bool)
-    m[2:30, 4:12] = True
-    f = figure_frame(32, 16, rgb, m)
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_every_analyzer_on_the_hard_frames(name):
+    """Each shared hard frame on both teams of one class: the finding contract holds for every
+    analyzer; for a flat achromatic figure (black, white, grey, HDR) team separation is exactly 0
+    (fail) or incomplete."""
+    f = HARD_FRAMES[name]()
     res = run_all(inputs_of({("a", "red"): f, ("a", "blu"): f}))
-    main = [x for x in res["team_separation"] if x.subject == "a" and x.team == "red|blu"]
-    assert main and all(x.status == "incomplete" or (x.value == pytest.approx(0.0, abs=1e-9) and x.status == "fail")
-                        for x in main)
+    if name in FLAT:
+        main = [x for x in res["team_separation"] if x.subject == "a" and x.team == "red|blu"]
+        assert main and all(x.status == "incomplete" or (x.value == pytest.approx(0.0, abs=1e-9) and x.status == "fail")
+                            for x in main)
 
 
 def test_identical_teams_fail_team_separation():
@@ -164,5 +145,5 @@ def test_no_frames_at_all():
     incomplete (per-class analyzers return nothing: the audit adds the classes' error findings)."""
     for cid, a in ANALYZERS.items():
         res = a.run(Inputs(), a.thresholds)
-        assert_clean(res, allow_none=True)
+        assert_finding_contract(res, allow_none=True)
         assert all(m.status == "incomplete" for m in res), cid
