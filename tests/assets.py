@@ -1,7 +1,8 @@
 """What the tests share: paths to the examples; inputs written by hand (a two-box GLB, a mini
-roster, a scene, PNG bytes); a CLI runner; an sRGB decoder written out independently of the package;
-the contract every analyzer's findings keep; HARD_FRAMES, the table of hard input frames every
-analyzer's tests run over.
+roster, a scene, PNG bytes); a CLI runner; an sRGB decoder written out independently of the
+package; nonempty, which keeps a loop of assertions from passing over nothing; the contract every
+analyzer's findings keep; HARD_FRAMES, the table of hard input frames every analyzer's tests run
+over.
 
 Imported as `assets` from tests/ and tests/hard_cases/: pyproject's [tool.pytest.ini_options]
 `pythonpath` puts tests/ on sys.path.
@@ -25,6 +26,17 @@ EXAMPLES = ROOT / "examples"
 EXAMPLE = EXAMPLES / "tf2_roster" / "roster.toml"
 FLAWED = EXAMPLES / "tf2_roster_flawed" / "roster.toml"
 SCREENSHOTS = EXAMPLES / "screenshots" / "manifest.toml"
+
+
+# ------------------------------------------------------------------------------ guards
+
+def nonempty(xs, what: str = "items"):
+    """xs, after asserting it holds something: a loop that asserts over an empty collection passes
+    without checking anything. A collection is returned as it is, any other iterable as a list."""
+    if not hasattr(xs, "__len__"):
+        xs = list(xs)
+    assert len(xs) > 0, f"no {what}: the assertions over them would check nothing"
+    return xs
 
 
 # ------------------------------------------------------------------------------ the command line
@@ -192,7 +204,8 @@ def assert_finding_contract(measurements, allow_none: bool = False):
     finite accuracy >= 0 when there is one; details that are strict JSON with finite floats.
     Returns the findings as a list; none at all fails unless allow_none."""
     measurements = list(measurements)
-    assert measurements or allow_none, "the analyzer returned no finding at all"
+    if not allow_none:
+        nonempty(measurements, "findings")
     for m in measurements:
         json.dumps(m.details, allow_nan=False)
         assert no_nan(m.details), m.details

@@ -123,12 +123,16 @@ def test_bin_means_and_bin_stats_equal_boolean_selection():
     got = shadow_hue.bin_stats(jab, jab[::-1].copy(), res, n, "cam16ucs")
     edges = np.linspace(-1, 1, 9)
     b = np.clip(np.digitize(n, edges) - 1, 0, 7)
+    assert len(got) == 8
+    full = 0
     for i, row in enumerate(got):
         sel = b == i
         assert row["n"] == int(sel.sum())
         if sel.sum() >= shadow_hue.MIN_BIN:
             assert row == {"center": row["center"], "n": row["n"],
                            **shadow_hue._pool_stats(jab[sel], jab[::-1][sel], res[sel], "cam16ucs")}
+            full += 1
+    assert full, "no bin held MIN_BIN pixels: the pooled statistics were never compared"
 
 
 def test_outward_up_at_is_outward_up_on_those_pixels():

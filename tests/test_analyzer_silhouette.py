@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage.draw import disk, polygon, rectangle
 
-from assets import HARD_FRAMES, assert_finding_contract, sphere_frame
+from assets import HARD_FRAMES, assert_finding_contract, nonempty, sphere_frame
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.silhouette import ANALYZER, silhouette_distance
 
@@ -240,7 +240,7 @@ def test_hard_inputs_never_crash():
     assert len(res) == 1 and res[0].status == "incomplete" and res[0].reason
     # a single class: incomplete, not a pass
     res = ANALYZER.run(Inputs(silhouettes={("a", "front", 32): one}), ANALYZER.thresholds)
-    assert all(m.status == "incomplete" for m in res)
+    assert all(m.status == "incomplete" for m in nonempty(res, "findings"))
 
 
 @pytest.mark.parametrize("name", sorted(HARD_FRAMES))
@@ -277,6 +277,6 @@ def test_details_are_plain_json():
     import json
 
     res = ANALYZER.run(_inputs({"a": 0, "b": 4, "c": 7}), ANALYZER.thresholds)
-    for m in res:
+    for m in nonempty(res, "findings"):
         json.dumps(m.details, allow_nan=False)
         assert m.check == "silhouette_distinctiveness"

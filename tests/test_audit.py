@@ -14,7 +14,7 @@ import pytest
 import tomli_w
 
 import readkit.audit.render as audit_render
-from assets import EXAMPLE, FLAWED, SCREENSHOTS, run_cli
+from assets import EXAMPLE, FLAWED, SCREENSHOTS, nonempty, run_cli
 from readkit.analyzers import all_analyzers
 from readkit.audit import run_audit
 from readkit.audit.plan import plan_renders, select_analyzers
@@ -24,7 +24,7 @@ from readkit.testing import reduced_roster
 
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=96, spp=1, thumbnail_px=32)
-CHECK_IDS = list(all_analyzers())
+CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
 PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
@@ -87,7 +87,7 @@ def test_renders_counted_per_kind_and_sized(small_result):
     assert s["renders"]["thumbnail"]["count"] == 12
     assert s["renders"]["silhouette"]["count"] == 12
     assert s["renders"]["silhouette"]["passes"] == {"primary": 12}     # coverage only: no shading, no shadows
-    assert all(p.endswith("shade") for p in s["renders"]["shaded"]["passes"])
+    assert all(p.endswith("shade") for p in nonempty(s["renders"]["shaded"]["passes"], "shading passes"))
     assert s["height_px"] == 96 and s["spp"] == 1 and s["colour_space"] == "cam16ucs"
     assert s["meshes"]["scout"] == "meshes/scout.glb"
     assert small_result.renders[("scout", "red", "front")].shape[0] == 96
@@ -130,7 +130,7 @@ def test_small_example_reads(small_result):
     assert rep["status"] in ("pass", "warn"), [c["key"] for c in rep["checks"] if c["status"] == "fail"]
     assert small_result.exit_code() == 0
     assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)
-    for c in rep["checks"]:
+    for c in nonempty(rep["checks"], "findings"):
         assert c["key"] == f"{c['subject']}::{c['team'] or '-'}::{c['view'] or '-'}::{c['id']}"
     assert [c["key"] for c in rep["checks"]] == sorted(c["key"] for c in rep["checks"])
     # every class x view has a value_gradient finding per team
@@ -163,6 +163,8 @@ def test_per_class_thresholds_regrade_that_class_only(tmp_path, small_result):
     path = reduced_roster(EXAMPLE, tmp_path, edit=edit, **SMALL)
     rep = run_audit(path, only="value_gradient", accuracy=False).report
     before = {c["key"]: c for c in small_result.report["checks"] if c["id"] == "value_gradient"}
+    subjects = {c["subject"] for c in rep["checks"]}
+    assert "scout" in subjects and subjects - {"scout"}, subjects       # both branches below are checked
     for c in rep["checks"]:
         old = before[c["key"]]
         assert c["value"] == old["value"]
@@ -194,7 +196,8 @@ SIDE_EFFECTS = {("chest_contrast", "demoman"), ("chest_contrast", "medic"), ("ch
 
 def test_flawed_roster_fails_only_the_planted_classes(flawed_result):
     _, result = flawed_result
-    failing = {(c["id"], c["subject"]) for c in result.report["checks"] if c["status"] == "fail"}
+    failing = nonempty({(c["id"], c["subject"]) for c in result.report["checks"] if c["status"] == "fail"},
+                       "failing findings")
     unplanted = {(cid, s) for cid, s in failing if s not in PLANTED[cid]}
     assert unplanted <= SIDE_EFFECTS, unplanted - SIDE_EFFECTS
 
@@ -299,7 +302,7 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     assert (out / "index.html").is_file()
     errors = [c for c in rep["checks"] if c["status"] == "error"]
     assert {c["id"] for c in errors} == set(CHECK_IDS) and {c["subject"] for c in errors} == {"heavy"}
-    for c in errors:
+    for c in nonempty(errors, "error findings"):
         assert "classes.heavy.mesh" in c["reason"] and "meshes/heavy.glb" in c["reason"]
         assert str(tmp_path) not in c["reason"]                 # paths relative to the roster file
     audited = {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}

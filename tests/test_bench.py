@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from assets import EXAMPLE
+from assets import EXAMPLE, nonempty
 from readkit.audit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
                            reference_config, sizes_with_largest, sweep_plan, tolerance_of, within_tolerance)
 
@@ -72,7 +72,7 @@ def test_check_errors_by_hand():
     assert errors["y"]["max_score_error"] == pytest.approx(6.0)
     assert errors["x"]["status_changes"] == 1 and errors["y"]["status_changes"] == 0
     same, cov = check_errors(ref, ref)
-    assert cov == 1.0 and all(e["max_abs"] == 0 for e in same.values())
+    assert cov == 1.0 and all(e["max_abs"] == 0 for e in nonempty(same.values(), "checks compared"))
 
 
 def _row(t, ratios, coverage=1.0):
@@ -144,7 +144,7 @@ def test_reference_row_has_zero_error(tiny_bench):
     doc, _ = tiny_bench
     ref = doc["rows"][0]
     assert ref["coverage"] == 1.0 and ref["within_tolerance"]
-    for e in ref["errors"].values():
+    for e in nonempty(ref["errors"].values(), "checks compared"):
         assert e["mean_abs"] == 0 and e["max_abs"] == 0
 
 

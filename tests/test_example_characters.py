@@ -6,6 +6,7 @@ import pytest
 import trimesh
 from scipy import ndimage
 
+from assets import nonempty
 from readkit.examples import tf2_characters as tc
 from reference_shading.camera import orbit_camera
 from reference_shading.meshio import geometry_from_trimesh, merge_geometries
@@ -48,7 +49,7 @@ def test_glb_nodes_carry_part_labels(built, cls):
 
 @pytest.mark.parametrize("cls", tc.CLASSES)
 def test_parts_closed_and_figure_placed(cls):
-    parts = tc.character_parts(cls)
+    parts = nonempty(tc.character_parts(cls), "parts")
     assert all(m.is_watertight for m in parts.values()), [n for n, m in parts.items() if not m.is_watertight]
     allv = np.concatenate([m.vertices for m in parts.values()])
     top = allv[:, 1].max()

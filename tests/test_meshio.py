@@ -10,7 +10,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from assets import srgb_decode
+from assets import nonempty, srgb_decode
 from reference_shading.meshio import geometry_from_trimesh, load_geometry, merge_geometries
 
 
@@ -61,7 +61,7 @@ def test_obj_groups_materials_uv_and_texture(obj_path):
     c = face_centroids(g)
     labels = [g.part_names[i] for i in g.face_part]
     # the head triangle is the only one off the z = 0 plane
-    for centroid, label in zip(c, labels):
+    for centroid, label in zip(c, nonempty(labels, "faces")):
         assert label == ("head" if centroid[2] > 0.1 else "chest")
     mats = [g.material_names[i] for i in g.face_material]
     assert mats == ["red_cloth" if lab == "chest" else "skin" for lab in labels]

@@ -3,6 +3,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra.numpy import arrays
 
+from assets import nonempty
 from reference_shading.scene import Material
 from reference_shading.shading import MODELS, get_model
 from reference_shading.shading import terms as T
@@ -104,7 +105,7 @@ def test_all_models_finite_and_non_negative(n, v, l1, l2, c, kd, ks, kr, k_spec,
                 depth=np.linspace(0.5, 5.0, M), k_d=kd, k_s=ks, k_spec=np.full(M, k_spec), k_r=kr)
     lights = [LightSample(l=unit(l1), c=c), LightSample(l=unit(l2, (0.0, 1.0, 0.0)), c=c[::-1].copy())]
     up = np.array([0.0, 1.0, 0.0])
-    for name, model in MODELS.items():
+    for name, model in nonempty(MODELS, "shading models").items():
         variants = ("engine", "paper") if name == "tf2" else ("engine",)
         for variant in variants:
             mat = Material(model=name, variant=variant, exponent=k_spec, rim_exponent=k_rim,

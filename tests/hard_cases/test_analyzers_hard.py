@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from assets import FLAT, HARD_FRAMES, assert_finding_contract
+from assets import FLAT, HARD_FRAMES, assert_finding_contract, nonempty
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.silhouette import silhouette_distance
 
-ANALYZERS = all_analyzers()
+ANALYZERS = nonempty(all_analyzers(), "registered analyzers")
 ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"], "weapon": ["weapon"],
          "head": ["head"]}
 NAMES = ["feet", "legs", "waist", "chest", "weapon", "head"]
@@ -122,7 +122,7 @@ def test_roster_of_one_class():
     m[2:30, 4:12] = True
     res = run_all(inputs_of({("a", "red"): figure_frame(32, 16, (0.5, 0.1, 0.1), m),
                              ("a", "blu"): figure_frame(32, 16, (0.1, 0.1, 0.5), m)}))
-    sil = res["silhouette_distinctiveness"]
+    sil = nonempty(res["silhouette_distinctiveness"], "silhouette findings")
     assert all(x.status == "incomplete" and x.reason for x in sil)
 
 
@@ -143,7 +143,10 @@ def test_one_pixel_and_empty_silhouettes_distance():
 def test_no_frames_at_all():
     """An audit where every class failed to render: no analyzer raises; what they return is
     incomplete (per-class analyzers return nothing: the audit adds the classes' error findings)."""
+    found = 0
     for cid, a in ANALYZERS.items():
         res = a.run(Inputs(), a.thresholds)
         assert_finding_contract(res, allow_none=True)
         assert all(m.status == "incomplete" for m in res), cid
+        found += len(res)
+    assert found, "no analyzer said anything about the empty audit: the statuses above were never checked"

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from assets import EXAMPLE, ROSTER, SCENE, run_cli, write_roster
+from assets import EXAMPLE, ROSTER, SCENE, nonempty, run_cli, write_roster
 from readkit.analyzers import all_analyzers
 from readkit.audit import run_audit
 from readkit.report.json_report import validate_report
 from readkit.testing import reduced_roster
 
-CHECK_IDS = list(all_analyzers())
+CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=64, spp=1, thumbnail_px=32)
 
@@ -26,7 +26,7 @@ SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhoue
 def assert_findings_clean(report):
     """Every finding: a finite value and a score in [0, 100], or incomplete/error with a reason."""
     validate_report(report)
-    for c in report["checks"]:
+    for c in nonempty(report["checks"], "findings"):
         if c["status"] in ("incomplete", "error"):
             assert c["value"] is None and c["reason"].strip(), c
         else:

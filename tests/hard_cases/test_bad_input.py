@@ -16,7 +16,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from assets import ROSTER, SCENE, assert_one_error_line, png_bytes, run_cli, srgb_decode, write_roster
+from assets import ROSTER, SCENE, assert_one_error_line, nonempty, png_bytes, run_cli, srgb_decode, write_roster
 from readkit.cli import main
 from reference_shading import textures
 from reference_shading.textures import read_image
@@ -387,7 +387,8 @@ def test_bad_image_in_manifest_becomes_error_entries(tmp_path, capsys, data, why
     import json
 
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert {c["status"] for c in rep["checks"] if c["subject"] == "scout"} <= {"error", "incomplete"}
+    scout = nonempty([c["status"] for c in rep["checks"] if c["subject"] == "scout"], "findings for scout")
+    assert set(scout) <= {"error", "incomplete"}
     assert any(c["status"] == "error" for c in rep["checks"])
 
 

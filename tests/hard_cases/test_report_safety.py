@@ -10,7 +10,7 @@ import re
 
 import pytest
 
-from assets import box_glb
+from assets import box_glb, nonempty
 
 EVIL = '<script>alert(1)</script>'
 EVIL_ATTR = '"><img src=x onerror=alert(2)>'
@@ -98,7 +98,7 @@ def test_no_markup_from_the_roster_becomes_a_tag(audited):
     page = (d / "out" / "index.html").read_text(encoding="utf-8")
     p = Tags()
     p.feed(page)
-    for tag, attrs in p.tags:             # (inline <svg> score gauges are the report's own)
+    for tag, attrs in nonempty(p.tags, "tags in the page"):             # (inline <svg> score gauges are the report's own)
         assert tag not in ("script", "iframe", "object", "embed", "link", "base", "form", "foreignobject"), tag
         assert not any(k.lower().startswith("on") for k in attrs), (tag, attrs)
         if tag == "img":
