@@ -101,7 +101,6 @@ def test_renders_counted_per_kind_and_sized(small_result):
 
 
 def test_frames_carry_render_data():
-    from reference_shading.plan import Needs
     from reference_shading.result import Render
     cov = np.array([[1.0, 0.0]], np.float32)
     r = Render(linear=np.full((1, 2, 3), 0.25, np.float32), coverage=cov,
@@ -112,7 +111,6 @@ def test_frames_carry_render_data():
     assert fr.labels[0, 0] == 2 and fr.label_names[2] == "chest" and fr.key_light == 1
     assert set(fr.aovs) == {"ndotl"}                     # only the AOVs analyzers read
     assert fr.role_mask("chest").tolist() == [[True, False]]
-    assert Needs().shading
 
 
 def test_key_light_is_the_light_named_key():

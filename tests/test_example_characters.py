@@ -1,12 +1,14 @@
 """The nine example characters: labels, proportions, determinism, caching, no holes, distinct outlines."""
 from __future__ import annotations
 
+import tomllib
+
 import numpy as np
 import pytest
 import trimesh
 from scipy import ndimage
 
-from assets import nonempty
+from assets import EXAMPLE, nonempty
 from readkit.examples import tf2_characters as tc
 from reference_shading.camera import orbit_camera
 from reference_shading.meshio import geometry_from_trimesh, merge_geometries
@@ -32,9 +34,13 @@ def geometries():
     return out
 
 
-def test_nine_classes_in_order(built):
-    assert tc.CLASSES == ("scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic", "sniper", "spy")
-    assert [p.name for p in built] == [f"{c}.glb" for c in tc.CLASSES]
+def test_builds_the_mesh_every_example_roster_class_names(built):
+    """The example roster's `generate` relies on the builder: one file for each class, at the mesh
+    path the roster gives it, in the roster's order."""
+    classes = tomllib.loads(EXAMPLE.read_text(encoding="utf-8"))["classes"]
+    assert list(tc.CLASSES) == list(classes)
+    assert [f"_build/{p.name}" for p in built] == [c["mesh"] for c in classes.values()]
+    assert all(p.is_file() and p.stat().st_size > 0 for p in built)
 
 
 @pytest.mark.parametrize("cls", tc.CLASSES)
