@@ -1,6 +1,7 @@
-"""The faster array paths of the analyzers (issue 6 item 3) give exactly the values of the plain
-numpy expressions they replace, which these tests compute independently (fancy indexing, np.isin,
-scipy.stats, np.all over the channel axis) on small random frames, hard cases included."""
+"""The faster array paths of the analyzers (in bands, rim, shadow_hue, team and value_gradient)
+give exactly the values of the plain numpy expressions they stand for, which these tests
+compute independently (fancy indexing, np.isin, scipy.stats, np.all over the channel axis) on
+small random frames, hard cases included."""
 import warnings
 
 import numpy as np

@@ -1,4 +1,5 @@
-"""readkit.analyzers.bands.perceptual_pixels: the shared per-array conversion cache (issue 6 item 3).
+"""readkit.analyzers.bands.perceptual_pixels: the per-array cache that lets the analyzers share one
+colour conversion of each pixel.
 
 Each result is checked against a direct readkit.colour.to_perceptual call on the same pixels, which
 is the definition; the cache must never change a value, and must notice arrays edited in place."""

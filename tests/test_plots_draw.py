@@ -1,5 +1,5 @@
-"""readkit.report.plots draws its line and bar plots with Pillow (issue 6 item 3: the report was a fifth of the
-audit in matplotlib). Known answers: tick values and labels, and where bars and lines land in pixels,
+"""readkit.report.plots draws its line and bar plots with Pillow (drawing them with matplotlib took a
+fifth of the audit). Known answers: tick values and labels, and where bars and lines land in pixels,
 computed by hand from the figure geometry (320 x 208 px; axes from x 0.17 to 0.97 of the width and
 from 0.12 to 0.80 of the height, y measured down)."""
 import base64

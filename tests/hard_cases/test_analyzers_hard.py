@@ -1,7 +1,8 @@
-"""Hard cases for every analyzer at once (issue 7 item 1): black, white and zero-chroma images,
-HDR values above 1, NaN pixels, one-pixel and empty silhouettes, characters two pixels tall,
-identical teams, a roster of one class. Each finding is a finite value with a score in [0, 100],
-or "incomplete" with a reason; details are strict JSON; nothing raises.
+"""Hard cases for every analyzer at once: the shared hard frames (assets.HARD_FRAMES: black,
+white, grey, HDR, NaN pixels, one pixel, nothing covered, two rows tall, one pixel wide),
+arbitrary frames from hypothesis, identical teams, a roster of one class, no frames at all.
+Each finding is a finite value with a score in [0, 100], or "incomplete" with a reason; details
+are strict JSON; nothing raises.
 """
 from __future__ import annotations
 

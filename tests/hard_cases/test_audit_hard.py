@@ -1,6 +1,6 @@
-"""Audit-level hard cases and "nothing lost" (issue 7 items 1 and 3): characters two pixels tall,
-identical teams, a roster of one class; a 0.1 degree light turn and a 1e-6 mesh move move every
-finding by a tiny amount; a broken class becomes error findings while the others are audited and
+"""Audit-level hard cases and "nothing lost": characters two pixels tall, identical teams, a
+roster of one class; a 0.1 degree light turn and a 1e-6 mesh move move every finding by a tiny
+amount; a broken class becomes error findings while the others are audited and
 reported (exit 2); Ctrl-C leaves the previous report and says so.
 """
 from __future__ import annotations

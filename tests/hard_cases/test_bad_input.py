@@ -1,4 +1,4 @@
-"""Bad input at every entry point (issue 7, item 2): scene file, roster file, meshes, textures,
+"""Bad input at every entry point: scene file, roster file, meshes, textures,
 images, CLI arguments. Each is one stderr line "readkit: error: ..." naming the file and the key or
 element, exit code 2, no traceback; with --debug the exception (and so its traceback) comes out.
 

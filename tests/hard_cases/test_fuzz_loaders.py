@@ -1,4 +1,4 @@
-"""Fuzzing the loaders (issue 7 item 3) with hypothesis, a bounded number of examples each:
+"""Fuzzing the loaders with hypothesis, a bounded number of examples each:
 load_roster and load_image_manifest on mutated TOML text, load_scene on mutated scene text,
 read_image on random and truncated bytes, load_geometry on random and truncated mesh bytes.
 The only exception allowed is a ValueError with a one-line, non-empty message.

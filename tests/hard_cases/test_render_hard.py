@@ -1,4 +1,4 @@
-"""Hard cases for the reference shader (issue 7 item 1, SHADING.md §5), through render():
+"""Hard cases for the reference shader (SHADING.md §5), through render():
 grazing and back-facing views, zero-length normals, degenerate and zero-area triangles, meshes at
 1e-3 and 1e5 scale and 1e5 units from the origin, exponents 1 and 150, one-texel and 4096-texel
 ramps, a light exactly at a surface point, HDR light above 1. Output: finite, >= 0, coverage in

@@ -1,4 +1,4 @@
-"""The report is safe to open (issue 7 item 4), end to end through `readkit audit`: roster-provided
+"""The report is safe to open, end to end through `readkit audit`: roster-provided
 strings full of markup (class, team, material, part/node, role names) come out as text in
 index.html; no script, event handler or external resource; no absolute path in either file.
 """
