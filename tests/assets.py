@@ -126,6 +126,13 @@ cloth = { albedo = "#5885A2" }
 """
 
 
+def class_table(name: str, mesh: str, labels: str, parts: dict, material: str = "cloth") -> str:
+    """A [classes.<name>] table: the mesh file, where its part labels come from, `material` for
+    every part but those `parts` maps (part -> material)."""
+    mapped = ", ".join(f"{p} = {json.dumps(m)}" for p, m in parts.items())
+    return f'[classes.{name}]\nmesh = "{mesh}"\nlabels = "{labels}"\nmaterial = "{material}"\nparts = {{ {mapped} }}\n'
+
+
 def mini_roster(views=("front",), silhouette_sizes=(32,), height_px=32, spp=1, thumbnail_px: int | None = 16,
                 thresholds: str = "") -> str:
     """The text of a roster of one class, "box" (box.glb, labels from node names, feet in "boots",
@@ -148,12 +155,7 @@ direction = [0.0, 0.0, 1.0]
 albedo = "#808080"
 [materials.boots]
 albedo = "#202020"
-{TEAMS}[classes.box]
-mesh = "box.glb"
-labels = "node"
-material = "cloth"
-parts = {{ feet = "boots" }}
-"""
+{TEAMS}{class_table("box", "box.glb", "node", {"feet": "boots"})}"""
 
 
 ROSTER = mini_roster()       # 32 px, 1 spp, one view, one silhouette size: an audit in a second or two

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, feet_and_chest, mini_roster, srgb_hex, write_roster
+from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, class_table, feet_and_chest, mini_roster, srgb_hex, write_roster
 from readkit.analyzers.base import Threshold
 from readkit.analyzers import all_analyzers
 from readkit.inputs.roster import load_roster
@@ -266,12 +266,7 @@ name = "assets"
 albedo = "#808080"
 [materials.dark]
 albedo = "#101010"
-{TEAMS}[classes.fig]
-mesh = "{mesh}"
-labels = "{labels}"
-material = "cloth"
-parts = {{ {feet} = "dark" }}
-{extra}
+{TEAMS}{class_table("fig", mesh, labels, {feet: "dark"})}{extra}
 """
 
 
