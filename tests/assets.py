@@ -158,7 +158,7 @@ albedo = "#202020"
 {TEAMS}{class_table("box", "box.glb", "node", {"feet": "boots"})}"""
 
 
-ROSTER = mini_roster()       # 32 px, 1 spp, one view, one silhouette size: an audit in a second or two
+ROSTER = mini_roster()       # 32 px, 1 spp, one view, one silhouette size: cheap to audit end to end
 
 
 def write_roster(folder: Path, text: str = ROSTER) -> Path:
