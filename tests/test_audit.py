@@ -14,22 +14,17 @@ import pytest
 import tomli_w
 
 import readkit.audit.render as audit_render
+from assets import EXAMPLE, FLAWED, SCREENSHOTS, nonempty, run_cli
 from readkit.analyzers import all_analyzers
-from readkit.analyzers.base import Threshold
 from readkit.audit import run_audit
 from readkit.audit.plan import plan_renders, select_analyzers
-from readkit.cli import main
 from readkit.report.json_report import dumps_report, load_report, strip_timings, validate_report
 from readkit.report.terminal import Progress, verdict_table
 from readkit.testing import reduced_roster
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
-FLAWED = ROOT / "examples" / "tf2_roster_flawed" / "roster.toml"
-SCREENSHOTS = ROOT / "examples" / "screenshots" / "manifest.toml"
 SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhouette_sizes=[64, 32],
              height_px=96, spp=1, thumbnail_px=32)
-CHECK_IDS = list(all_analyzers())
+CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
 PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
@@ -58,12 +53,6 @@ def flawed_small(tmp_path_factory):
     """Two flawed classes, one view: heavy's inverted value gradient fails, scout reads."""
     return reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed_small"), classes=["scout", "heavy"],
                           views=["front"], silhouette_sizes=[32], height_px=96, spp=1, thumbnail_px=32)
-
-
-def _cli(capsys, *argv):
-    code = main(["audit", *map(str, argv)])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 # ----------------------------------------------------------------------------------- the plan
@@ -98,7 +87,7 @@ def test_renders_counted_per_kind_and_sized(small_result):
     assert s["renders"]["thumbnail"]["count"] == 12
     assert s["renders"]["silhouette"]["count"] == 12
     assert s["renders"]["silhouette"]["passes"] == {"primary": 12}     # coverage only: no shading, no shadows
-    assert all(p.endswith("shade") for p in s["renders"]["shaded"]["passes"])
+    assert all(p.endswith("shade") for p in nonempty(s["renders"]["shaded"]["passes"], "shading passes"))
     assert s["height_px"] == 96 and s["spp"] == 1 and s["colour_space"] == "cam16ucs"
     assert s["meshes"]["scout"] == "meshes/scout.glb"
     assert small_result.renders[("scout", "red", "front")].shape[0] == 96
@@ -112,7 +101,6 @@ def test_renders_counted_per_kind_and_sized(small_result):
 
 
 def test_frames_carry_render_data():
-    from reference_shading.plan import Needs
     from reference_shading.result import Render
     cov = np.array([[1.0, 0.0]], np.float32)
     r = Render(linear=np.full((1, 2, 3), 0.25, np.float32), coverage=cov,
@@ -123,7 +111,6 @@ def test_frames_carry_render_data():
     assert fr.labels[0, 0] == 2 and fr.label_names[2] == "chest" and fr.key_light == 1
     assert set(fr.aovs) == {"ndotl"}                     # only the AOVs analyzers read
     assert fr.role_mask("chest").tolist() == [[True, False]]
-    assert Needs().shading
 
 
 def test_key_light_is_the_light_named_key():
@@ -141,7 +128,7 @@ def test_small_example_reads(small_result):
     assert rep["status"] in ("pass", "warn"), [c["key"] for c in rep["checks"] if c["status"] == "fail"]
     assert small_result.exit_code() == 0
     assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)
-    for c in rep["checks"]:
+    for c in nonempty(rep["checks"], "findings"):
         assert c["key"] == f"{c['subject']}::{c['team'] or '-'}::{c['view'] or '-'}::{c['id']}"
     assert [c["key"] for c in rep["checks"]] == sorted(c["key"] for c in rep["checks"])
     # every class x view has a value_gradient finding per team
@@ -174,6 +161,8 @@ def test_per_class_thresholds_regrade_that_class_only(tmp_path, small_result):
     path = reduced_roster(EXAMPLE, tmp_path, edit=edit, **SMALL)
     rep = run_audit(path, only="value_gradient", accuracy=False).report
     before = {c["key"]: c for c in small_result.report["checks"] if c["id"] == "value_gradient"}
+    subjects = {c["subject"] for c in rep["checks"]}
+    assert "scout" in subjects and subjects - {"scout"}, subjects       # both branches below are checked
     for c in rep["checks"]:
         old = before[c["key"]]
         assert c["value"] == old["value"]
@@ -205,7 +194,8 @@ SIDE_EFFECTS = {("chest_contrast", "demoman"), ("chest_contrast", "medic"), ("ch
 
 def test_flawed_roster_fails_only_the_planted_classes(flawed_result):
     _, result = flawed_result
-    failing = {(c["id"], c["subject"]) for c in result.report["checks"] if c["status"] == "fail"}
+    failing = nonempty({(c["id"], c["subject"]) for c in result.report["checks"] if c["status"] == "fail"},
+                       "failing findings")
     unplanted = {(cid, s) for cid, s in failing if s not in PLANTED[cid]}
     assert unplanted <= SIDE_EFFECTS, unplanted - SIDE_EFFECTS
 
@@ -257,7 +247,7 @@ def _small_manifest(dst: Path, classes=("scout", "heavy", "spy"), unlabelled=("h
 
 def test_image_manifest_audit(tmp_path, capsys):
     path = _small_manifest(tmp_path / "shots")
-    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out")
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out")
     rep = load_report(tmp_path / "out" / "report.json")
     validate_report(rep)
     assert code == 0 and rep["source"] == "images" and rep["roster"] == "tf2_screenshots"
@@ -286,7 +276,7 @@ def test_image_manifest_marks_geometry_checks_not_applicable(tmp_path, use_analy
 def test_unreadable_image_becomes_error_findings(tmp_path, capsys):
     path = _small_manifest(tmp_path / "shots")
     (tmp_path / "shots" / "heavy_red.png").write_bytes(b"\x89PNG not really")
-    code, _, err = _cli(capsys, path, "--out", tmp_path / "out", "--only", "value_gradient,team_separation")
+    code, _, err = run_cli(capsys, "audit", path, "--out", tmp_path / "out", "--only", "value_gradient,team_separation")
     assert code == 2 and "heavy_red.png" in err
     rep = load_report(tmp_path / "out" / "report.json")
     errors = [c for c in rep["checks"] if c["status"] == "error"]
@@ -303,14 +293,14 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "heavy.glb").write_bytes(b"\x00garbage\xffnot a glb" * 10)
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, path, "--out", out, "--no-accuracy")
+    code, stdout, err = run_cli(capsys, "audit", path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     validate_report(rep)
     assert (out / "index.html").is_file()
     errors = [c for c in rep["checks"] if c["status"] == "error"]
     assert {c["id"] for c in errors} == set(CHECK_IDS) and {c["subject"] for c in errors} == {"heavy"}
-    for c in errors:
+    for c in nonempty(errors, "error findings"):
         assert "classes.heavy.mesh" in c["reason"] and "meshes/heavy.glb" in c["reason"]
         assert str(tmp_path) not in c["reason"]                 # paths relative to the roster file
     audited = {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}
@@ -323,7 +313,7 @@ def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
     path = reduced_roster(EXAMPLE, tmp_path / "r", **SMALL)
     (tmp_path / "r" / "meshes" / "spy.glb").unlink()
     out = tmp_path / "out"
-    code, _, err = _cli(capsys, path, "--out", out, "--no-accuracy")
+    code, _, err = run_cli(capsys, "audit", path, "--out", out, "--no-accuracy")
     assert code == 2
     rep = load_report(out / "report.json")
     errors = [c for c in rep["checks"] if c["status"] == "error"]
@@ -334,7 +324,7 @@ def test_missing_mesh_exit_2_rest_audited(tmp_path, capsys):
 
 def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, capsys):
     out = tmp_path / "out"
-    code, stdout, err = _cli(capsys, small_roster, "--out", out)
+    code, stdout, err = run_cli(capsys, "audit", small_roster, "--out", out)
     assert code == 0
     rep = load_report(out / "report.json")
     assert (out / "index.html").read_text(encoding="utf-8").lower().startswith("<!doctype html")
@@ -342,7 +332,7 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
     for cid in CHECK_IDS:
         assert any(line.startswith(cid) for line in stdout.splitlines())
     assert "readkit: render" not in err                            # stderr is not a TTY: no progress
-    code, stdout, _ = _cli(capsys, small_roster, "--out", out, "--json", "--only", "value_gradient",
+    code, stdout, _ = run_cli(capsys, "audit", small_roster, "--out", out, "--json", "--only", "value_gradient",
                            "--no-accuracy")
     assert code == 0
     doc = json.loads(stdout)
@@ -356,40 +346,40 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
 
 def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code, _, _ = _cli(capsys, small_roster, "--only", "value_gradient", "--no-accuracy")
+    code, _, _ = run_cli(capsys, "audit", small_roster, "--only", "value_gradient", "--no-accuracy")
     assert code == 0 and (tmp_path / "reports" / "tf2_example" / "report.json").is_file()
 
 
 def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
-    code, _, err = _cli(capsys, small_roster, "--only", "bogus", "--out", tmp_path)
+    code, _, err = run_cli(capsys, "audit", small_roster, "--only", "bogus", "--out", tmp_path)
     assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err
     assert not (tmp_path / "report.json").exists()
-    code, _, err = _cli(capsys, tmp_path / "nope.toml")
+    code, _, err = run_cli(capsys, "audit", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in err
-    code, _, err = _cli(capsys, small_roster, "--fail-on", "new")
+    code, _, err = run_cli(capsys, "audit", small_roster, "--fail-on", "new")
     assert code == 2 and "--baseline" in err
-    code, _, err = _cli(capsys, small_roster, "--baseline", tmp_path / "missing.json", "--out", tmp_path)
+    code, _, err = run_cli(capsys, "audit", small_roster, "--baseline", tmp_path / "missing.json", "--out", tmp_path)
     assert code == 2 and "missing.json" in err
-    code, _, _ = _cli(capsys, small_roster, "--fail-on", "sometimes")
+    code, _, _ = run_cli(capsys, "audit", small_roster, "--fail-on", "sometimes")
     assert code == 2
 
 
 def test_cli_exit_codes_and_fail_on_new(flawed_small, tmp_path, capsys):
     path = flawed_small
     out = tmp_path / "out"
-    code, stdout, _ = _cli(capsys, path, "--out", out, "--only", "value_gradient", "--no-accuracy")
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 1 and "heavy" in stdout
-    code, stdout, _ = _cli(capsys, path, "--out", tmp_path / "out2", "--only", "value_gradient",
+    code, stdout, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out2", "--only", "value_gradient",
                            "--baseline", out / "report.json", "--fail-on", "new", "--no-accuracy")
     assert code == 0 and "0 new" in stdout
-    code, _, _ = _cli(capsys, path, "--out", tmp_path / "out3", "--only", "value_gradient",
+    code, _, _ = run_cli(capsys, "audit", path, "--out", tmp_path / "out3", "--only", "value_gradient",
                       "--baseline", out / "report.json", "--no-accuracy")
     assert code == 1                                               # --fail-on any is the default
 
 
 def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, capsys, use_analyzers):
     out = tmp_path / "out"
-    assert _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
+    assert run_cli(capsys, "audit", small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     real = all_analyzers()
 
@@ -397,7 +387,7 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
         raise KeyboardInterrupt
     fake = {k: dataclasses.replace(a, run=interrupt) for k, a in real.items()}
     use_analyzers(*fake.values())
-    code, _, err = _cli(capsys, small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
+    code, _, err = run_cli(capsys, "audit", small_roster, "--out", out, "--only", "value_gradient", "--no-accuracy")
     assert code == 130 and "interrupted" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
 
@@ -473,6 +463,6 @@ def test_bad_roster_file_exit_2_names_the_key(tmp_path, capsys):
     bad = tmp_path / "roster.toml"
     bad.write_text(EXAMPLE.read_text(encoding="utf-8").replace("[quality]", "[quality]\nshininess = 3"),
                    encoding="utf-8")
-    code, _, err = _cli(capsys, bad, "--out", tmp_path / "out")
+    code, _, err = run_cli(capsys, "audit", bad, "--out", tmp_path / "out")
     assert code == 2 and "quality.shininess" in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()

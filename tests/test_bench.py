@@ -2,14 +2,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
+from assets import EXAMPLE, nonempty
 from readkit.audit.bench import (Config, check_errors, pareto_front, pick_views, recommend,
                            reference_config, sizes_with_largest, sweep_plan, tolerance_of, within_tolerance)
 
-ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
 VIEWS = ["front", "three_quarter", "side", "back"]
 
 
@@ -73,7 +72,7 @@ def test_check_errors_by_hand():
     assert errors["y"]["max_score_error"] == pytest.approx(6.0)
     assert errors["x"]["status_changes"] == 1 and errors["y"]["status_changes"] == 0
     same, cov = check_errors(ref, ref)
-    assert cov == 1.0 and all(e["max_abs"] == 0 for e in same.values())
+    assert cov == 1.0 and all(e["max_abs"] == 0 for e in nonempty(same.values(), "checks compared"))
 
 
 def _row(t, ratios, coverage=1.0):
@@ -117,7 +116,7 @@ def tiny_bench(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("bench")
     levels = {"height_px": [24, 32], "spp": [1, 2], "colour_space": ["cam16ucs", "oklab"], "threads": [1]}
-    doc = run_bench(ROSTER, out, levels=levels, classes=["scout", "heavy"],
+    doc = run_bench(EXAMPLE, out, levels=levels, classes=["scout", "heavy"],
                     base={"height_px": 24, "spp": 1, "views": 1, "silhouette_sizes": 32})
     return doc, out
 
@@ -145,7 +144,7 @@ def test_reference_row_has_zero_error(tiny_bench):
     doc, _ = tiny_bench
     ref = doc["rows"][0]
     assert ref["coverage"] == 1.0 and ref["within_tolerance"]
-    for e in ref["errors"].values():
+    for e in nonempty(ref["errors"].values(), "checks compared"):
         assert e["mean_abs"] == 0 and e["max_abs"] == 0
 
 

@@ -1,48 +1,31 @@
-"""Hard cases for every analyzer at once (issue 7 item 1): black, white and zero-chroma images,
-HDR values above 1, NaN pixels, one-pixel and empty silhouettes, characters two pixels tall,
-identical teams, a roster of one class. Each finding is a finite value with a score in [0, 100],
-or "incomplete" with a reason; details are strict JSON; nothing raises.
+"""Hard cases for every analyzer at once: the shared hard frames (assets.HARD_FRAMES: black,
+white, grey, HDR, NaN pixels, one pixel, nothing covered, two rows tall, one pixel wide),
+arbitrary frames from hypothesis, identical teams, a roster of one class, no frames at all.
+Each finding is a finite value with a score in [0, 100], or "incomplete" with a reason; details
+are strict JSON; nothing raises.
 """
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
+from assets import FLAT, HARD_FRAMES, assert_finding_contract, nonempty
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.silhouette import silhouette_distance
 
-ANALYZERS = all_analyzers()
+ANALYZERS = nonempty(all_analyzers(), "registered analyzers")
 ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"], "weapon": ["weapon"],
          "head": ["head"]}
 NAMES = ["feet", "legs", "waist", "chest", "weapon", "head"]
-
-
-def assert_clean(measurements, allow_none=False):
-    """The finding contract: status known; incomplete <-> no value and a reason; otherwise a finite
-    value whose score is in [0, 100]; details serialise as strict JSON."""
-    assert measurements or allow_none, "an analyzer returned no finding at all"
-    for m in measurements:
-        json.dumps(m.details, allow_nan=False)
-        assert m.status in ("pass", "warn", "fail", "incomplete"), m
-        if m.status == "incomplete":
-            assert m.value is None and m.reason.strip(), m
-        else:
-            assert m.value is not None and np.isfinite(m.value), m
-            if m.threshold is not None:
-                assert 0.0 <= m.score <= 100.0
-        if m.accuracy is not None:
-            assert np.isfinite(m.accuracy) and m.accuracy >= 0
 
 
 def run_all(inputs: Inputs):
     out = {}
     for cid, a in ANALYZERS.items():
         res = a.run(inputs, a.thresholds)
-        assert_clean(res)
+        assert_finding_contract(res)
         out[cid] = res
     return out
 
@@ -111,18 +94,17 @@ def test_every_analyzer_on_arbitrary_frames(a_red, a_blu, b_red, same_b):
     run_all(inputs_of({("a", "red"): a_red, ("a", "blu"): a_blu, ("b", "red"): b_red, ("b", "blu"): b_blu}))
 
 
-@pytest.mark.parametrize("rgb", [(0, 0, 0), (1, 1, 1), (0.18, 0.18, 0.18), (4.0, 4.0, 4.0)],
-                         ids=["black", "white", "zero chroma", "hdr white"])
-def test_flat_achromatic_figures(rgb):
-    """Identical flat achromatic figures on both teams: team separation is exactly 0 (fail) or
-    incomplete; hue-dependent checks are incomplete with a reason (no hue to speak of) or finite."""
-    m = np.zeros((32, 16), bool)
-    m[2:30, 4:12] = True
-    f = figure_frame(32, 16, rgb, m)
+@pytest.mark.parametrize("name", sorted(HARD_FRAMES))
+def test_every_analyzer_on_the_hard_frames(name):
+    """Each shared hard frame on both teams of one class: the finding contract holds for every
+    analyzer; for a flat achromatic figure (black, white, grey, HDR) team separation is exactly 0
+    (fail) or incomplete."""
+    f = HARD_FRAMES[name]()
     res = run_all(inputs_of({("a", "red"): f, ("a", "blu"): f}))
-    main = [x for x in res["team_separation"] if x.subject == "a" and x.team == "red|blu"]
-    assert main and all(x.status == "incomplete" or (x.value == pytest.approx(0.0, abs=1e-9) and x.status == "fail")
-                        for x in main)
+    if name in FLAT:
+        main = [x for x in res["team_separation"] if x.subject == "a" and x.team == "red|blu"]
+        assert main and all(x.status == "incomplete" or (x.value == pytest.approx(0.0, abs=1e-9) and x.status == "fail")
+                            for x in main)
 
 
 def test_identical_teams_fail_team_separation():
@@ -141,7 +123,7 @@ def test_roster_of_one_class():
     m[2:30, 4:12] = True
     res = run_all(inputs_of({("a", "red"): figure_frame(32, 16, (0.5, 0.1, 0.1), m),
                              ("a", "blu"): figure_frame(32, 16, (0.1, 0.1, 0.5), m)}))
-    sil = res["silhouette_distinctiveness"]
+    sil = nonempty(res["silhouette_distinctiveness"], "silhouette findings")
     assert all(x.status == "incomplete" and x.reason for x in sil)
 
 
@@ -162,7 +144,10 @@ def test_one_pixel_and_empty_silhouettes_distance():
 def test_no_frames_at_all():
     """An audit where every class failed to render: no analyzer raises; what they return is
     incomplete (per-class analyzers return nothing: the audit adds the classes' error findings)."""
+    found = 0
     for cid, a in ANALYZERS.items():
         res = a.run(Inputs(), a.thresholds)
-        assert_clean(res, allow_none=True)
+        assert_finding_contract(res, allow_none=True)
         assert all(m.status == "incomplete" for m in res), cid
+        found += len(res)
+    assert found, "no analyzer said anything about the empty audit: the statuses above were never checked"
