@@ -10,7 +10,8 @@ from pathlib import Path
 
 from readkit.analyzers import MODULES, all_analyzers
 
-ROOT = Path(__file__).resolve().parents[1]
+from assets import ROOT
+
 PACKAGES = ("readkit", "reference_shading")
 SOURCE_SUFFIXES = {".py", ".j2", ".json", ".c", ".html", ".css"}
 

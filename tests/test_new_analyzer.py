@@ -8,7 +8,6 @@ class override, shown in the HTML with its evidence and valid against the report
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -19,8 +18,8 @@ from readkit.report.json_report import validate_report
 from readkit.testing import reduced_roster
 from reference_shading.plan import Needs
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "tf2_roster" / "roster.toml"
+from assets import EXAMPLE
+
 ID = "figure_height_share"          # appears in no file of the package
 METRICS = {"share": Metric("fraction of the frame height", Threshold(good=0.6, poor=0.3),
                            "rows the figure covers / rows of the frame")}
