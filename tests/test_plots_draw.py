@@ -86,3 +86,24 @@ def test_same_input_same_bytes_and_wide_figure_for_many_lines():
     assert a == b
     assert decode(a).shape == (208, 400, 3)
     assert decode(series_plot_uri(s[:2], "x", "y")).shape == (208, 320, 3)
+
+
+def reddish(img):
+    """Pixels where the thin threshold line (#c5221f, antialiased over white) was drawn."""
+    return (img[..., 0] - img[..., 1] > 60) & (img[..., 0] - img[..., 2] > 60)
+
+
+def test_a_threshold_is_a_dashed_red_line_inside_the_range():
+    # a bar of 10 and a threshold of 20: y range 0 .. 21 (the threshold counts as data), so the line is
+    # at row 166.4 - 20 / 21 * 141.44 = 31.7 and the bar's top at 166.4 - 10 / 21 * 141.44 = 99.0
+    img = decode(plot_uri({"x": ["a"], "y": [10.0], "xlabel": "x", "ylabel": "y", "threshold": 20.0}))
+    red = reddish(img)
+    rows = np.flatnonzero(red[:, 60:300].sum(axis=1) > 20)
+    assert rows.size and rows.mean() == pytest.approx(31.7, abs=1.5)
+    assert 0.5 < red[rows[0]:rows[-1] + 1, 60:300].any(axis=0).mean() < 0.9     # dashed, not solid
+    blue = np.flatnonzero(near(img, (31, 119, 180))[:, 182])
+    assert blue.min() == pytest.approx(99.0, abs=1.5)
+    # overlaid lines: the same red line, and none without a threshold
+    lines = [("", [0, 1], [1.0, 2.0], {"color": "#00ff00", "marker": None})]
+    assert reddish(decode(series_plot_uri(lines, "x", "y", threshold=1.5))).sum() > 100
+    assert reddish(decode(series_plot_uri(lines, "x", "y"))).sum() == 0

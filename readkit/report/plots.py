@@ -3,8 +3,8 @@
 Everything here is deterministic for the same input (fixed sizes, one bundled font, no
 software/date metadata in the PNG), so the same AuditResult gives the same page byte for byte.
 
-- `plot_uri(plot)` draws an analyzer's evidence ``"plot"`` dict (ANALYZERS.md: x, y, xlabel, ylabel,
-  optional kind="bar", y2/y2label for a second series on its own axis) as a PNG data URI.
+- `plot_uri(plot)` draws one plot dict (x, y, xlabel, ylabel, optional kind="bar", y2/y2label for a
+  second series on its own axis, threshold for a reference line) as a PNG data URI.
 - `series_plot_uri(series, ...)` overlays several (x, y) lines (e.g. every team and view of one class).
 - `image_uri(array)` encodes an evidence image: uint8 RGB/RGBA as is, bool masks as white on black,
   float maps through a colour map (signed maps diverging around 0, non-negative maps 0..max).
@@ -41,6 +41,8 @@ PNG_METADATA = {"Software": None}
 PNG_COMPRESS_LEVEL = 1
 _PNG_COLOUR_TYPE = {1: 0, 3: 2, 4: 6}          # channels -> PNG colour type: grey, RGB, RGBA
 GRID_COLOUR = "#dddddd"
+ZERO_COLOUR = "#555555"          # the dashed y = 0 reference line
+THRESHOLD_COLOUR = "#c5221f"     # the dashed threshold line (the report's "fail" red)
 MINUS = "\u2212"
 # matplotlib's dash patterns (on, off, ... in units of the line width)
 DASHES = {"-": None, "solid": None, "--": (3.7, 1.6), "dashed": (3.7, 1.6), ":": (1.0, 1.65),
@@ -386,12 +388,19 @@ def _draw_line(cv, xs, ys, style, ylim=None, width_pt=1.4, marker_pt=3.0):
     return [p for p in pts if math.isfinite(p[1])]
 
 
+def _hline(cv: _Canvas, y: float, colour: str) -> None:
+    """A dashed horizontal line across the axes at data y."""
+    _, yh = cv.px(cv.xlim[0], float(y))
+    cv.line([(cv.box[0], yh), (cv.box[2], yh)], colour, 0.8, "--")
+
+
 def plot_uri(plot: dict, title: str = "") -> str | None:
-    """PNG data URI of one evidence plot dict, or None when it has no finite point.
+    """PNG data URI of one plot dict, or None when it has no finite point.
 
     plot: {"x": [...], "y": [...], "xlabel": str, "ylabel": str, "kind": "line"|"bar" (optional),
-    "y2": [...], "y2label": str (optional second series, right-hand axis)}. Missing y values (None,
-    NaN) are gaps. Categorical x (strings) or kind="bar" draws bars; numeric x draws a line with markers.
+    "y2": [...], "y2label": str (optional second series, right-hand axis), "threshold": y of a
+    dashed THRESHOLD_COLOUR line (optional)}. Missing y values (None, NaN) are gaps. Categorical x
+    (strings) or kind="bar" draws bars; numeric x draws a line with markers.
     """
     xs = list(plot.get("x") or [])
     ys = [_finite_or_nan(v) for v in (plot.get("y") or [])]
@@ -403,17 +412,19 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     has_y2 = bool(y2) and any(math.isfinite(v) for v in y2)
     bar = plot.get("kind") == "bar" or not _is_numeric(xs)
     rotate = bar and n > 4
+    threshold = plot.get("threshold")
+    ref = [] if threshold is None else [float(threshold)]
     cv = _Canvas(FIGSIZE_IN, right=0.83 if y2 else 0.97, bottom=0.32 if rotate else 0.2)
     c0, c1 = LINE_COLOURS[0], LINE_COLOURS[1]
     if bar:
         width = 0.4 if y2 else 0.7
         pos = [float(i) for i in range(n)]
         cv.xlim = (-0.5 - 0.05 * n, n - 0.5 + 0.05 * n)
-        cv.ylim = _data_range([0.0 if not math.isfinite(v) else v for v in ys], include_zero=True)
+        cv.ylim = _data_range([0.0 if not math.isfinite(v) else v for v in ys] + ref, include_zero=True)
     else:
         pos = [float(x) for x in xs]
         cv.xlim = _data_range(pos)
-        cv.ylim = _data_range(ys)
+        cv.ylim = _data_range(ys + ref)
     yt = nice_ticks(*cv.ylim)
     cv.y_axis(yt, cv.ylim)
     if bar:
@@ -427,7 +438,9 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
             if math.isfinite(v) and v != 0.0:
                 (xa, ya), (xb, yb) = cv.px(p - off - width / 2, 0.0), cv.px(p - off + width / 2, v)
                 cv.rect(xa, ya, xb, yb, c0)
-    else:
+    for y in ref:                                    # over the bars, under the line
+        _hline(cv, y, THRESHOLD_COLOUR)
+    if not bar:
         _draw_line(cv, pos, ys, {"color": c0, "marker": "o"})
     y2lim = None
     if has_y2:
@@ -449,15 +462,16 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
 
 
 def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
-                    hline: float | None = None) -> str | None:
+                    hline: float | None = None, threshold: float | None = None) -> str | None:
     """Several labelled (label, x, y[, style]) lines on one axis; None when no series has a finite point.
 
     style (optional dict): "color", "linestyle", "marker" for that line; without it lines take
     LINE_COLOURS in turn.
 
     Numeric x is plotted as numbers; when any series has categorical x (strings), every category is
-    placed in first-seen order at 0, 1, 2 ... and labelled. hline: an optional dashed horizontal
-    reference (e.g. 0). Missing y values (None, NaN) are gaps. More than two lines: a wider figure
+    placed in first-seen order at 0, 1, 2 ... and labelled. hline: an optional dashed grey horizontal
+    reference (e.g. 0); threshold: an optional dashed THRESHOLD_COLOUR one. Missing y values (None,
+    NaN) are gaps. More than two lines: a wider figure
     (SERIES_FIGSIZE_IN) with the legend to the right of the axes.
     """
     usable = []
@@ -490,7 +504,8 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
             style = {**style, "marker": None}
         lines.append((label, pos, y, style))
     allx = [x for _, pos, _, _ in lines for x in pos]
-    ally = [v for _, _, y, _ in lines for v in y] + ([float(hline)] if hline is not None else [])
+    refs = [(float(y), c) for y, c in ((hline, ZERO_COLOUR), (threshold, THRESHOLD_COLOUR)) if y is not None]
+    ally = [v for _, _, y, _ in lines for v in y] + [y for y, _ in refs]
     cv.xlim, cv.ylim = _data_range(allx), _data_range(ally)
     yt = nice_ticks(*cv.ylim)
     cv.y_axis(yt, cv.ylim)
@@ -499,9 +514,8 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
         cv.x_axis(xt, [tick_label(t, xt) for t in xt], False)
     else:
         cv.x_axis([float(i) for i in range(len(cats))], cats, rotate)
-    if hline is not None:
-        _, yh = cv.px(cv.xlim[0], float(hline))
-        cv.line([(cv.box[0], yh), (cv.box[2], yh)], "#555555", 0.8, "--")
+    for y, colour in refs:
+        _hline(cv, y, colour)
     points = []
     for label, pos, y, style in lines:
         points += _draw_line(cv, pos, y, style, width_pt=1.1, marker_pt=2.5)
