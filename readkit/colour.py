@@ -191,3 +191,11 @@ def grayscale(rgb) -> np.ndarray:
     """Value alone: luminance replicated to three channels (linear)."""
     y = luminance(rgb)
     return np.stack([y, y, y], axis=-1)
+
+
+def rgba8(rgb_linear, alpha) -> np.ndarray:
+    """(H,W,4) uint8 sRGB of linear RGB, alpha from coverage: a frame as a picture for people."""
+    from reference_shading.colour import linear_to_srgb8
+
+    a = np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)
+    return np.dstack([linear_to_srgb8(np.nan_to_num(np.asarray(rgb_linear, np.float64))), a])

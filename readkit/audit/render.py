@@ -11,6 +11,7 @@ import numpy as np
 
 from readkit.analyzers.base import Frame, Inputs
 from readkit.audit.plan import RenderPlan
+from readkit.colour import rgba8
 from readkit.messages import one_line, relative_text
 from reference_shading.plan import COVERAGE_ONLY
 
@@ -38,14 +39,6 @@ def frame_from_render(render, roles: dict, key_light: int) -> Frame:
                  roles={k: list(v) for k, v in roles.items()},
                  aovs={k: render.aovs[k] for k in FRAME_AOVS if k in render.aovs},
                  source="render", key_light=int(key_light))
-
-
-def rgba8(rgb_linear, alpha) -> np.ndarray:
-    """(H,W,4) uint8 sRGB with alpha from coverage (for the HTML report)."""
-    from reference_shading.colour import linear_to_srgb8
-
-    a = np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)
-    return np.dstack([linear_to_srgb8(np.nan_to_num(np.asarray(rgb_linear, np.float64))), a])
 
 
 @dataclasses.dataclass

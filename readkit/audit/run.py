@@ -21,8 +21,9 @@ from readkit.analyzers.base import Inputs, Measurement
 from readkit.audit.analyze import error_finding, run_analyzer
 from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
-from readkit.audit.render import Progress, Rendered, audit_inputs, previews, render_roster, rgba8
+from readkit.audit.render import Progress, Rendered, audit_inputs, previews, render_roster
 from readkit.audit.result import AuditResult
+from readkit.colour import rgba8
 from readkit.inputs.image_manifest import load_image_manifest
 from readkit.inputs.roster import load_roster
 from readkit.messages import one_line, relative_text
