@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from readkit.analyzers.evidence import KINDS as EVIDENCE_KINDS
 from reference_shading.plan import Needs
 
 STATUSES = ("pass", "warn", "fail", "incomplete", "error")
@@ -256,7 +257,7 @@ class Analyzer:
     metrics: dict[str, Metric]     # metric name -> unit and default threshold
     run: Callable[[Inputs, Grading], list[Measurement]]
     reads: frozenset = frozenset({"frames"})   # which of INPUT_KINDS it reads
-    evidence: frozenset = frozenset()          # the evidence kinds its findings carry
+    evidence: frozenset = frozenset()          # the KIND names (readkit.analyzers.evidence) its findings carry
     works_on_images: bool = True   # can run on a plain RGBA image (+ optional label map)
 
     def __post_init__(self):
@@ -267,6 +268,10 @@ class Analyzer:
         unknown = set(self.reads) - set(INPUT_KINDS)
         if unknown:
             raise ValueError(f"analyzer {self.id}: reads {sorted(unknown)}: expected some of {INPUT_KINDS}")
+        unknown = set(self.evidence) - set(EVIDENCE_KINDS)
+        if unknown:
+            raise ValueError(f"analyzer {self.id}: evidence {sorted(unknown)}: expected some of "
+                             f"{sorted(EVIDENCE_KINDS)}")
 
     @property
     def thresholds(self) -> dict[str, Threshold]:
