@@ -209,7 +209,7 @@ def main(roster=ROSTER) -> None:
         ("shading (setup, shade, resolve)", g("render.stage.setup", "render.stage.shade", "render.stage.resolve")),
         ("analyzers (without colour conversion)", g("analyze") - colour["seconds"]["audit"]),
         ("colour conversion (to_perceptual)", colour["seconds"]["audit"]),
-        ("report (findings, previews)", g("report")),
+        ("report (findings)", g("report")),
         ("writing report.json + index.html", t2 - t1),
     ]
     if "accuracy" in tm:

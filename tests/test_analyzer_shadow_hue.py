@@ -99,7 +99,11 @@ def test_gooch_passes_and_shadows_move_toward_blue():
     toward_blue = signed(hue([0, 0, 1]), hue(KD))
     assert np.sign(m.details["shadow"]["hue_shift"]) == np.sign(toward_blue)
     assert m.details["method"] == "aovs"
-    assert len(m.details["bins"]) == 8 and m.evidence["plot"]["x"][0] < 0
+    assert len(m.details["bins"]) == 8
+    shift, lightness, chroma = m.evidence                    # three plots by n·l, from the shadow side up
+    assert shift.x[0] < 0 and shift.x == lightness.x == chroma.x
+    assert shift.y == tuple(b["cool_shift"] for b in m.details["bins"])
+    assert shift.threshold == sh.ANALYZER.thresholds["cool_shift"].good  # the pass point as a line
 
 
 def test_gooch_swapped_warm_in_shadow_fails_with_opposite_sign():

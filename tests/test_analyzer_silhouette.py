@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from skimage.draw import disk, polygon, rectangle
 
 from readkit.analyzers.base import Frame, Inputs
+from readkit.analyzers.evidence import MaskSheet, Matrix, PictureRow
 from readkit.analyzers.silhouette import ANALYZER, silhouette_distance
 
 
@@ -210,8 +211,13 @@ def test_two_identical_classes_fail_and_are_named():
     assert "scout|spy" in roster.reason
     # scout and spy tie: neither is strictly nearest to itself -> 2 of the 3 classes misidentified
     assert roster.value == pytest.approx(2 / 6)
-    assert roster.evidence["pair"].ndim == 2
-    assert roster.evidence["pair"].dtype == np.uint8
+    pair = next(e for e in roster.evidence if isinstance(e, PictureRow))
+    assert pair.title == "Most confusable pair: scout and spy"
+    assert [p.image.ndim for p in pair.pictures] == [2, 2, 3]           # two mask pairs and their overlay
+    assert pair.pictures[0].image.dtype == np.uint8
+    confusion = next(e for e in roster.evidence if isinstance(e, Matrix) and not e.folded)
+    assert confusion.values == tuple(map(tuple, roster.details["confusion_matrix"]["counts"]))
+    assert confusion.shade_range == (0.0, float(np.max(roster.details["confusion_matrix"]["counts"])))
 
 
 def test_distance_matrix_matches_the_public_function():
@@ -222,6 +228,11 @@ def test_distance_matrix_matches_the_public_function():
     d_side = silhouette_distance(_figure(1, 32)[:, ::-1], _figure(5, 32)[:, ::-1])
     assert dm[0][1] == pytest.approx(min(d_front, d_side), abs=1e-6)
     assert dm[0][0] == 0.0
+    # the folded distance matrix shows the same numbers off the diagonal, shaded by the margin threshold
+    shown = next(e for e in roster.evidence if isinstance(e, Matrix) and e.folded)
+    assert shown.values == ((None, dm[0][1]), (dm[1][0], None))
+    margin = ANALYZER.thresholds["margin"]
+    assert shown.shade_range == (margin.poor, margin.good) and not shown.higher_is_worse
 
 
 def test_hard_inputs_never_crash():
@@ -255,6 +266,9 @@ def test_falls_back_to_frame_alpha_for_images():
     assert "frames alpha" in by["roster"].details["source"]
     assert by["roster"].details["sizes_px"] == [68]                 # the taller frame (64 + margins)
     assert by["x"].value == pytest.approx(silhouette_distance(_figure(0, 48), _figure(2, 64)))
+    (sheet,) = [e for e in by["roster"].evidence if isinstance(e, MaskSheet)]    # the masks it compared
+    assert sorted(sheet.masks) == [("x", "front", 68), ("y", "front", 68)]
+    assert np.array_equal(sheet.masks[("x", "front", 68)], frames[("x", "red", "front")].alpha >= 0.5)
 
 
 def test_details_are_plain_json():

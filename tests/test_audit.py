@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 import tomli_w
+from test_report_html import roster_evidence
 
 import readkit.audit.render as audit_render
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Threshold
+from readkit.analyzers.evidence import ImageGrid, MaskSheet
 from readkit.audit import run_audit
 from readkit.audit.plan import plan_renders, select_analyzers
 from readkit.cli import main
@@ -103,10 +105,16 @@ def test_renders_counted_per_kind_and_sized(small_result):
     assert s["meshes"]["scout"] == "meshes/scout.glb"
     assert small_result.renders[("scout", "red", "front")].shape[0] == 96
     assert small_result.renders[("scout", "red", "front")].dtype == np.uint8
-    assert small_result.thumbnails[("spy", "blu", "side")].shape[0] == 32
-    sil = small_result.silhouettes[("heavy", "side", 32)]
+    # the team finding shows the thumbnails at their size and the previews; the silhouette one its masks
+    grids = {g.title: g for g in roster_evidence(small_result, "team_separation", ImageGrid)}
+    thumbs = grids["Thumbnails at gameplay size"]
+    (spy,) = thumbs.cells[thumbs.row_labels.index("spy")][thumbs.col_labels.index("blu\nside")]
+    assert spy.image.shape[0] == 32 and thumbs.max_px is None
+    assert [t for t in grids if t.startswith("Preview")] == [
+        f"Preview {n}: every class, team and view" for n in ("cvd:protan", "cvd:deutan", "cvd:tritan", "grayscale")]
+    (sheet,) = roster_evidence(small_result, "silhouette_distinctiveness", MaskSheet)
+    sil = sheet.masks[("heavy", "side", 32)]
     assert sil.dtype == bool and sil.shape[0] == 32 and sil.any()
-    assert set(small_result.previews) == {"cvd:protan", "cvd:deutan", "cvd:tritan", "grayscale"}
     t = small_result.report["timings"]
     assert {"load", "render", "analyze", "report", "total"} <= set(t) and all(v >= 0 for v in t.values())
 

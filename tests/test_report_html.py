@@ -13,7 +13,9 @@ import pytest
 from PIL import Image
 
 from readkit.analyzers import all_analyzers
+from readkit.analyzers import silhouette
 from readkit.analyzers.base import Frame, Inputs, Measurement, Threshold
+from readkit.analyzers.evidence import ImageGrid, MaskSheet, Picture, PictureRow
 from readkit.audit.result import SCHEMA, AuditResult
 from readkit.report.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
 from readkit.report.html_report import (CSP, build_context, expected_text, format_number, render_html,
@@ -89,7 +91,7 @@ def overall(checks) -> str:
 
 def sample_result(classes=("scout", "heavy", "sniper"), views=("front",), height=48) -> AuditResult:
     """An AuditResult from the real analyzers over small synthetic frames (one class with flat feet)."""
-    frames, thumbs, sils, renders, previews = {}, {}, {}, {}, {"grayscale": {}}
+    frames, thumbs, sils, renders = {}, {}, {}, {}
     for k, cls in enumerate(classes):
         for view in views:
             for s in (height, height // 2):
@@ -98,20 +100,14 @@ def sample_result(classes=("scout", "heavy", "sniper"), views=("front",), height
                 f = character_frame(k, team, height, flat_feet=(k == 0))
                 frames[(cls, team, view)] = f
                 renders[(cls, team, view)] = srgb8(f)
-                t = character_frame(k, team, height // 2)
-                thumbs[(cls, team, view)] = t
-                g = srgb8(f)
-                g[..., :3] = g[..., :3].mean(axis=2, keepdims=True).astype(np.uint8)
-                previews["grayscale"][(cls, team, view)] = g
+                thumbs[(cls, team, view)] = character_frame(k, team, height // 2)
     inputs = Inputs(frames=frames, silhouettes=sils, thumbnails=thumbs, settings={"colour_space": "oklab"})
     analyzers = all_analyzers()
     ms = [m for a in analyzers.values() for m in a.run(inputs, a.thresholds)]
     checks = [check_dict(m) for m in ms]
     report = {"schema": SCHEMA, "roster": "synthetic", "status": overall(checks), "checks": checks,
               "timings": {"render": 1.25, "analyse": 0.5}, "settings": {"colour_space": "oklab", "height_px": height}}
-    return AuditResult(report=report, measurements=ms, renders=renders, silhouettes=sils,
-                       thumbnails={k: srgb8(v) for k, v in thumbs.items()}, previews=previews,
-                       analyzers=analyzers)
+    return AuditResult(report=report, measurements=ms, renders=renders, analyzers=analyzers)
 
 
 def fake_result(class_name: str = "scout", team: str = "red") -> AuditResult:
@@ -121,7 +117,7 @@ def fake_result(class_name: str = "scout", team: str = "red") -> AuditResult:
     img[2:6, 2:6] = (200, 40, 40)
     fail = Measurement("team_separation", class_name, f"{team}|blu", "front", 1.0, "ΔE Oklab", th, "fail",
                        reason=f"{class_name} is too close", details={"note": class_name},
-                       evidence={"swatches": img, "captions": {"swatches": f"swatches of {class_name}"}})
+                       evidence=[Picture(img, f"swatches of {class_name}")])
     ok = Measurement("rim_highlight", class_name, team, "front", 0.5, "fraction", Threshold(0.25, 0.05), "pass")
     checks = [check_dict(fail), check_dict(ok)]
     report = {"schema": SCHEMA, "roster": f"roster of {class_name}", "status": "fail", "checks": checks,
@@ -132,6 +128,18 @@ def fake_result(class_name: str = "scout", team: str = "red") -> AuditResult:
 @pytest.fixture(scope="module")
 def sample():
     return sample_result()
+
+
+def roster_evidence(result: AuditResult, check: str, kind: type) -> list:
+    """The evidence of one kind on a check's roster-level finding."""
+    (m,) = [m for m in result.measurements if m.check == check and m.subject == "roster"]
+    return [e for e in m.evidence if isinstance(e, kind)]
+
+
+def roster_block(context: dict, check: str, kind: str, title_start: str = "") -> dict:
+    """The first model of one kind among a section's roster evidence (optionally by title)."""
+    (sec,) = [s for s in context["sections"] if s["id"] == check]
+    return next(b for b in sec["roster_blocks"] if b["kind"] == kind and b.get("title", "").startswith(title_start))
 
 
 @pytest.fixture(scope="module")
@@ -186,8 +194,10 @@ def test_nothing_external_no_script_and_the_csp(sample_html):
 
 def test_images_are_png_data_uris_that_decode(sample, sample_html):
     srcs = IMG_SRC.findall(sample_html)
-    # at least: every render, every gameplay thumbnail, every silhouette
-    assert len(srcs) >= len(sample.renders) + len(sample.thumbnails) + len(sample.silhouettes)
+    # at least: every render, every gameplay thumbnail (6), every mask of the silhouette sheet (3 classes x 2 sizes)
+    (sheet,) = roster_evidence(sample, "silhouette_distinctiveness", MaskSheet)
+    assert len(sheet.masks) == 6
+    assert len(srcs) >= len(sample.renders) + 6 + len(sheet.masks)
     for s in set(srcs):
         a = decode_png(s)
         assert a.ndim in (2, 3) and a.shape[0] > 0 and a.shape[1] > 0
@@ -196,8 +206,8 @@ def test_images_are_png_data_uris_that_decode(sample, sample_html):
 def test_renders_and_thumbnails_are_embedded_pixel_exact(sample, sample_html):
     srcs = set(IMG_SRC.findall(sample_html))
     decoded = [decode_png(s) for s in srcs]
-    for key in [("heavy", "red", "front"), ("sniper", "blu", "front")]:
-        want = sample.thumbnails[key]                              # 24 px: embedded as is, never resampled
+    for k, key in [(1, ("heavy", "red", "front")), (2, ("sniper", "blu", "front"))]:
+        want = srgb8(character_frame(k, key[1], 24))               # 24 px: embedded as is, never resampled
         assert any(d.shape == want.shape and np.array_equal(d, want) for d in decoded), key
         want = sample.renders[key]                                 # 48 px, below RENDER_PX: as is
         assert any(d.shape == want.shape and np.array_equal(d, want) for d in decoded), key
@@ -335,25 +345,31 @@ def test_failing_title_when_a_check_fails_and_title_when_it_passes(sample, sampl
 
 
 def test_confusion_matrix_cells_are_shaded_by_count():
+    """The silhouette analyzer's confusion matrix, drawn by the report's generic matrix renderer."""
     th = Threshold(good=1.0, poor=0.8)
-    details = {"confusion_matrix": {"size_px": 32, "classes": ["a", "b"], "counts": [[1, 1], [0, 2]]},
-               "most_confusable_pair": {"classes": ["a", "b"], "distance": 0.0412, "view": "side", "size_px": 32}}
-    m = Measurement("silhouette_distinctiveness", "roster", None, None, 0.75, "accuracy", th, "fail",
-                    reason="a taken for b", details=details,
-                    evidence={"pair": np.zeros((10, 20, 3), np.uint8), "captions": {"pair": "a (left) vs b (right)"}})
+    dmat = np.array([[np.nan, 0.0412], [0.0412, np.nan]])
+    matrices = silhouette._matrices(["a", "b"], np.array([[1, 1], [0, 2]]), dmat, 32, Threshold(0.15, 0.06))
+    pair = PictureRow("Most confusable pair: a and b", (Picture(np.zeros((10, 20, 3), np.uint8), "a (left) vs b (right)"),),
+                      note="Silhouette distance 0.0412 in the side view at 32 px.")
+    m = Measurement("check_x", "roster", None, None, 0.75, "accuracy", th, "fail", reason="a taken for b",
+                    evidence=[pair, *matrices])
     r = AuditResult(report={"schema": SCHEMA, "roster": "x", "status": "fail", "checks": [check_dict(m)]},
                     measurements=[m])
     page = render_html(r)
     # off-diagonal count 1 of a maximum of 2 → alpha 0.85 * 1/2 = 0.425; count 0 → 0
     assert 'style="background: rgba(214, 39, 40, 0.425)">1</td>' in page
     assert 'style="background: rgba(214, 39, 40, 0.0)">0</td>' in page
-    assert '<td class="diag">2</td>' in page and '<td class="diag">1</td>' in page
-    assert "Most confusable pair: a and b" in page and "distance 0.0412 in the side view at 32 px" in page
+    assert '<td class="diag">2</td>' in page and '<td class="diag">1</td>' in page   # the diagonal unshaded
+    assert "<h3>Confusion matrix (32 px, same view)</h3>" in page
+    # the distance matrix is folded; 0.0412 is below the margin's fail point 0.06: full red
+    assert "<details><summary>Silhouette distance matrix (32 px" in page
+    assert 'style="background: rgba(214, 39, 40, 0.85)">0.0412</td>' in page and '<td class="diag">–</td>' in page
+    assert "<h3>Most confusable pair: a and b</h3>" in page and "distance 0.0412 in the side view at 32 px" in page
     assert "a (left) vs b (right)" in page
 
 
 def test_team_matrix_is_shaded_by_the_delta_e_threshold(sample, sample_context):
-    tab = sample_context["sections"][0]["team"]["closest"]
+    tab = roster_block(sample_context, "team_separation", "matrix")
     th = sample.analyzers["team_separation"].thresholds["delta_e"]
     roster = next(m for m in sample.measurements if m.check == "team_separation" and m.subject == "roster")
     v = roster.details["matrix"][0][1]
@@ -455,14 +471,24 @@ def test_baseline_marks_and_roster_file_are_shown():
 
 
 def test_previews_compare_teams_side_by_side_per_class(sample, sample_context):
-    comp = sample_context["sections"][0]["team"]["compare"]
-    assert comp["view"] == "front" and comp["teams"] == ["red", "blu"]
-    assert comp["cols"] == ["as rendered", "grayscale"]
+    comp = roster_block(sample_context, "team_separation", "image_grid", "Colour-blind and value previews")
+    assert comp["title"] == "Colour-blind and value previews (front view)"
+    assert comp["cols"] == [[name, "red · blu"] for name in
+                            ("as rendered", "cvd:protan", "cvd:deutan", "cvd:tritan", "grayscale")]
     assert [r["name"] for r in comp["rows"]] == ["scout", "heavy", "sniper"]
     assert all(len(cell) == 2 for r in comp["rows"] for cell in r["cells"])
-    # the grayscale cell of heavy holds the grayscale preview itself (48 px tall: below COMPARE_PX, not resampled)
-    want = sample.previews["grayscale"][("heavy", "blu", "front")]
-    assert np.array_equal(decode_png(comp["rows"][1]["cells"][1][1]["uri"]), want)
+    # heavy as rendered is its render; in grayscale it is grey with the same coverage (48 px tall: below
+    # COMPARE_PX, not resampled)
+    heavy = comp["rows"][1]["cells"]
+    assert np.array_equal(decode_png(heavy[0][1]["uri"]), sample.renders[("heavy", "blu", "front")])
+    grey = decode_png(heavy[4][1]["uri"])
+    assert (grey[..., 0] == grey[..., 1]).all() and (grey[..., 1] == grey[..., 2]).all()
+    assert np.array_equal(grey[..., 3], sample.renders[("heavy", "blu", "front")][..., 3])
+    assert heavy[4][1]["alt"] == "heavy blu front, grayscale"
+    # every way of seeing also has its folded grid of every class, team and view
+    grids = [g for g in roster_evidence(sample, "team_separation", ImageGrid) if g.folded]
+    assert [g.title for g in grids] == [f"Preview {n}: every class, team and view"
+                                        for n in ("cvd:protan", "cvd:deutan", "cvd:tritan", "grayscale")]
 
 
 def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_order(sample, sample_context):
@@ -483,9 +509,9 @@ def test_repeated_keys_find_their_own_measurements():
     """report_json marks a repeated key "#2": each entry still gets its own evidence."""
     th = Threshold(good=10.0, poor=2.0)
     a = Measurement("rim_highlight", "pyro", "red", "front", 1.0, "f", th, "fail", reason="reason-one",
-                    evidence={"image": np.zeros((4, 4), bool), "captions": {"image": "evidence A"}})
+                    evidence=[Picture(np.zeros((4, 4), bool), "evidence A")])
     b = Measurement("rim_highlight", "pyro", "red", "front", 5.0, "f", th, "warn", reason="reason-two",
-                    evidence={"image": np.ones((4, 4), bool), "captions": {"image": "evidence B"}})
+                    evidence=[Picture(np.ones((4, 4), bool), "evidence B")])
     ca, cb = check_dict(a), check_dict(b)
     ca["key"], cb["key"] = a.key, a.key + "#2"
     page = render_html(AuditResult(report={"schema": SCHEMA, "roster": "r", "status": "fail", "checks": [ca, cb]},

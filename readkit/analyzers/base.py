@@ -202,7 +202,7 @@ class Measurement:
     accuracy_method: str = ""
     reason: str = ""                 # why not pass / why incomplete; empty on pass
     details: dict = field(default_factory=dict)   # JSON-able numbers that explain the value
-    evidence: dict = field(default_factory=dict)  # images (np arrays) and plot data for the HTML report
+    evidence: list = field(default_factory=list)  # readkit.analyzers.evidence kinds, for the HTML report
 
     @property
     def key(self) -> str:

@@ -25,6 +25,7 @@ from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metr
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
                                      half_resolution, perceptual_on_mask, take_rows)
+from readkit.analyzers.evidence import Picture, PlotSeries
 from readkit.colour import SPACE_LABEL, delta_e
 
 ID = "chest_contrast"
@@ -135,10 +136,10 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     if bands.note:
         details["note"] = bands.note
     names = [k for k in BAND_ORDER if stats[k]["rms"] is not None]
-    evidence = {"plot": {"x": names, "y": [stats[k]["rms"] for k in names], "xlabel": "band",
-                         "ylabel": f"RMS contrast (std J' {SPACE_LABEL[space]})",
-                         "y2": [stats[k]["edge"] for k in names], "y2label": "edge energy (mean Sobel J')"},
-                "image": a["edges"].astype(np.float32)}
+    evidence = [Picture(a["edges"].astype(np.float32),
+                        "edge energy of lightness (Sobel J'): where local detail draws the eye"),
+                PlotSeries(tuple(names), tuple(stats[k]["rms"] for k in names), "band",
+                           f"RMS contrast (std J' {SPACE_LABEL[space]})")]
     value = a["rms_ratio"]
     if value is None:
         why = "the chest band is too small" if stats["chest"]["rms"] is None else "no other band to compare"
@@ -179,4 +180,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
+    evidence=frozenset({Picture.KIND, PlotSeries.KIND}),
 )

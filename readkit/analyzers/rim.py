@@ -32,6 +32,7 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
 from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask
+from readkit.analyzers.evidence import Picture, PlotSeries
 from readkit.colour import SPACE_LABEL
 
 ID = "rim_highlight"
@@ -186,9 +187,10 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     px, py = a.pop("profile_x"), a.pop("profile_y")
     details = dict(a, colour_space=space)
     details.pop("value")
-    evidence = {"image": diff.astype(np.float32),
-                "plot": {"x": px, "y": py, "xlabel": "outward direction of the edge (degrees, 90 = up)",
-                         "ylabel": f"edge minus interior J' {SPACE_LABEL[space]}"}}
+    evidence = [Picture(diff.astype(np.float32), "edge band minus interior lightness ΔJ' (red: edge brighter = "
+                        "rim; blue: darker = outline)"),
+                PlotSeries(tuple(px), tuple(py), "outward direction of the edge (degrees, 90 = up)",
+                           f"edge minus interior J' {SPACE_LABEL[space]}")]
     value = a["value"]
     reason = (f"{a['rim_fraction']:.0%} of the edge is brighter than the interior beside it and "
               f"{a['outline_fraction']:.0%} darker (expected at least {threshold.good:.0%} brighter); "
@@ -224,4 +226,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
     metrics=METRICS,
     run=run,
+    evidence=frozenset({Picture.KIND, PlotSeries.KIND}),
 )

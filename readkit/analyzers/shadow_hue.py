@@ -51,6 +51,7 @@ from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metr
                                    measure)
 from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
+from readkit.analyzers.evidence import PlotSeries
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
                             luminance, to_perceptual, warmth)
 
@@ -318,19 +319,19 @@ def estimate_accuracy(frame, space, value) -> float | None:
     return None if a is None else abs(value - cool_shift(a))
 
 
-def _evidence(a, space):
+def _evidence(a, space, threshold) -> list[PlotSeries]:
+    """Lightness of the two pools (estimate), or cool shift (with the threshold's pass point),
+    lightness and chroma by key-light n·l bin."""
     bins = [b for b in a["bins"] if "J" in b]
     if not bins:
         s, l = a["shadow"], a["lit"]
-        return {"plot": {"x": ["shadow", "lit"], "y": [s["J"], l["J"]], "xlabel": "pool (estimate)",
-                         "ylabel": f"J' {SPACE_LABEL[space]}"}}
-    x = [b["center"] for b in bins]
-    return {"plot": {"x": x, "y": [b["cool_shift"] for b in bins], "xlabel": "key-light n·l (bin centre)",
-                     "ylabel": f"cool shift (Δa'b' toward blue vs plain darkening, {SPACE_LABEL[space]})"},
-            "plots": [{"x": x, "y": [b["J"] for b in bins], "xlabel": "key-light n·l",
-                       "ylabel": f"J' {SPACE_LABEL[space]}"},
-                      {"x": x, "y": [b["chroma"] for b in bins], "xlabel": "key-light n·l",
-                       "ylabel": f"chroma {SPACE_LABEL[space]}"}]}
+        return [PlotSeries(("shadow", "lit"), (s["J"], l["J"]), "pool (estimate)", f"J' {SPACE_LABEL[space]}")]
+    x = tuple(b["center"] for b in bins)
+    return [PlotSeries(x, tuple(b["cool_shift"] for b in bins), "key-light n·l (bin centre)",
+                       f"cool shift (Δa'b' toward blue vs plain darkening, {SPACE_LABEL[space]})",
+                       threshold=threshold.good),
+            PlotSeries(x, tuple(b["J"] for b in bins), "key-light n·l", f"J' {SPACE_LABEL[space]}"),
+            PlotSeries(x, tuple(b["chroma"] for b in bins), "key-light n·l", f"chroma {SPACE_LABEL[space]}")]
 
 
 def measure_frame(frame, space, threshold, key) -> Measurement:
@@ -360,7 +361,7 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     m = measure(ID, cls, team, view, value, unit, threshold, reason_if_bad=reason,
                 accuracy=finite_or_none(estimate_accuracy(frame, space, value)),
                 accuracy_method="change at half resolution (2x2 box mean)",
-                details=clean(details), evidence=_evidence(a, space))
+                details=clean(details), evidence=_evidence(a, space, threshold))
     if not crit["not_black"]["pass"] or not crit["shadows_cool"]["pass"]:
         m.status, m.reason = "fail", reason         # black or not cooler shadows fail whatever the grade
     elif est and m.status == "pass":
@@ -394,4 +395,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "ndotl", "albedo"})),
     metrics=METRICS,
     run=run,
+    evidence=frozenset({PlotSeries.KIND}),
 )

@@ -30,6 +30,7 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
+from readkit.analyzers.evidence import MaskSheet, Matrix, Picture, PictureRow, PlotSeries
 
 CHECK = "silhouette_distinctiveness"
 UNIT_DISTANCE = "1 − IoU (aligned, mirror-min)"
@@ -210,17 +211,39 @@ def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
     return img
 
 
-def _pair_evidence(masks, norm, a, b, view, sizes, title) -> dict:
+def _pair_pictures(masks, norm, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
     """Side-by-side masks of a pair at the largest size both have (readable) and at the smallest
     (where it was decided), and their aligned normalised overlay at the smallest size."""
     small = sizes[0]
     big = max((s for s in sizes if (a, view, s) in norm and (b, view, s) in norm), default=small)
-    return {"pair": _pair_image(masks[(a, view, big)], masks[(b, view, big)]),
-            "pair_small": _pair_image(masks[(a, view, small)], masks[(b, view, small)]),
-            "overlay": _overlay(norm[(a, view, small)], norm[(b, view, small)]),
-            "captions": {"pair": f"{title}, {view} view, {big} px",
-                         "pair_small": f"{title}, {view} view, {small} px (where the distance was measured)",
-                         "overlay": f"aligned at {small} px: {a} red, {b} blue, shared magenta"}}
+    return (Picture(_pair_image(masks[(a, view, big)], masks[(b, view, big)]), f"{title}, {view} view, {big} px"),
+            Picture(_pair_image(masks[(a, view, small)], masks[(b, view, small)]),
+                    f"{title}, {view} view, {small} px (where the distance was measured)"),
+            Picture(_overlay(norm[(a, view, small)], norm[(b, view, small)]),
+                    f"aligned at {small} px: {a} red, {b} blue, shared magenta"))
+
+
+def _matrices(classes, conf, dmat, small, margin: Threshold) -> list[Matrix]:
+    """The confusion matrix at the smallest size (confusions shaded by count, the correct diagonal
+    not) and the distance matrix (shaded by the margin threshold, folded)."""
+    labels = tuple(classes)
+    n = len(classes)
+    out = []
+    if conf is not None and conf.size:
+        out.append(Matrix(
+            f"Confusion matrix ({small} px, same view)", labels, labels,
+            tuple(tuple(int(v) for v in row) for row in conf), "true class", "identified as",
+            (0.0, float(max(1, conf.max()))), higher_is_worse=True, integer=True, shade_diagonal=False,
+            note=("Counts of silhouettes of each true class (rows) identified as each class (columns) by their "
+                  "nearest outline; shaded cells are confusions.")))
+    if np.isfinite(dmat[~np.eye(n, dtype=bool)]).any():
+        out.append(Matrix(
+            f"Silhouette distance matrix ({small} px, min over views; red where two classes are closer than "
+            "the margin threshold asks)", labels, labels,
+            tuple(tuple(None if i == j or not np.isfinite(dmat[i, j]) else round(float(dmat[i, j]), 6)
+                        for j in range(n)) for i in range(n)),
+            "class", "class", (margin.poor, margin.good), higher_is_worse=False, folded=True))
+    return out
 
 
 def estimate_accuracy(mask_a, mask_b, value: float) -> float:
@@ -294,6 +317,8 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     out: list[Measurement] = []
     skipped = [f"{c}/{v}/{s}px: {r}" for (c, v, s), r in unusable.items()]
 
+    sheet = MaskSheet("Silhouette sheet", masks)
+
     if len([c for c in classes if any(k[0] == c for k in norm)]) < 2 or not sizes:
         for c in classes:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
@@ -301,7 +326,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                                   threshold=grading.for_subject(c)["margin"], details={"skipped": skipped}))
         out.append(incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
                               "needs the non-empty silhouettes of at least two classes to compare outlines",
-                              threshold=th_id, details={"skipped": skipped}))
+                              threshold=th_id, details={"skipped": skipped}, evidence=[sheet]))
         return out
 
     small = sizes[0]
@@ -352,7 +377,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
         details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
                    "normalised_height_px": NORMALISED_HEIGHT, "source": source}
-        evidence = _pair_evidence(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)")
+        evidence = list(_pair_pictures(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)"))
         reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
                   f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
@@ -372,16 +397,21 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
             acc_other[str(s)] = round(k2 / t2, 6) if t2 else None
     off = [(dmat[i, j], i, j) for i in range(n) for j in range(i + 1, n) if np.isfinite(dmat[i, j])]
     pair = None
-    evidence: dict = {}
+    evidence: list = []
     if off:
         d_pair, i, j = min(off)
         a, b = classes[i], classes[j]
         v = dview[(a, b)]
         pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
-        evidence = _pair_evidence(masks, norm, a, b, v, sizes, f"most confusable pair: {a} (left) vs {b} (right)")
+        evidence.append(PictureRow(
+            f"Most confusable pair: {a} and {b}",
+            _pair_pictures(masks, norm, a, b, v, sizes, f"most confusable pair: {a} (left) vs {b} (right)"),
+            note=f"Silhouette distance {d_pair:.3g} in the {v} view at {small} px (0 identical, 1 nothing in common)."))
+    evidence.extend(_matrices(classes, conf_small, dmat, small, grading["margin"]))
     xs = [s for s in sizes if acc_same[str(s)] is not None]
-    evidence["plot"] = {"x": xs, "y": [acc_same[str(s)] for s in xs], "xlabel": "silhouette height (px)",
-                        "ylabel": "same-view identification accuracy"}
+    evidence.append(PlotSeries(tuple(xs), tuple(acc_same[str(s)] for s in xs), "silhouette height (px)",
+                               "same-view identification accuracy", threshold=th_id.good))
+    evidence.append(sheet)
     details = {
         "classes": classes, "views": views, "sizes_px": sizes, "source": source,
         "protocol": ("same_view: query (class, view, size) vs every class's same view at the largest size; "
@@ -432,4 +462,5 @@ ANALYZER = Analyzer(
     metrics=METRICS,
     run=run,
     reads=frozenset({"silhouettes"}),
+    evidence=frozenset({Picture.KIND, PictureRow.KIND, Matrix.KIND, MaskSheet.KIND, PlotSeries.KIND}),
 )

@@ -35,6 +35,8 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Frame, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
 from readkit.analyzers.bands import finite_rows, perceptual_pixels, take_rows
+from readkit.analyzers.evidence import ImageGrid, Matrix, Picture, PlotSeries
+from readkit.analyzers.team_previews import preview_evidence
 from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, grayscale, hue_difference,
                             simulate_cvd, to_perceptual, warmth)
 
@@ -312,19 +314,15 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
         "thumbnail": thumb_d,
         "cvd_simulation": "Machado et al. 2009, linear RGB, clipped to [0,1]",
     }
-    evidence = {"swatches": _swatches(res["mean_a"], res["mean_b"]),
-                "captions": {"swatches": f"{ta} (left) and {tb} (right) mean colours: normal, "
-                             + ", ".join(CVD_VARIANTS) + ", grayscale (top to bottom)",
-                             "delta_e_map": f"per-pixel ΔE {SPACE_LABEL[space]} between {ta} and {tb}"},
-                "plot": {"x": ["normal", *CVD_VARIANTS, "thumbnail"],
-                         "y": [_finite(cmp["normal"]), *[_finite(cvd[k]) for k in CVD_VARIANTS],
-                               thumb_d["delta_e"]],
-                         "xlabel": "viewing condition", "ylabel": unit, "kind": "bar"}}
+    swatches = Picture(_swatches(res["mean_a"], res["mean_b"]),
+                       f"{ta} (left) and {tb} (right) mean colours: normal, " + ", ".join(CVD_VARIANTS)
+                       + ", grayscale (top to bottom)")
     dmap = _delta_e_map(res["reg"])
-    if dmap is not None:
-        evidence["delta_e_map"] = dmap
-    else:
-        evidence["captions"].pop("delta_e_map")
+    evidence = [swatches,
+                *([] if dmap is None else [Picture(dmap, f"per-pixel ΔE {SPACE_LABEL[space]} between {ta} and {tb}")]),
+                PlotSeries(("normal", *CVD_VARIANTS, "thumbnail"),
+                           (_finite(cmp["normal"]), *[_finite(cvd[k]) for k in CVD_VARIANTS], thumb_d["delta_e"]),
+                           "viewing condition", unit)]
     out = []
     where = f"{cls} ({view})"
     tail = ""
@@ -346,8 +344,7 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
         details={"cvd_delta_e": details["cvd_delta_e"], "cvd_worst": worst, "space": space,
                  "cvd_simulation": details["cvd_simulation"],
                  "grayscale_delta_j": details["grayscale_delta_j"]},
-        evidence={"swatches": evidence["swatches"],
-                  "captions": {"swatches": evidence["captions"]["swatches"]}}))
+        evidence=[swatches]))
     if np.isfinite(res["warmth_a"]) and np.isfinite(res["warmth_b"]):
         out.append(measure(
             CHECK, cls, pair + ":warm_cool", view, res["warmth_a"] - res["warmth_b"], unit_w, th["warm_cool"],
@@ -394,26 +391,44 @@ def _roster(means: dict, classes, views, teams, space, th) -> Measurement:
                     best = (d, ci, cj, v)
     details = {"classes": classes, "rows": ta, "cols": tb, "space": space, "aggregate": "min over views",
                "matrix": [[_finite(x) for x in row] for row in mat]}
+    evidence = []
+    if np.isfinite(mat).any():
+        closest = "" if best is None else (f" Closest pair of different classes: {ta} {best[1]} and {tb} {best[2]} "
+                                           f"in the {best[3]} view, ΔE {best[0]:.1f}.")
+        evidence.append(Matrix(
+            "Team colours across classes", tuple(classes), tuple(classes),
+            tuple(tuple(row) for row in details["matrix"]), f"{ta} class", f"{tb} class",
+            (th["delta_e"].poor, th["delta_e"].good), higher_is_worse=False,
+            note=("ΔE between the team-mean colours of every pair of classes (min over views); red where the "
+                  "teams come closer than the threshold asks (full red at its fail point)." + closest)))
     if best is None:
         return incomplete(CHECK, "roster", f"{ta}|{tb}", None, unit,
                           "needs two classes with both team frames in a shared view to compare across classes",
-                          threshold=th["delta_e"], details=details)
+                          threshold=th["delta_e"], details=details, evidence=evidence)
     d, ci, cj, v = best
     details["closest_pair"] = {ta: ci, tb: cj, "view": v, "delta_e": _finite(d)}
+    evidence.append(PlotSeries(tuple(classes), tuple(_finite(mat[i].min()) if np.isfinite(mat[i]).any() else None
+                                                     for i in range(n)),
+                               f"{ta} class", f"closest {tb} ({unit})", threshold=th["delta_e"].good))
     return measure(CHECK, "roster", f"{ta}|{tb}", None, d, unit, th["delta_e"],
                    reason_if_bad=(f"{ta} {ci} and {tb} {cj} are only ΔE {d:.1f} {SPACE_LABEL[space]} apart in the "
                                   f"{v} view (expected ≥ {th['delta_e'].good:g}); a player could take one team's "
                                   f"{ci} for the other team's {cj}"),
-                   details=details,
-                   evidence={"plot": {"x": classes, "y": [_finite(mat[i].min()) if np.isfinite(mat[i]).any()
-                                                          else None for i in range(n)],
-                                      "xlabel": f"{ta} class", "ylabel": f"closest {tb} ({unit})", "kind": "bar"}})
+                   details=details, evidence=evidence)
 
 
 def run(inputs: Inputs, thresholds) -> list[Measurement]:
     """Team separation per class × view and across the roster (module docstring); each class is graded
-    with its own thresholds where it has them."""
-    grading = Grading.of(thresholds, THRESHOLDS)
+    with its own thresholds where it has them. The roster finding also carries the colour-blind,
+    grayscale and thumbnail previews of every frame (readkit.analyzers.team_previews)."""
+    out = _findings(inputs, Grading.of(thresholds, THRESHOLDS))
+    roster = next(m for m in out if m.subject == "roster")
+    roster.evidence.extend(preview_evidence(inputs.frames, inputs.thumbnails))
+    return out
+
+
+def _findings(inputs: Inputs, grading: Grading) -> list[Measurement]:
+    """Every finding of run(), without the previews."""
     th = dict(grading)
     space = inputs.colour_space
     if space not in SPACE_LABEL:
@@ -480,4 +495,5 @@ ANALYZER = Analyzer(
     metrics=METRICS,
     run=run,
     reads=frozenset({"frames", "thumbnails"}),
+    evidence=frozenset({Picture.KIND, PlotSeries.KIND, Matrix.KIND, ImageGrid.KIND}),
 )

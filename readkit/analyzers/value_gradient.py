@@ -21,6 +21,7 @@ from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metr
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
                                      height_fraction_rows, perceptual_on_mask)
+from readkit.analyzers.evidence import PlotSeries
 from readkit.colour import SPACE_LABEL
 
 ID = "value_gradient"
@@ -101,9 +102,8 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
                "spearman_on": "pixel-row means, feet to chest", "colour_space": space}
     if bands.note:
         details["note"] = bands.note
-    evidence = {"plot": {"x": hx, "y": hy, "xlabel": "height fraction (0 feet, 1 head)",
-                         "ylabel": f"mean J' {SPACE_LABEL[space]}"}}
     where = "part labels" if bands.method == "labels" else "height bands of the mask"
+    evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}")]
     feet, chest = stats["feet"], stats["chest"]
     if feet["n"] < MIN_BAND_PIXELS or chest["n"] < MIN_BAND_PIXELS:
         return incomplete(ID, cls, team, view, unit, f"feet ({feet['n']} px) or chest ({chest['n']} px) "
@@ -142,4 +142,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
+    evidence=frozenset({PlotSeries.KIND}),
 )

@@ -16,7 +16,6 @@ from readkit.messages import one_line, relative_text
 from reference_shading.plan import COVERAGE_ONLY
 
 FRAME_AOVS = ("ndotl", "albedo", "normal", "ndotv")  # AOVs handed to Frame.aovs when rendered
-PREVIEW_CVD = ("protan", "deutan", "tritan")         # full-severity CVD previews for the HTML report
 
 Progress = Callable[[str, int, int, str], None]      # (stage, done, total, label)
 
@@ -47,7 +46,6 @@ class Rendered:
     thumbnails: dict = dataclasses.field(default_factory=dict)
     silhouettes: dict = dataclasses.field(default_factory=dict)
     renders: dict = dataclasses.field(default_factory=dict)          # RGBA8 of frames
-    thumb_rgba: dict = dataclasses.field(default_factory=dict)
     broken: dict = dataclasses.field(default_factory=dict)           # class -> reason
     counts: dict = dataclasses.field(default_factory=dict)           # kind -> count
     passes: dict = dataclasses.field(default_factory=dict)           # kind -> {"a > b": count}
@@ -105,15 +103,15 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
     roles = roster.part_roles(cls)
     geoms = {t: roster.materials_for(cls, t)[0] for t in teams}
     out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
-    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}, "renders": {}, "thumb_rgba": {}}
+    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}}
     cache = _VisibilityCache(threads)
     try:
         for team in teams:
             vis = cache.get(geoms[team])
             for view in roster.views:
-                for kind, needs, height, rgba_kind, count_kind in (
-                        ("frames", plan.frame_needs, q.height_px, "renders", "shaded"),
-                        ("thumbnails", plan.thumbnail_needs, q.thumbnail_px, "thumb_rgba", "thumbnail")):
+                for kind, needs, height, count_kind in (
+                        ("frames", plan.frame_needs, q.height_px, "shaded"),
+                        ("thumbnails", plan.thumbnail_needs, q.thumbnail_px, "thumbnail")):
                     if needs is None:
                         continue
                     t1 = time.perf_counter()
@@ -121,7 +119,6 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
                     rnd = render(scene, needs, visibility=vis, threads=threads)
                     frame = frame_from_render(rnd, roles, key_light_index(scene.lights))
                     staged[kind][(cls, team, view)] = frame
-                    staged[rgba_kind][(cls, team, view)] = rgba8(frame.rgb, rnd.coverage)
                     _count(out, count_kind, rnd, time.perf_counter() - t1)
                     tick(f"{cls} {team} {view} {height}px")
         if plan.silhouettes:
@@ -136,6 +133,7 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
                     tick(f"{cls} {view} silhouette {size}px")
     finally:
         cache.close()
+    staged["renders"] = {k: rgba8(f.rgb, f.alpha) for k, f in staged["frames"].items()}
     return staged
 
 
@@ -170,26 +168,8 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
             out.broken[cls] = relative_text(reason, roster.path.parent)
             done[0] = class_start + per_class
             continue
-        for kind in ("frames", "thumbnails", "silhouettes", "renders", "thumb_rgba"):
+        for kind in ("frames", "thumbnails", "silhouettes", "renders"):
             getattr(out, kind).update(staged[kind])
-    return out
-
-
-def previews(frames: dict) -> dict[str, dict]:
-    """"cvd:<kind>" (full severity) and "grayscale" RGBA8 previews per (class, team, view)."""
-    import warnings
-
-    from readkit.colour import grayscale, simulate_cvd
-
-    out: dict[str, dict] = {f"cvd:{k}": {} for k in PREVIEW_CVD}
-    out["grayscale"] = {}
-    for key, fr in frames.items():
-        rgb = np.clip(np.nan_to_num(np.asarray(fr.rgb, np.float64)), 0.0, 1.0)
-        for k in PREVIEW_CVD:
-            with warnings.catch_warnings():     # colour-science notes that tritan is an approximation
-                warnings.simplefilter("ignore")
-                out[f"cvd:{k}"][key] = rgba8(simulate_cvd(rgb, k, 1.0), fr.alpha)
-        out["grayscale"][key] = rgba8(np.clip(grayscale(rgb), 0, 1), fr.alpha)
     return out
 
 

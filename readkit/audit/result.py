@@ -1,7 +1,8 @@
 """What an audit produces, handed from the audit (readkit.audit) to the writers (JSON, HTML, terminal).
 
 `report` is exactly the JSON document of the contract (ARCHITECTURE.md, schema "readkit.report/1");
-everything else is evidence for people (pictures and plot data), never written to report.json.
+everything else is for people (the renders, and each finding's evidence: readkit.analyzers.evidence),
+never written to report.json.
 """
 from __future__ import annotations
 
@@ -17,11 +18,8 @@ SCHEMA = "readkit.report/1"
 @dataclass
 class AuditResult:
     report: dict                                   # the report.json document
-    measurements: list[Measurement]                # every finding, with evidence (images, plot data)
+    measurements: list[Measurement]                # every finding, with its evidence
     renders: dict[tuple[str, str, str], np.ndarray] = field(default_factory=dict)      # (class, team, view) -> RGBA uint8 sRGB
-    silhouettes: dict[tuple[str, str, int], np.ndarray] = field(default_factory=dict)  # (class, view, px) -> bool
-    thumbnails: dict[tuple[str, str, str], np.ndarray] = field(default_factory=dict)   # (class, team, view) -> RGBA uint8
-    previews: dict[str, dict] = field(default_factory=dict)   # e.g. "cvd:deutan" / "grayscale" -> {(class, team, view): RGBA uint8}
     analyzers: dict = field(default_factory=dict)             # id -> Analyzer (titles, explanations) for the report
 
     @property

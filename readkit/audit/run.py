@@ -21,7 +21,7 @@ from readkit.analyzers.base import Inputs, Measurement
 from readkit.audit.analyze import error_finding, run_analyzer
 from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
-from readkit.audit.render import Progress, Rendered, audit_inputs, previews, render_roster
+from readkit.audit.render import Progress, Rendered, audit_inputs, render_roster
 from readkit.audit.result import AuditResult
 from readkit.colour import rgba8
 from readkit.inputs.image_manifest import load_image_manifest
@@ -93,7 +93,6 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     for m in measurements:
         if m.reason:
             m.reason = relative_text(m.reason, base)
-    preview_images = previews(rendered.frames) if rendered.frames else {}
     settings = audit_settings(roster, analyzers, plan, rendered)
     report = build_report(roster.name, roster_path.name, measurements, timings, settings, base_doc)
     report["source"] = "roster"
@@ -104,9 +103,7 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     report["timings"] = json_clean(timings, 4)
     if progress:
         progress("report", 1, 1, roster.name)
-    return AuditResult(report=report, measurements=measurements, renders=rendered.renders,
-                       silhouettes=rendered.silhouettes, thumbnails=rendered.thumb_rgba,
-                       previews=preview_images, analyzers=analyzers)
+    return AuditResult(report=report, measurements=measurements, renders=rendered.renders, analyzers=analyzers)
 
 
 def _add_accuracy(report: dict, roster, analyzers: dict, timings: dict, progress: Progress | None = None) -> None:
@@ -200,12 +197,10 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
     report = build_report(name, manifest_path.name, measurements, timings, settings, base_doc)
     report["source"] = "images"
     renders = {k: rgba8(fr.rgb, fr.alpha) for k, fr in frames.items()}
-    preview_images = previews(frames) if frames else {}
     timings["report"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_start
     report["timings"] = json_clean(timings, 4)
-    return AuditResult(report=report, measurements=measurements, renders=renders, silhouettes={},
-                       thumbnails={}, previews=preview_images, analyzers=analyzers)
+    return AuditResult(report=report, measurements=measurements, renders=renders, analyzers=analyzers)
 
 
 __all__ = ["NOT_FOR_IMAGES", "is_image_manifest", "run_audit", "run_image_audit"]

@@ -3,7 +3,7 @@
 verdict_table(report) is plain text, one row per check id:
 
     check                        pass warn fail  inc  err  worst
-    team_separation                17    0    1    0    0  scout red|blu front (fail, score 41)
+    <check id>                     17    0    1    0    0  scout red|blu front (fail, score 41)
 
 "worst" is the finding with the worst status (error > fail > warn > incomplete), then the lowest
 score; "-" when every finding passes. Roster names are printed as written (this is a terminal).

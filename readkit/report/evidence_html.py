@@ -1,0 +1,145 @@
+"""Evidence kinds (readkit.analyzers.evidence) as plain models for the report template, one renderer
+per kind; the template (report.html.j2) has one macro per model "kind".
+
+Nothing here knows which check made the evidence: a new analyzer's pictures, matrices and plots are
+drawn by the same code as every other's. Models hold only strings, numbers, lists and dicts (images
+as PNG data URIs), so the page stays self-contained and the template autoescapes every label.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from readkit.analyzers.evidence import (ImageGrid, MaskSheet, Matrix, Picture, PictureRow, PlotSeries,
+                                        Table)
+from readkit.report import plots
+
+EVIDENCE_PX = 200      # longest side of a finding's picture
+EVIDENCE_MIN_PX = 120  # smaller pictures are enlarged (whole factor, pixelated) to about this
+SILHOUETTE_PX = 96     # longest side of a mask in a mask sheet
+SHADE_ALPHA = 0.85     # the strongest red of a matrix cell
+
+
+def format_number(v) -> str:
+    """A value for people: 3 significant digits below 10, one decimal below 100 (none when it is 0),
+    integers above; "–" for None and non-finite values."""
+    if v is None:
+        return "–"
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if not math.isfinite(f):
+        return "–"
+    a = abs(f)
+    if a >= 100:
+        return f"{f:.0f}"
+    if a >= 10:
+        return f"{f:.1f}".removesuffix(".0")
+    return f"{f:.3g}"
+
+
+def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "") -> dict:
+    """{uri, w, h, pixelated, alt}: the PNG shrunk to fit max_px; when smaller than min_px it is
+    shown enlarged by the largest whole factor (at most 8, pixelated) that still fits max_px, so a
+    12-px swatch or a 24-px mask can be read."""
+    a = np.asarray(img)
+    h, w = a.shape[:2]
+    if max_px is not None and max(h, w) > max_px:
+        k = max_px / max(h, w)
+        h, w = max(1, round(h * k)), max(1, round(w * k))
+    f = min(8, max(1, (max_px or min_px) // max(h, w))) if min_px and max(h, w) < min_px else 1
+    return {"uri": plots.image_uri(a, max_px=max_px), "w": int(w * f), "h": int(h * f),
+            "pixelated": f > 1, "alt": alt}
+
+
+def _picture(e: Picture) -> dict | None:
+    """A captioned figure; a scalar map's caption names its colour scale. None for a non-image."""
+    a = np.asarray(e.image)
+    caption = str(e.caption)
+    if a.ndim == 2 and a.dtype not in (np.bool_, np.uint8):
+        caption = f"{caption} (colour scale: {plots.scalar_map_legend(a)})"
+    try:
+        pic = picture(a, EVIDENCE_PX, min_px=EVIDENCE_MIN_PX, alt=caption)
+    except ValueError:
+        return None
+    return {"kind": "picture", **pic, "caption": caption}
+
+
+def _picture_row(e: PictureRow) -> dict:
+    return {"kind": "picture_row", "title": str(e.title), "note": str(e.note),
+            "pictures": [p for p in map(_picture, e.pictures) if p]}
+
+
+def _mask_sheet(e: MaskSheet) -> dict:
+    """Rows per class, columns per view, the sizes of a cell largest first (black figure on white)."""
+    classes = list(dict.fromkeys(k[0] for k in e.masks))
+    views = list(dict.fromkeys(k[1] for k in e.masks))
+    sizes = sorted({int(k[2]) for k in e.masks}, reverse=True)
+    rows = [{"name": str(c), "cells": [[{"uri": plots.image_uri(~np.asarray(e.masks[(c, v, s)], bool),
+                                                                max_px=SILHOUETTE_PX),
+                                         "size": s, "alt": f"{c} {v} {s} px"}
+                                        for s in sizes if (c, v, s) in e.masks] for v in views]}
+            for c in classes]
+    return {"kind": "mask_sheet", "title": str(e.title), "views": [str(v) for v in views], "rows": rows,
+            "note": f"Sizes shown: {', '.join(map(str, sizes))} px tall (largest scaled to fit)."}
+
+
+def _cell(v, diagonal: bool, e: Matrix) -> dict:
+    if v is None or not math.isfinite(float(v)):
+        return {"text": "–", "style": "", "diag": diagonal}
+    v = float(v)
+    text = str(int(v)) if e.integer else format_number(v)
+    if diagonal and not e.shade_diagonal:
+        return {"text": text, "style": "", "diag": True}
+    lo, hi = e.shade_range
+    t = (v - lo) / ((hi - lo) or 1.0)
+    t = t if e.higher_is_worse else 1.0 - t
+    alpha = round(SHADE_ALPHA * min(1.0, max(0.0, t)), 3)
+    return {"text": text, "style": f"background: rgba(214, 39, 40, {alpha})", "diag": diagonal}
+
+
+def _matrix(e: Matrix) -> dict:
+    """Cells shaded by value between the ends of shade_range (evidence.Matrix)."""
+    rows = [{"name": str(name), "cells": [_cell(v, i == j, e) for j, v in enumerate(row)]}
+            for i, (name, row) in enumerate(zip(e.row_labels, e.values))]
+    return {"kind": "matrix", "title": str(e.title), "note": str(e.note), "folded": e.folded,
+            "row_axis": str(e.row_axis), "col_axis": str(e.col_axis), "cols": [str(c) for c in e.col_labels],
+            "rows": rows}
+
+
+def plot_caption(subject: str, e: PlotSeries, threshold=None) -> str:
+    tail = "" if threshold is None else f"; dashed red line: threshold {format_number(threshold)}"
+    return f"{subject}: {e.ylabel} by {e.xlabel}{tail}"
+
+
+def _plot(e: PlotSeries) -> dict | None:
+    """A series drawn alone (a roster-level one; a class's series are overlaid by the report)."""
+    uri = plots.plot_uri({"x": list(e.x), "y": list(e.y), "xlabel": str(e.xlabel), "ylabel": str(e.ylabel),
+                          "threshold": e.threshold})
+    return {"kind": "plot", "uri": uri, "caption": plot_caption("roster", e, e.threshold)} if uri else None
+
+
+def grid_model(e: ImageGrid) -> dict:
+    """Rows of labelled cells, each cell its pictures fitted to max_px (or at their true size)."""
+    return {"kind": "image_grid", "title": str(e.title), "note": str(e.note), "folded": e.folded,
+            "cols": [str(c).split("\n") for c in e.col_labels],
+            "rows": [{"name": str(name), "cells": [[picture(p.image, e.max_px, e.max_px or 0, alt=str(p.caption))
+                                                    for p in cell] for cell in row]}
+                     for name, row in zip(e.row_labels, e.cells)]}
+
+
+def _table(e: Table) -> dict:
+    return {"kind": "table", "title": str(e.title), "columns": [str(c) for c in e.columns],
+            "rows": [[str(v) for v in row] for row in e.rows]}
+
+
+RENDERERS = {Picture: _picture, PictureRow: _picture_row, MaskSheet: _mask_sheet, Matrix: _matrix,
+             PlotSeries: _plot, ImageGrid: grid_model, Table: _table}
+
+
+def render(e) -> dict | None:
+    """The template model of one evidence item; None when it has nothing to draw or is not a kind."""
+    renderer = RENDERERS.get(type(e))
+    return renderer(e) if renderer else None
