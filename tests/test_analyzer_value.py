@@ -75,10 +75,12 @@ def test_dark_feet_light_chest_passes_with_known_difference():
     assert m.details["bands"]["legs"]["mean"] == pytest.approx(cam16_J([0.06] * 3), abs=1e-6)
     assert m.details["bands"]["chest"]["std"] == pytest.approx(0.0, abs=1e-9)
     assert m.accuracy == pytest.approx(0.0, abs=1e-9)
-    (plot,) = m.evidence
+    plot, table = m.evidence
     x, y = plot.x, plot.y
     assert len(x) == 80 and x[0] < x[-1]                              # feet first
     assert y[0] == pytest.approx(cam16_J([0.02] * 3), abs=1e-6)
+    legs = dict((r[0], r) for r in table.rows)["legs"]          # the per-band table says the same
+    assert legs == ("legs", str(m.details["bands"]["legs"]["n"]), f"{cam16_J([0.06] * 3):.1f}", "0.0")
 
 
 def test_strict_row_gradient_has_rho_one():

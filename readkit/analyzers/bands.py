@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from readkit.analyzers.base import Frame
+from readkit.analyzers.evidence import Table
 from readkit.colour import SPACES, to_perceptual
 
 BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
@@ -127,6 +128,15 @@ def body_bands(frame: Frame, chest_includes_weapon: bool = False) -> Bands:
 
 def _counts(masks):
     return {k: int(v.sum()) for k, v in masks.items()}
+
+
+def band_table(title: str, stats: dict[str, dict], columns: dict[str, str], digits: int) -> Table:
+    """evidence.Table of per-band numbers, feet to head: each band's pixel count ("n") and its
+    stats[band][key] for each key -> heading of `columns`, to `digits` decimals ("–" when missing)."""
+    def num(v):
+        return "–" if v is None else f"{v:.{digits}f}"
+    return Table(title, ("region", "pixels", *columns.values()),
+                 tuple((name, str(stats[name]["n"]), *(num(stats[name][k]) for k in columns)) for name in BAND_ORDER))
 
 
 def perceptual_on_mask(rgb: np.ndarray, mask: np.ndarray, space: str) -> np.ndarray:

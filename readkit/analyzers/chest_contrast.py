@@ -23,9 +23,9 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
-from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
+from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
                                      half_resolution, perceptual_on_mask, take_rows)
-from readkit.analyzers.evidence import Picture, PlotSeries
+from readkit.analyzers.evidence import Picture, PlotSeries, Table
 from readkit.colour import SPACE_LABEL, delta_e
 
 ID = "chest_contrast"
@@ -139,7 +139,10 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     evidence = [Picture(a["edges"].astype(np.float32),
                         "edge energy of lightness (Sobel J'): where local detail draws the eye"),
                 PlotSeries(tuple(names), tuple(stats[k]["rms"] for k in names), "band",
-                           f"RMS contrast (std J' {SPACE_LABEL[space]})")]
+                           f"RMS contrast (std J' {SPACE_LABEL[space]})"),
+                band_table(f"Lightness contrast by body region ({where})", stats,
+                           {"rms": f"RMS contrast (std J' {SPACE_LABEL[space]})",
+                            "edge": "edge energy (mean Sobel J')"}, digits=2)]
     value = a["rms_ratio"]
     if value is None:
         why = "the chest band is too small" if stats["chest"]["rms"] is None else "no other band to compare"
@@ -180,5 +183,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
-    evidence=frozenset({Picture.KIND, PlotSeries.KIND}),
+    evidence=frozenset({Picture.KIND, PlotSeries.KIND, Table.KIND}),
 )

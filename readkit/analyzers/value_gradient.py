@@ -19,9 +19,9 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
-from readkit.analyzers.bands import (BAND_ORDER, body_bands, clean, figure_mask, finite_or_none,
+from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
                                      height_fraction_rows, perceptual_on_mask)
-from readkit.analyzers.evidence import PlotSeries
+from readkit.analyzers.evidence import PlotSeries, Table
 from readkit.colour import SPACE_LABEL
 
 ID = "value_gradient"
@@ -103,7 +103,9 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     if bands.note:
         details["note"] = bands.note
     where = "part labels" if bands.method == "labels" else "height bands of the mask"
-    evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}")]
+    evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}"),
+                band_table(f"Lightness J' {SPACE_LABEL[space]} by body region ({where})", stats,
+                           {"mean": "mean", "std": "spread (std)"}, digits=1)]
     feet, chest = stats["feet"], stats["chest"]
     if feet["n"] < MIN_BAND_PIXELS or chest["n"] < MIN_BAND_PIXELS:
         return incomplete(ID, cls, team, view, unit, f"feet ({feet['n']} px) or chest ({chest['n']} px) "
@@ -142,5 +144,5 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
-    evidence=frozenset({PlotSeries.KIND}),
+    evidence=frozenset({PlotSeries.KIND, Table.KIND}),
 )
