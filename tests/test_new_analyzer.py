@@ -13,6 +13,7 @@ import numpy as np
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Analyzer, Grading, Inputs, Metric, Threshold, measure
+from readkit.analyzers.evidence import Picture
 from readkit.cli import main
 from readkit.report.json_report import validate_report
 from readkit.testing import reduced_roster
@@ -35,8 +36,7 @@ def run(inputs: Inputs, thresholds) -> list:
                            grading.for_subject(cls)["share"],
                            reason_if_bad=f"{cls} covers {share:.2f} of the frame height",
                            details={"rows": int(rows.sum())},
-                           evidence={"covered_rows": np.repeat(rows[:, None], 8, axis=1),
-                                     "captions": {"covered_rows": "rows the figure covers (white)"}}))
+                           evidence=[Picture(np.repeat(rows[:, None], 8, axis=1), "rows the figure covers (white)")]))
     return out
 
 
@@ -44,6 +44,7 @@ ANALYZER = Analyzer(
     id=ID, title="The figure fills its frame", failure_title="The figure is lost in its frame",
     label="height", explanation="How much of the frame height the figure covers.",
     needs=Needs(shading=True, aovs=frozenset({"coverage"})), metrics=METRICS, run=run,
+    evidence=frozenset({Picture.KIND}),
 )
 
 

@@ -12,6 +12,7 @@ from typing import Callable
 
 import numpy as np
 
+from readkit.analyzers.evidence import KINDS as EVIDENCE_KINDS
 from reference_shading.plan import Needs
 
 STATUSES = ("pass", "warn", "fail", "incomplete", "error")
@@ -201,7 +202,7 @@ class Measurement:
     accuracy_method: str = ""
     reason: str = ""                 # why not pass / why incomplete; empty on pass
     details: dict = field(default_factory=dict)   # JSON-able numbers that explain the value
-    evidence: dict = field(default_factory=dict)  # images (np arrays) and plot data for the HTML report
+    evidence: list = field(default_factory=list)  # readkit.analyzers.evidence kinds, for the HTML report
 
     @property
     def key(self) -> str:
@@ -257,7 +258,7 @@ class Analyzer:
     metrics: dict[str, Metric]     # metric name -> unit and default threshold
     run: Callable[[Inputs, Grading], list[Measurement]]
     reads: frozenset = frozenset({"frames"})   # which of INPUT_KINDS it reads
-    evidence: frozenset = frozenset()          # the evidence kinds its findings carry
+    evidence: frozenset = frozenset()          # the KIND names (readkit.analyzers.evidence) its findings carry
     assumes: frozenset = frozenset()           # ASSUMPTIONS its measure relies on
     works_on_images: bool = True   # can run on a plain RGBA image (+ optional label map)
 
@@ -266,10 +267,10 @@ class Analyzer:
             raise ValueError(f"analyzer id {self.id!r}: expected lower-case letters, digits and _ ({CHECK_ID})")
         if not self.metrics:
             raise ValueError(f"analyzer {self.id}: expected at least one metric")
-        for what, allowed in (("reads", INPUT_KINDS), ("assumes", ASSUMPTIONS)):
+        for what, allowed in (("reads", INPUT_KINDS), ("assumes", ASSUMPTIONS), ("evidence", EVIDENCE_KINDS)):
             unknown = set(getattr(self, what)) - set(allowed)
             if unknown:
-                raise ValueError(f"analyzer {self.id}: {what} {sorted(unknown)}: expected some of {allowed}")
+                raise ValueError(f"analyzer {self.id}: {what} {sorted(unknown)}: expected some of {sorted(allowed)}")
 
     @property
     def thresholds(self) -> dict[str, Threshold]:
