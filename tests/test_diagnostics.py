@@ -137,3 +137,5 @@ def test_the_audit_reports_diagnostics_and_does_not_grade_a_lying_figure(tmp_pat
     tall_team = [c for c in report["checks"] if c["subject"] == "tall" and c["id"] == "team_separation"]
     assert tall_team and all(c["status"] != "incomplete" or "floor" not in c["reason"] for c in tall_team)
     assert load_roster(roster, check_meshes=False).classes["tall"].up == "+Z"
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert page.count("Asset warning:") == 1 and "it probably lies on the floor" in page     # beside its class

@@ -195,6 +195,7 @@ def _classes(result) -> list[str]:
 
 
 def _class_rows(result, ids, by_id, classes) -> list[dict]:
+    diagnostics = result.report.get("diagnostics") or []
     rows = []
     for cls in classes:
         cells = []
@@ -203,7 +204,10 @@ def _class_rows(result, ids, by_id, classes) -> list[dict]:
             counts = _counts(mine)
             cells.append({"id": cid, "status": worst_status(c.get("status", "error") for c in mine),
                           "counts": ", ".join(f"{n} {s}" for s, n in counts.items() if n)})
-        rows.append({"name": cls, "cells": cells,
+        notes = [{"severity": str(d.get("severity")), "message": str(d.get("message"))} for d in diagnostics
+                 if str(d.get("subject", "")).split("::")[0] == cls]
+        notes.sort(key=lambda d: d["severity"] != "warning")       # warnings first, then information
+        rows.append({"name": cls, "cells": cells, "diagnostics": notes,
                      "status": worst_status(c["status"] for c in cells if c["status"])})
     return rows
 
