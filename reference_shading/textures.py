@@ -13,17 +13,19 @@ MAX_PIXELS = 64 * 1024 * 1024
 def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
     """Image file -> float32 (H,W,C) in [0,1], C in {1,3,4}; colour=True sRGB-decodes RGB (not alpha).
 
-    Handles 8 and 16 bit, grey, grey+alpha, RGB, RGBA and palette PNGs. Raises ValueError
-    "<where>: <path>: <reason>" for missing, unreadable, truncated, empty or too-large images.
+    Handles 8 and 16 bit, grey, grey+alpha, RGB, RGBA and palette PNGs. Raises UnreadableImage
+    "<where>: file not found: <path>" (or "not a file"), else "<where>: <path>: <reason>" for files
+    that are unreadable, not images, truncated, empty or too large (without `where`: "<path>: ...").
     """
     from PIL import Image
 
     from .colour import srgb_to_linear
 
     path = Path(path)
-    label = f"{where}: {path}" if where else str(path)
     if not path.is_file():
-        raise ValueError(f"{label}: {'not a file' if path.exists() else 'file not found'}")
+        what = "not a file" if path.exists() else "file not found"
+        raise UnreadableImage(f"{where}: {what}: {path}" if where else f"{path}: {what}")
+    label = f"{where}: {path}" if where else str(path)
     Image.MAX_IMAGE_PIXELS = MAX_PIXELS
     too_large = f"{label}: image is above the safety limit of {MAX_PIXELS} pixels"
     try:
@@ -36,17 +38,33 @@ def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
                 im.load()
                 arr = _to_array(im)
     except _Refused as exc:
-        raise ValueError(f"{label}: {exc}") from None
+        raise UnreadableImage(f"{label}: {exc}") from None
     except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-        raise ValueError(too_large) from None
-    except Exception as exc:  # PIL raises many types for garbage/truncated data 
-        raise ValueError(f"{label}: cannot read image ({type(exc).__name__}: {exc})") from None
+        raise UnreadableImage(too_large) from None
+    except Exception as exc:  # PIL raises many types for garbage/truncated data
+        raise UnreadableImage(f"{label}: {_problem(exc)}") from None
     if arr.size == 0 or arr.shape[0] == 0 or arr.shape[1] == 0:
-        raise ValueError(f"{label}: image has zero size")
+        raise UnreadableImage(f"{label}: image has zero size")
     if colour:
         n = 1 if arr.shape[2] in (1, 2) else 3
         arr[..., :n] = srgb_to_linear(arr[..., :n])
     return arr.astype(np.float32)
+
+
+class UnreadableImage(ValueError):
+    """An image file read_image does not take (missing, not an image, damaged, too large); the
+    message names `where` and the file."""
+
+
+def _problem(exc: Exception) -> str:
+    """What a PIL exception says about the file, in words."""
+    from PIL import UnidentifiedImageError
+
+    if isinstance(exc, UnidentifiedImageError):
+        return "cannot read image: not an image file (or not a format Pillow reads)"
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"cannot read ({exc.strerror})"
+    return f"cannot read image: truncated or corrupt ({' '.join(str(exc).split()) or type(exc).__name__})"
 
 
 class _Refused(ValueError):
