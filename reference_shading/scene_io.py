@@ -38,6 +38,7 @@ import numpy as np
 from .colour import hex_to_linear
 from .scene import TF2_VARIANTS, VIEW_YAW, AmbientCube, Camera, Light, Material, Scene
 from .shading import get_model, model_names
+from .textures import read_image
 
 
 def check_keys(d: dict, allowed, where: str) -> None:
@@ -120,10 +121,10 @@ def parse_choice(value, where: str, choices) -> str:
     return value
 
 
-def parse_ramp(value, where: str, base_dir: Path) -> np.ndarray:
-    """Warp ramp: an image path (row 0 read left to right, linear data) or [[pos, colour], ...] stops."""
+def parse_ramp(value, where: str, base_dir: Path, read_image=read_image) -> np.ndarray:
+    """Warp ramp: an image path (row 0 read left to right, linear data) or [[pos, colour], ...] stops.
+    read_image: as in material_from_dict."""
     from .shading.ramps import ramp_from_stops
-    from .textures import read_image
 
     if isinstance(value, str):
         img = read_image(base_dir / value, where, colour=False)
@@ -145,10 +146,13 @@ def parse_ramp(value, where: str, base_dir: Path) -> np.ndarray:
 _MATERIAL_FIELDS = {f.name for f in fields(Material)}
 
 
-def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default") -> Material:
-    """A [materials.NAME] table -> Material. Keys are the Material field names (see scene.py)."""
-    from .textures import read_image
+def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default",
+                       read_image=read_image) -> Material:
+    """A [materials.NAME] table -> Material. Keys are the Material field names (see scene.py).
 
+    Texture and warp image paths are relative to base_dir and read with read_image(path, where,
+    colour=...) (default textures.read_image; a file it refuses raises textures.UnreadableImage).
+    """
     check_keys(d, _MATERIAL_FIELDS - {"name"}, where)
     base_dir = Path(base_dir)
     kw: dict = {"name": name}
@@ -175,7 +179,7 @@ def material_from_dict(d: dict, where: str, base_dir: Path, name: str = "default
         elif key in ("phong", "rim"):
             kw[key] = parse_bool(value, at)
         elif key == "warp":
-            kw[key] = parse_ramp(value, at, base_dir)
+            kw[key] = parse_ramp(value, at, base_dir, read_image)
         elif key in ("fresnel_ranges", "half_lambert"):
             kw[key] = parse_vector(value, at, 3)
             if max(abs(x) for x in kw[key]) > MAX_COLOUR:

@@ -172,7 +172,7 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
             reason = one_line(exc)
             if not isinstance(exc, ValueError):
                 reason = f"{type(exc).__name__}: {reason}"
-            if "classes." not in reason:
+            if not reason.startswith(f"{roster.path}: "):    # not already naming a roster key
                 reason = f"{roster.path}: classes.{cls}: {reason}"
             out.broken[cls] = relative_text(reason, roster.path.parent)
             done[0] = class_start + per_class

@@ -2,7 +2,7 @@
 
 A roster is the main thing a user writes (docs/roster_format.md has a full annotated example).
 `load_roster(path)` reads and validates it completely — unknown keys, wrong types, out-of-range
-values, missing meshes are ValueErrors of the one-line form
+values, missing meshes, unreadable textures are ValueErrors of the one-line form
 
     <file>: <dotted.key>: <what was expected, what was found>
 
@@ -40,6 +40,7 @@ from reference_shading.scene_io import (ambient_from_dict, check_keys, light_fro
                                         material_from_dict, parse_bool, parse_choice, parse_colour,
                                         parse_number, parse_scale,
                                         read_toml)
+from reference_shading.textures import UnreadableImage, read_image
 
 COLOUR_SPACES = ("cam16ucs", "oklab", "cielab")
 LABEL_SOURCES = ("auto", "node", "material", "sidecar")
@@ -76,15 +77,26 @@ class Quality:
         return dataclasses.asdict(self)
 
 
+@dataclass(frozen=True)
+class UnreadableMaterial:
+    """Stands in a material library for a material whose texture or warp image cannot be read
+    (load_roster with check_meshes=False): a class that uses it is that class's error,
+    Roster.materials_for raises `reason`; the classes that do not use it never see it."""
+
+    name: str
+    reason: str       # "<file>: materials.<m>.albedo_texture: file not found: <path>"
+
+
 @dataclass
 class Team:
     """A team: its nominal colour (linear RGB, and the "#RRGGBB" written, if any) and its resolved
-    material library (roster [materials] with the team's overrides applied), name -> Material."""
+    material library (roster [materials] with the team's overrides applied), name -> Material
+    (or UnreadableMaterial)."""
 
     name: str
     colour: tuple[float, float, float] | None
     colour_hex: str | None
-    materials: dict[str, Material]
+    materials: dict[str, Material | UnreadableMaterial]
     material_tables: dict[str, dict] = field(default_factory=dict, repr=False)  # merged TOML tables
 
 
@@ -133,7 +145,8 @@ class ClassSpec:
     lights: list[Light] | None = None                  # replaces the rig's lights for this class
     team_meshes: dict[str, Path] = field(default_factory=dict)   # team -> its own mesh (e.g. texture variants)
     file_albedo: bool = False                          # albedo colour/texture per part from the mesh file
-    materials: dict[str, dict[str, Material]] = field(default_factory=dict)  # team -> library, when overridden
+    # team -> library, when overridden
+    materials: dict[str, dict[str, Material | UnreadableMaterial]] = field(default_factory=dict)
 
     def mesh_for(self, team: str | None) -> Path:
         """The mesh file for `team`: the team's own mesh when given, else the class mesh."""
@@ -215,7 +228,8 @@ class Roster:
         return self._geometry[mesh]
 
     def materials_for(self, class_name: str, team: str):
-        """(Geometry copy with face_material set per part, Scene.materials) for class × team."""
+        """(Geometry copy with face_material set per part, Scene.materials) for class × team; a
+        ValueError naming the key when a material it uses is an UnreadableMaterial."""
         from reference_shading.scene_io import assign_materials
 
         spec = self._class(class_name)
@@ -228,6 +242,9 @@ class Roster:
         library = spec.materials.get(team) or self.teams[team].materials
         materials = assign_materials(geom, library, spec.default_material,
                                      spec.parts_for(team), where)
+        for material in materials:
+            if isinstance(material, UnreadableMaterial):
+                raise ValueError(material.reason)
         if spec.file_albedo:
             materials = _with_file_albedo(source, geom, library, spec, team, where)
         return geom, materials
@@ -265,7 +282,10 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     A mesh, team mesh or sidecar file still missing then is a ValueError
     "<file>: classes.<c>.<key>: file not found: <path>" — raised here when check_meshes is true
     (the default), else recorded in Roster.missing and raised by Roster.geometry(<c>) for that class
-    only (the audit turns it into error findings and audits the other classes).
+    only (the audit turns it into error findings and audits the other classes). A texture or warp
+    image that cannot be read ("<file>: materials.<m>.<key>: file not found: <path>", or the team's
+    or class's override key) likewise: raised here when check_meshes is true, else the material is
+    an UnreadableMaterial and Roster.materials_for raises for the classes that use it.
     """
     path = Path(path)
     doc = read_toml(path, _TOP_KEYS)
@@ -301,10 +321,11 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     rig = _rig(doc.get("rig", {}), f"{f}: rig")
     default_roles = _roles(doc.get("roles", DEFAULT_ROLES), f"{f}: roles")
 
+    parse_material = _material_parser(base, defer=not check_meshes)
     library_doc = _table(doc.get("materials", {}), f"{f}: materials")
-    for mname, mdoc in library_doc.items():
-        material_from_dict(_table(mdoc, f"{f}: materials.{mname}"), f"{f}: materials.{mname}", base, mname)
-    teams = _teams(doc.get("teams"), library_doc, f, base)
+    for mname, mdoc in library_doc.items():          # first: texture errors name the library's key
+        parse_material(_table(mdoc, f"{f}: materials.{mname}"), f"{f}: materials.{mname}", mname)
+    teams = _teams(doc.get("teams"), library_doc, f, parse_material)
 
     classes_doc = doc.get("classes")
     if classes_doc is None:
@@ -312,7 +333,7 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     classes_doc = _table(classes_doc, f"{f}: classes")
     if not classes_doc:
         raise ValueError(f"{f}: classes: expected at least one [classes.<name>] table, found none")
-    classes = {cname: _class_spec(cname, cdoc, f, base, teams, default_roles)
+    classes = {cname: _class_spec(cname, cdoc, f, base, teams, default_roles, parse_material)
                for cname, cdoc in classes_doc.items()}
 
     missing = _missing_files(classes, generate, f)
@@ -405,7 +426,37 @@ def _roles(d, where) -> dict[str, list[str]]:
     return {role: _string_list(labels, f"{where}.{role}", nonempty=True) for role, labels in d.items()}
 
 
-def _teams(d, library_doc: dict, f: str, base: Path) -> dict[str, Team]:
+def _material_parser(base: Path, defer: bool):
+    """material_from_dict(table, where, base, name) reading each texture file once per roster: a
+    material that names a file read before shares its image, or its error (the [materials] library
+    is parsed first, so a team or class that overrides only a material's colour is told the library
+    key of the texture that cannot be read). defer: such a material is an UnreadableMaterial
+    instead of an error."""
+    images: dict = {}                                # (path, colour) -> image, or the error text
+
+    def read(path, where, colour):
+        key = (path, colour)
+        if key not in images:
+            try:
+                images[key] = read_image(path, where, colour=colour)
+            except UnreadableImage as exc:
+                images[key] = str(exc)
+        if isinstance(images[key], str):
+            raise UnreadableImage(images[key])
+        return images[key]
+
+    def parse(table: dict, where: str, name: str):
+        try:
+            return material_from_dict(table, where, base, name, read_image=read)
+        except UnreadableImage as exc:
+            if not defer:
+                raise
+            return UnreadableMaterial(name, str(exc))
+
+    return parse
+
+
+def _teams(d, library_doc: dict, f: str, parse_material) -> dict[str, Team]:
     if d is None:
         raise ValueError(f"{f}: teams: missing; expected [teams.<name>] tables (e.g. red and blu)")
     d = _table(d, f"{f}: teams")
@@ -425,14 +476,15 @@ def _teams(d, library_doc: dict, f: str, base: Path) -> dict[str, Team]:
             if mname in overrides:
                 merged.update(_table(overrides[mname], f"{at}.materials.{mname}"))
                 where = f"{at}.materials.{mname}"
-            materials[mname] = material_from_dict(merged, where, base, mname)
+            materials[mname] = parse_material(merged, where, mname)
             tables[mname] = merged
         teams[tname] = Team(name=tname, colour=colour, colour_hex=colour_hex, materials=materials,
                             material_tables=tables)
     return teams
 
 
-def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], default_roles) -> ClassSpec:
+def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], default_roles,
+                parse_material) -> ClassSpec:
     at = f"{f}: classes.{cname}"
     check_keys(d, _CLASS_KEYS, at)
     if "mesh" not in d:
@@ -487,7 +539,7 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
     if override:
         check_keys(override, _MATERIAL_KEYS, f"{at}.override")
         for tname, team in teams.items():
-            materials[tname] = {m: material_from_dict({**t, **override}, f"{at}.override", base, m)
+            materials[tname] = {m: parse_material({**t, **override}, f"{at}.override", m)
                                 for m, t in team.material_tables.items()}
     return ClassSpec(name=cname, mesh=mesh, mesh_ref=d["mesh"], labels=labels, sidecar=sidecar, up=up, scale=scale,
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
@@ -586,4 +638,4 @@ def _unique(items, where) -> None:
         seen.add(x)
 
 
-__all__ = ["COLOUR_SPACES", "ClassSpec", "Quality", "Rig", "Roster", "Team", "load_roster"]
+__all__ = ["COLOUR_SPACES", "ClassSpec", "Quality", "Rig", "Roster", "Team", "UnreadableMaterial", "load_roster"]

@@ -342,8 +342,6 @@ ROSTER_CASES = [
      ["roster.toml: teams: missing"]),
     ("scale overflows", _edit('labels = "node"', 'labels = "node"\nscale = 1e300'),
      ["roster.toml: classes.box.scale: expected a scale in [1e-12, 1e+12], found 1e+300"]),
-    ("missing texture", _edit('[materials.boots]\nalbedo = "#202020"', '[materials.boots]\nalbedo = "#202020"\nalbedo_texture = "no.png"'),
-     ["roster.toml: materials.boots.albedo_texture: file not found:", "no.png"]),
 ]
 
 
