@@ -103,17 +103,124 @@ _UP = {  # rotation taking the file's up axis to +Y (right-handed, rows act on c
 LABEL_MODES = ("auto", "node", "material", "sidecar")
 
 
-def _gltf_json(path: str) -> dict:
-    """The JSON document of a .gltf/.glb file ({} if it cannot be read)."""
+_FORMATS = {".obj": "OBJ", ".glb": "GLB", ".gltf": "glTF", ".ply": "PLY"}
+
+
+def _gltf_json(data: bytes, kind: str) -> dict:
+    """The JSON document of a glTF file or GLB container (glTF 2.0 spec, "Binary glTF Layout": a
+    12-byte header magic/version/length, then chunk 0 = length, "JSON", the text); ValueError in
+    words when the file is not one, or is cut short."""
+    if kind == "GLB":
+        if data[:4] != b"glTF":
+            raise ValueError("not a GLB file (it does not start with 'glTF')")
+        declared = int.from_bytes(data[8:12], "little")
+        if len(data) < max(declared, 20):
+            raise ValueError(f"truncated GLB ({len(data)} of the {max(declared, 20)} bytes its header declares)")
+        length = int.from_bytes(data[12:16], "little")
+        if data[16:20] != b"JSON" or 20 + length > len(data):
+            raise ValueError("corrupt GLB (its first chunk is not a whole JSON chunk)")
+        data = data[20:20 + length]
+    try:
+        doc = json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"corrupt {kind} (its JSON is not UTF-8 text: byte {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"truncated or corrupt {kind} (invalid JSON at character {exc.pos}: {exc.msg})") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"corrupt {kind} (its JSON is a {type(doc).__name__}, not an object)")
+    return doc
+
+
+def _ply_problem(data: bytes) -> str | None:
+    """What is wrong with a PLY file that its header shows, in words (None: nothing found): not a
+    PLY file, no end of header, an ASCII body with fewer lines than the header's element counts."""
+    if not data.startswith((b"ply\n", b"ply\r\n")):
+        return "not a PLY file (it does not start with a 'ply' line)"
+    header, found, body = data.partition(b"end_header")
+    if not found:
+        return "truncated PLY (its header has no end_header line)"
+    if b"format ascii" in header:
+        words = [line.split() for line in header.splitlines()]
+        declared = sum(int(w[2]) for w in words if len(w) == 3 and w[0] == b"element" and w[2].isdigit())
+        rows = sum(1 for line in body.splitlines()[1:] if line.strip())
+        if rows < declared:
+            return f"truncated PLY ({rows} of the {declared} lines of data its header declares)"
+    return None
+
+
+def _obj_problem(text: str) -> str | None:
+    """The first thing in an OBJ text that trimesh cannot take, in words: an entry that is not
+    numbers, or a face that refers to a vertex, texture coordinate or normal that is not in the file
+    (OBJ counts from 1; negative indices count back from the end). None: nothing found."""
+    counts = {"v": 0, "vt": 0, "vn": 0}
+    faces = []
+    for number, line in enumerate(text.splitlines(), 1):
+        fields = line.split()
+        if fields and fields[0] in counts:
+            try:
+                [float(x) for x in fields[1:]]
+            except ValueError:
+                return f"line {number}: expected numbers after {fields[0]!r}, found {line.strip()!r}"
+            counts[fields[0]] += 1
+        elif fields and fields[0] == "f":
+            faces.append((number, fields[1:]))
+    for face, (number, refs) in enumerate(faces, 1):
+        for ref in refs:
+            for entry, what, index in zip(("v", "vt", "vn"), ("vertex", "texture coordinate", "normal"),
+                                          ref.split("/")):
+                if index and not (index.lstrip("-").isdigit() and 1 <= abs(int(index)) <= counts[entry]):
+                    return f"face {face} (line {number}) refers to {what} {index} of {counts[entry]}"
+    return None
+
+
+def _load_problem(exc: Exception, ext: str, kind: str | None, text: str | None) -> str:
+    """What trimesh's exception on a file means, in words."""
+    if text is not None and (problem := _obj_problem(text)):
+        return problem
+    if isinstance(exc, KeyError) and exc.args:
+        detail = f"{exc.args[0]!r} is missing"
+    else:
+        detail = " ".join(str(exc).split()).rstrip("!.") or type(exc).__name__
+    if isinstance(exc, FileNotFoundError):
+        return f"refers to a file that is not there ({detail})"
+    if kind is None:
+        return (f"cannot read {ext or 'a file without extension'} as a mesh ({detail}); "
+                "readkit reads OBJ, glTF/GLB and PLY")
+    return f"truncated or corrupt {kind} ({detail})"
+
+
+def _read_scene(path: str):
+    """(trimesh Scene, glTF JSON document or None) of a mesh file; ValueError("<path>: <what>") in
+    words for a file that is empty, not of its format, cut short or damaged."""
+    import trimesh
+
+    ext = os.path.splitext(path)[1].lower()
+    kind = _FORMATS.get(ext)
     try:
         with open(path, "rb") as fh:
             data = fh.read()
-        if data[:4] == b"glTF":                      # GLB: 12-byte header, then chunk 0 = JSON
-            length = int.from_bytes(data[12:16], "little")
-            return json.loads(data[20:20 + length].decode("utf-8"))
-        return json.loads(data.decode("utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError):
-        return {}
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read ({exc.strerror})") from None
+    if not data:
+        raise ValueError(f"{path}: empty file")
+    text = doc = None
+    if kind == "OBJ":
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError as exc:                 # trimesh would try (optional) charset detection
+            raise ValueError(f"{path}: not UTF-8 text (byte {exc.start}); an OBJ file is text") from None
+    elif kind in ("GLB", "glTF"):
+        try:
+            doc = _gltf_json(data, kind)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+    elif kind == "PLY" and (problem := _ply_problem(data)):
+        raise ValueError(f"{path}: {problem}")
+    kwargs = {"split_objects": True, "split_groups": True} if kind == "OBJ" else {}
+    try:
+        return trimesh.load(path, force="scene", process=False, **kwargs), doc
+    except Exception as exc:                              # trimesh raises many kinds on garbage
+        raise ValueError(f"{path}: {_load_problem(exc, ext, kind, text)}") from None
 
 
 def _texture_linear(image) -> np.ndarray | None:
@@ -231,7 +338,8 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     convention (v = 0 at the bottom row of the texture image) or None; material_names from the
     file's materials; file_materials name -> {"albedo": linear RGB, "albedo_texture": float32 (H,W,3)
     linear or None} (glTF baseColorFactor is linear as stored; MTL Kd is sRGB-decoded).
-    Errors: ValueError("<path>: <what>").
+    Errors: ValueError("<path>: <what>"), the what in words ("truncated GLB (...)", "face 3 (line 9)
+    refers to vertex 12 of 8", "not a PLY file (...)", "no triangles (...)").
     """
     import trimesh
 
@@ -247,27 +355,14 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     if not np.isfinite(scale) or scale <= 0:
         raise ValueError(f"{path}: scale must be finite and > 0, got {scale}")
     if not os.path.isfile(path):
-        raise ValueError(f"{path}: cannot read mesh (no such file)")
+        raise ValueError(f"{path}: {'not a file' if os.path.exists(path) else 'file not found'}")
     ext = os.path.splitext(path)[1].lower()
-    kwargs = {"split_objects": True, "split_groups": True} if ext == ".obj" else {}
-    if os.path.getsize(path) == 0:
-        raise ValueError(f"{path}: cannot read mesh (empty file)")
-    if ext == ".obj":
-        try:
-            with open(path, "rb") as fh:
-                fh.read().decode("utf-8")
-        except UnicodeDecodeError as exc:                 # trimesh would try (optional) charset detection
-            raise ValueError(f"{path}: cannot read mesh (not UTF-8 text: byte {exc.start})") from None
-    try:
-        scene = trimesh.load(path, force="scene", process=False, **kwargs)
-    except Exception as exc:                              # trimesh raises many kinds on garbage
-        raise ValueError(f"{path}: cannot read mesh ({type(exc).__name__}: {exc})") from None
+    scene, gltf = _read_scene(path)
     gltf_factors = {}
-    if ext in (".glb", ".gltf"):
-        for m in _gltf_json(path).get("materials", []) or []:
-            f = (m.get("pbrMetallicRoughness") or {}).get("baseColorFactor")
-            if m.get("name") and isinstance(f, list) and len(f) >= 3:
-                gltf_factors[str(m["name"])] = f
+    for m in (gltf or {}).get("materials", []) or []:
+        f = (m.get("pbrMetallicRoughness") or {}).get("baseColorFactor")
+        if m.get("name") and isinstance(f, list) and len(f) >= 3:
+            gltf_factors[str(m["name"])] = f
 
     R = _UP[up]
     pieces, node_labels, files = [], [], {}
@@ -285,8 +380,11 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
         F = np.asarray(mesh.faces)
         if not np.all(np.isfinite(V)):
             raise ValueError(f"{path}: vertices of node {node!r} are not all finite")
-        if F.size and (F.min() < 0 or F.max() >= len(V)):
-            raise ValueError(f"{path}: face indices of node {node!r} out of range [0, {len(V)})")
+        bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
+        if len(bad):
+            vertex = next(int(v) for v in F[bad[0]] if not 0 <= v < len(V))
+            raise ValueError(f"{path}: face {bad[0]} of node {node!r} refers to vertex {vertex} of {len(V)} "
+                             "(counting from 0)")
         piece = geometry_from_trimesh(mesh, part=part, material=mname)
         M = np.asarray(transform, dtype=np.float64)
         A = R @ M[:3, :3]
@@ -300,7 +398,7 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
         pieces.append(piece)
         node_labels.append(part)
     if not pieces:
-        raise ValueError(f"{path}: mesh has no faces")
+        raise ValueError(f"{path}: no triangles (the file has no faces)")
     geom = merge_geometries(pieces)
     geom.file_materials = files
     n_faces = len(geom.faces)

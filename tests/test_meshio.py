@@ -173,13 +173,13 @@ def test_bad_sidecars(tmp_path, doc, match):
 def test_unreadable_and_empty_files(tmp_path):
     garbage = tmp_path / "junk.glb"
     garbage.write_bytes(b"\x00\x01 definitely not a mesh")
-    with pytest.raises(ValueError, match="junk.glb: cannot read mesh"):
+    with pytest.raises(ValueError, match="junk.glb: not a GLB file"):
         load_geometry(garbage)
-    with pytest.raises(ValueError, match="missing.obj: cannot read mesh"):
+    with pytest.raises(ValueError, match="missing.obj: file not found"):
         load_geometry(tmp_path / "missing.obj")
     empty = tmp_path / "empty.obj"
     empty.write_text("v 0 0 0\nv 1 0 0\n")
-    with pytest.raises(ValueError, match="empty.obj: mesh has no faces"):
+    with pytest.raises(ValueError, match="empty.obj: no triangles"):
         load_geometry(empty)
     nan = tmp_path / "nan.obj"
     nan.write_text("v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n")

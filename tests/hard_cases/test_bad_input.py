@@ -163,27 +163,29 @@ def _glb_bytes():
 
 
 MESH_CASES = [
-    ("truncated glb", "m.glb", lambda: _glb_bytes()[:len(_glb_bytes()) // 2], "cannot read mesh"),
-    ("glb header only", "m.glb", lambda: _glb_bytes()[:12], "cannot read mesh"),
-    ("garbage glb", "m.glb", lambda: bytes(range(256)) * 4, "cannot read mesh"),
-    ("empty glb", "m.glb", lambda: b"", "cannot read mesh (empty file)"),
-    ("garbage obj", "m.obj", lambda: b"\x00\xff\x10garbage\n", "cannot read mesh (not UTF-8 text: byte 1)"),
-    ("obj without faces", "m.obj", lambda: b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
-    ("empty obj", "m.obj", lambda: b"", "cannot read mesh (empty file)"),
+    ("truncated glb", "m.glb", lambda: _glb_bytes()[:len(_glb_bytes()) // 2], "truncated GLB"),
+    ("glb header only", "m.glb", lambda: _glb_bytes()[:12], "truncated GLB (12 of the"),
+    ("garbage glb", "m.glb", lambda: bytes(range(256)) * 4, "not a GLB file"),
+    ("empty glb", "m.glb", lambda: b"", "m.glb: empty file"),
+    ("garbage obj", "m.obj", lambda: b"\x00\xff\x10garbage\n", "not UTF-8 text (byte 1)"),
+    ("obj without faces", "m.obj", lambda: b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles"),
+    ("empty obj", "m.obj", lambda: b"", "m.obj: empty file"),
     ("nan vertex", "m.obj", lambda: b"v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "not all finite"),
     ("infinite vertex", "m.obj", lambda: b"v inf 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "not all finite"),
-    ("face index out of range", "m.obj", lambda: b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "m.obj"),
-    ("garbage ply", "m.ply", lambda: b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n", "m.ply"),
+    ("face index out of range", "m.obj", lambda: b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n",
+     "face 1 (line 4) refers to vertex 9 of 3"),
+    ("garbage ply", "m.ply", lambda: b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n",
+     "truncated PLY (1 of the 3 lines"),
 ]
 
 
-@pytest.mark.parametrize("name, data", [(c[1], c[2]) for c in MESH_CASES], ids=[c[0] for c in MESH_CASES])
-def test_bad_mesh_in_scene_names_scene_key_and_mesh(tmp_path, capsys, name, data):
+@pytest.mark.parametrize("name, data, why", [c[1:] for c in MESH_CASES], ids=[c[0] for c in MESH_CASES])
+def test_bad_mesh_in_scene_names_scene_key_and_mesh(tmp_path, capsys, name, data, why):
     _obj(tmp_path, data(), name)
     text = SCENE.replace('primitive = "sphere"\nsubdivisions = 2\n', f'path = "{name}"\n')
     code, out, err = run_cli(capsys, "render", _scene(tmp_path, text), "--out", tmp_path / "out")
     assert code == 2
-    assert_one_error_line(err, "s.toml: mesh.path:", name)
+    assert_one_error_line(err, "s.toml: mesh.path:", name, why)
 
 
 @pytest.mark.parametrize("what", ["missing", "directory"])

@@ -4,13 +4,16 @@
 from __future__ import annotations
 
 import json
+import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
 from hard_helpers import ROSTER, assert_one_error_line, box_glb, png_bytes, run_cli
 from readkit.inputs.roster import UnreadableMaterial, load_roster
+from reference_shading.meshio import load_geometry
 from reference_shading.textures import UnreadableImage, read_image
 
 
@@ -148,3 +151,89 @@ def test_a_texture_file_is_read_once_per_roster(tmp_path):
     skins = [roster.teams[t].materials["skin"] for t in ("red", "blu")]
     skins += [roster.classes["skinned"].materials[t]["skin"] for t in ("red", "blu")]
     assert all(m.albedo_texture is skins[0].albedo_texture for m in skins)
+
+
+# ------------------------------------------------------------------------------ mesh files
+
+GLB = trimesh.creation.box().export(file_type="glb")
+
+
+def _glb_with_json(text: bytes) -> bytes:
+    """A GLB container (12-byte header, one JSON chunk) around `text`, every length right."""
+    chunk = struct.pack("<I", len(text)) + b"JSON" + text
+    return b"glTF" + struct.pack("<II", 2, 12 + len(chunk)) + chunk
+
+
+def _ascii_ply() -> bytes:
+    return trimesh.creation.box().export(file_type="ply", encoding="ascii")
+
+
+def _ply_face_out_of_range() -> bytes:
+    head, body = _ascii_ply().split(b"end_header\n")
+    lines = body.split(b"\n")
+    first_face = next(i for i, line in enumerate(lines) if line.startswith(b"3 "))
+    lines[first_face] = b"3 0 1 99"
+    return head + b"end_header\n" + b"\n".join(lines)
+
+
+VERTICES = b"v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+PLY_VERTICES_ONLY = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                     b"property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n")
+MESHES = [
+    ("truncated glb", "m.glb", lambda: GLB[:400], f"truncated GLB (400 of the {len(GLB)} bytes its header declares)"),
+    ("glb header only", "m.glb", lambda: GLB[:12], f"truncated GLB (12 of the {len(GLB)} bytes its header declares)"),
+    ("not a glb", "m.glb", lambda: b"PK\x03\x04" + bytes(60), "not a GLB file (it does not start with 'glTF')"),
+    ("glb json damaged", "m.glb", lambda: _glb_with_json(b'{"asset": }  '),
+     "truncated or corrupt GLB (invalid JSON at character 10: Expecting value)"),
+    ("gltf not an object", "m.gltf", lambda: b"[1, 2, 3]", "corrupt glTF (its JSON is a list, not an object)"),
+    ("gltf buffer missing", "m.gltf",
+     lambda: b'{"asset": {"version": "2.0"}, "buffers": [{"uri": "gone.bin", "byteLength": 12}]}',
+     "refers to a file that is not there (gone.bin)"),
+    ("obj face out of range", "m.obj", lambda: VERTICES + b"f 1 2 3\nf 1 2 9\n",
+     "face 2 (line 5) refers to vertex 9 of 3"),
+    ("obj negative face index", "m.obj", lambda: VERTICES + b"f 1 2 -4\n",
+     "face 1 (line 4) refers to vertex -4 of 3"),
+    ("obj word for a number", "m.obj", lambda: b"v 0 0 x\n" + VERTICES + b"f 1 2 3\n",
+     "line 1: expected numbers after 'v', found 'v 0 0 x'"),
+    ("obj not utf-8", "m.obj", lambda: b"v 0 0 0\n\xff\xfe\n", "not UTF-8 text (byte 8); an OBJ file is text"),
+    ("obj empty", "m.obj", lambda: b"", "empty file"),
+    ("obj no faces", "m.obj", lambda: VERTICES, "no triangles (the file has no faces)"),
+    ("random bytes ply", "m.ply", lambda: np.random.default_rng(3).bytes(300),
+     "not a PLY file (it does not start with a 'ply' line)"),
+    ("ply header no faces", "m.ply", lambda: PLY_VERTICES_ONLY, "no triangles (the file has no faces)"),
+    ("ply header cut", "m.ply", lambda: PLY_VERTICES_ONLY[:60], "truncated PLY (its header has no end_header line)"),
+    ("ply body cut", "m.ply", lambda: PLY_VERTICES_ONLY[:-12],
+     "truncated PLY (1 of the 3 lines of data its header declares)"),
+    ("ply face out of range", "m.ply", _ply_face_out_of_range,
+     "face 0 of node 'm.ply' refers to vertex 99 of 8 (counting from 0)"),
+]
+
+
+@pytest.mark.parametrize("name, data, what", [m[1:] for m in MESHES], ids=[m[0] for m in MESHES])
+def test_mesh_read_errors_say_what_is_wrong(tmp_path, name, data, what):
+    p = tmp_path / name
+    p.write_bytes(data())
+    with pytest.raises(ValueError) as info:
+        load_geometry(p)
+    assert str(info.value) == f"{p}: {what}"
+
+
+def test_missing_mesh_and_unknown_format(tmp_path):
+    with pytest.raises(ValueError, match=r"^/.*m\.obj: file not found$"):
+        load_geometry(tmp_path / "m.obj")
+    (tmp_path / "m.fbx").write_bytes(b"Kaydara FBX Binary  \x00")
+    with pytest.raises(ValueError, match=r"^/.*m\.fbx: cannot read \.fbx as a mesh \(.*\); readkit reads OBJ"):
+        load_geometry(tmp_path / "m.fbx")
+
+
+# ------------------------------------------------------------------------------ meshes and sidecars in a roster
+
+def test_unreadable_mesh_is_named_by_the_class_mesh_key(tmp_path, capsys):
+    (tmp_path / "bad.obj").write_bytes(VERTICES + b"f 1 2 9\n")
+    path = _roster_with(tmp_path, TWO_CLASSES.replace('[classes.skinned]\nmesh = "box.glb"\nlabels = "node"',
+                                                      '[classes.skinned]\nmesh = "bad.obj"'))
+    code, err, checks = _audit(capsys, tmp_path, path)
+    assert code == 2
+    assert checks[("skinned", None, "error")] == ("roster.toml: classes.skinned.mesh: bad.obj: "
+                                                  "face 1 (line 4) refers to vertex 9 of 3")
+    assert checks[("box", "red", "pass")] is None
