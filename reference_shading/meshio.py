@@ -266,36 +266,47 @@ def _obj_part_name(geom_name: str, material: str) -> str:
     return geom_name
 
 
+class SidecarError(ValueError):
+    """A part-label sidecar that cannot be used (missing, not JSON, not one label per face); the
+    message leads with the sidecar's path."""
+
+
 def _read_sidecar(path: str, n_faces: int, mesh_path: str) -> list[str]:
     """Per-face labels from {"faces": [...]} or {"ranges": [[label, start, end), ...]}."""
     try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: cannot read part sidecar ({exc})") from None
+        with open(path, "rb") as fh:
+            doc = json.loads(fh.read().decode("utf-8"))
+    except OSError as exc:
+        raise SidecarError(f"{path}: cannot read part sidecar ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise SidecarError(f"{path}: part sidecar is not UTF-8 text (byte {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise SidecarError(f"{path}: part sidecar is not valid JSON ({exc.msg} at line {exc.lineno}, "
+                           f"column {exc.colno})") from None
     if not isinstance(doc, dict) or not ({"faces", "ranges"} & set(doc)):
-        raise ValueError(f"{path}: sidecar must be an object with 'faces' or 'ranges'")
+        raise SidecarError(f"{path}: sidecar must be an object with 'faces' or 'ranges'")
     if "faces" in doc:
         faces = doc["faces"]
         if not isinstance(faces, list) or len(faces) != n_faces:
             got = len(faces) if isinstance(faces, list) else type(faces).__name__
-            raise ValueError(f"{path}: 'faces' must list one label per face of {mesh_path} ({n_faces}), got {got}")
+            raise SidecarError(f"{path}: 'faces' must list one label per face of {mesh_path} ({n_faces}), got {got}")
         return [str(x) for x in faces]
     labels: list[str | None] = [None] * n_faces
     ranges = doc["ranges"]
     if not isinstance(ranges, list):
-        raise ValueError(f"{path}: 'ranges' must be a list of [label, start, end]")
+        raise SidecarError(f"{path}: 'ranges' must be a list of [label, start, end]")
     for i, item in enumerate(ranges):
         ok = (isinstance(item, list) and len(item) == 3 and isinstance(item[1], int) and isinstance(item[2], int))
         if not ok or not 0 <= item[1] <= item[2] <= n_faces:
-            raise ValueError(f"{path}: ranges[{i}] must be [label, start, end] with 0 <= start <= end <= {n_faces}, got {item!r}")
+            raise SidecarError(f"{path}: ranges[{i}] must be [label, start, end] with "
+                               f"0 <= start <= end <= {n_faces}, got {item!r}")
         for f in range(item[1], item[2]):
             if labels[f] is not None:
-                raise ValueError(f"{path}: ranges[{i}] overlaps an earlier range at face {f}")
+                raise SidecarError(f"{path}: ranges[{i}] overlaps an earlier range at face {f}")
             labels[f] = str(item[0])
     missing = [f for f, lab in enumerate(labels) if lab is None]
     if missing:
-        raise ValueError(f"{path}: ranges leave {len(missing)} faces unlabelled (first: face {missing[0]})")
+        raise SidecarError(f"{path}: ranges leave {len(missing)} faces unlabelled (first: face {missing[0]})")
     return labels  # type: ignore[return-value]
 
 
@@ -339,7 +350,8 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     file's materials; file_materials name -> {"albedo": linear RGB, "albedo_texture": float32 (H,W,3)
     linear or None} (glTF baseColorFactor is linear as stored; MTL Kd is sRGB-decoded).
     Errors: ValueError("<path>: <what>"), the what in words ("truncated GLB (...)", "face 3 (line 9)
-    refers to vertex 12 of 8", "not a PLY file (...)", "no triangles (...)").
+    refers to vertex 12 of 8", "not a PLY file (...)", "no triangles (...)"); a SidecarError
+    (a ValueError) "<sidecar path>: <what>" for the part-label sidecar.
     """
     import trimesh
 
@@ -406,7 +418,7 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     side = os.fspath(sidecar) if sidecar is not None else default_sidecar(path)
     if labels == "sidecar" or (labels == "auto" and os.path.isfile(side)):
         if not os.path.isfile(side):
-            raise ValueError(f"{path}: labels='sidecar' but no sidecar file {side}")
+            raise SidecarError(f"{side}: file not found (labels = 'sidecar' for {path})")
         face_labels = _read_sidecar(side, n_faces, path)
         geom.face_part, geom.part_names = _index(face_labels)
     elif labels == "node" or (labels == "auto" and len(set(node_labels)) > 1):

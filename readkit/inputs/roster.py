@@ -215,15 +215,15 @@ class Roster:
             raise ValueError(self.missing[class_name])
         mesh = spec.mesh_for(team)
         if mesh not in self._geometry:
-            from reference_shading.meshio import load_geometry
+            from reference_shading.meshio import SidecarError, load_geometry
 
-            key = f"teams.{team}.mesh" if mesh != spec.mesh else "mesh"
-            where = f"{self.path}: classes.{class_name}.{key}"
             try:
                 geom = load_geometry(mesh, labels=spec.labels, sidecar=spec.sidecar if mesh == spec.mesh else None,
                                      up=spec.up, scale=spec.scale)
             except ValueError as exc:
-                raise ValueError(f"{where}: {exc}") from None
+                key = ("sidecar" if isinstance(exc, SidecarError) else
+                       f"teams.{team}.mesh" if mesh != spec.mesh else "mesh")
+                raise ValueError(f"{self.path}: classes.{class_name}.{key}: {exc}") from None
             self._geometry[mesh] = geom
         return self._geometry[mesh]
 

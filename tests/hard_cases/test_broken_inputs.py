@@ -237,3 +237,27 @@ def test_unreadable_mesh_is_named_by_the_class_mesh_key(tmp_path, capsys):
     assert checks[("skinned", None, "error")] == ("roster.toml: classes.skinned.mesh: bad.obj: "
                                                   "face 1 (line 4) refers to vertex 9 of 3")
     assert checks[("box", "red", "pass")] is None
+
+
+SIDECARS = [("not json", b"{faces: []}", "box.parts.json: part sidecar is not valid JSON "
+                                         "(Expecting property name enclosed in double quotes at line 1, column 2)"),
+            ("not utf-8", b'{"faces": ["\xff"]}', "box.parts.json: part sidecar is not UTF-8 text (byte 12)"),
+            ("too few labels", b'{"faces": ["chest"]}',
+             "box.parts.json: 'faces' must list one label per face of box.glb (24), got 1")]
+
+
+@pytest.mark.parametrize("data, what", [s[1:] for s in SIDECARS], ids=[s[0] for s in SIDECARS])
+@pytest.mark.parametrize("labels", ["sidecar", "auto"])
+def test_sidecar_errors_are_named_by_the_sidecar_key(tmp_path, capsys, data, what, labels):
+    """Given (labels = "sidecar", sidecar = ...) or found next to the mesh (labels = "auto"), a bad
+    sidecar is reported under classes.<c>.sidecar, not .mesh; the other class is audited."""
+    (tmp_path / "box.parts.json").write_bytes(data)
+    own = 'labels = "sidecar"\nsidecar = "box.parts.json"' if labels == "sidecar" else 'labels = "auto"'
+    text = TWO_CLASSES.replace('[classes.skinned]\nmesh = "box.glb"\nlabels = "node"',
+                               f'[classes.skinned]\nmesh = "box.glb"\n{own}')
+    box_glb(tmp_path / "other.glb")       # the roster loads a mesh file once, whatever a class's labels
+    text = text.replace('[classes.box]\nmesh = "box.glb"', '[classes.box]\nmesh = "other.glb"')
+    code, err, checks = _audit(capsys, tmp_path, _roster_with(tmp_path, text))
+    assert code == 2
+    assert checks[("skinned", None, "error")] == f"roster.toml: classes.skinned.sidecar: {what}"
+    assert checks[("box", "red", "pass")] is None
