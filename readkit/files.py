@@ -1,4 +1,5 @@
-"""Writing output files so that a reader never sees half of one: atomically, one file or a group."""
+"""Writing output files so that a reader never sees half of one: atomically, one file or a group;
+and checking, before any work, that the output folder can be written at all."""
 from __future__ import annotations
 
 import os
@@ -6,10 +7,29 @@ import tempfile
 from pathlib import Path
 
 
+def check_writable_dir(path) -> None:
+    """Refuse an output folder that cannot be written, before any work is done on its behalf:
+    ValueError "<path>: expected an output folder, found a file", "<path>: cannot create the output
+    folder: <ancestor> is a file" or "... no permission to write in <folder>". Creates nothing."""
+    path = Path(path)
+    existing = path
+    while not os.path.lexists(existing):        # the folder itself, or the nearest parent there is
+        existing = existing.parent
+    if existing == path and not path.is_dir():
+        raise ValueError(f"{path}: expected an output folder, found a file")
+    if not existing.is_dir():
+        raise ValueError(f"{path}: cannot create the output folder: {existing} is a file")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ValueError(f"{path}: cannot write the output folder: no permission to write in {existing}")
+
+
 def _stage(path: Path, text: str) -> str:
     """`text` in a temporary file next to `path` (flushed to disk, with the mode `path` will have)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:                      # named for the file being written, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(path)) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
             f.write(text)

@@ -12,11 +12,12 @@ from pathlib import Path
 
 from readkit.audit import run_audit
 from readkit.report.html_report import render_html
-from readkit.files import write_atomic_group
+from readkit.files import check_writable_dir, write_atomic_group
 from readkit.report.json_report import dumps_report
 from readkit.report.terminal import Progress, verdict_table
 
 HELP = "audit a roster: does it read? writes DIR/report.json and DIR/index.html; exit 0 pass, 1 fail, 2 bad input"
+REPORTS = Path("reports")            # the default DIR is REPORTS/<roster name>/
 
 
 def add_arguments(p) -> None:
@@ -61,12 +62,13 @@ def run(args) -> int:
         raise ValueError("--fail-on new: needs --baseline OLD/report.json to know which failures are new")
     if not args.roster.is_file():
         raise ValueError(f"{args.roster}: roster file not found")
+    check_writable_dir(args.out if args.out is not None else REPORTS)
     progress = Progress()
     try:
         result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress,
                            accuracy=args.accuracy)
         report = result.report
-        out = args.out if args.out is not None else Path("reports") / _safe_dir_name(report["roster"])
+        out = args.out if args.out is not None else REPORTS / _safe_dir_name(report["roster"])
         text = dumps_report(report)
         progress("write", 1, 2, "index.html")
         page = page_html(result)           # both documents exist before either file is replaced

@@ -21,13 +21,16 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from readkit.audit.bench import run_bench, table
+    from readkit.commands.audit import REPORTS
+    from readkit.files import check_writable_dir
 
     if not args.roster.is_file():
         raise ValueError(f"{args.roster}: roster file not found")
+    check_writable_dir(args.out if args.out is not None else REPORTS)
     out = args.out
     if out is None:
         from readkit.inputs.roster import load_roster
-        out = Path("reports") / f"{load_roster(args.roster).name}-bench"
+        out = REPORTS / f"{load_roster(args.roster).name}-bench"
     doc = run_bench(args.roster, out, quick=args.quick,
                     progress=lambda msg: print(msg, file=sys.stderr, flush=True))
     sys.stdout.write(table(doc))

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 HELP = "render a scene file with the reference shader; write the PNG and the AOVs asked for"
+RENDERS = Path("renders")            # the default DIR is RENDERS/<scene name>/
 
 
 def add_arguments(p) -> None:
@@ -16,6 +17,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    from readkit.files import check_writable_dir
     from reference_shading.aov_io import write_render
     from reference_shading.plan import Needs
     from reference_shading.render import render
@@ -24,13 +26,14 @@ def run(args) -> int:
 
     if args.threads is not None and args.threads < 0:
         raise ValueError(f"--threads: expected an integer >= 0 (0 = all cores), found {args.threads}")
+    check_writable_dir(args.out or RENDERS)
     scene, aovs = load_scene(args.scene)
     for name in args.aov:
         if name not in AOV_NAMES:
             raise ValueError(f"--aov {name}: expected one of {', '.join(AOV_NAMES)}")
     result = render(scene, Needs(shading=True, aovs=frozenset(aovs) | set(args.aov)), threads=args.threads or None)
     stem = file_stem(scene.name)
-    out = args.out or Path("renders") / stem
+    out = args.out or RENDERS / stem
     written = write_render(result, out, stem)
     stages = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in result.timings.items())
     print(f"{scene.name}: {scene.camera.width}x{scene.camera.height}, {scene.camera.spp} spp; plan: "

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 import struct
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from hard_helpers import ROSTER, assert_one_error_line, box_glb, png_bytes, run_cli
+from hard_helpers import ROSTER, SCENE, assert_one_error_line, box_glb, png_bytes, run_cli
 from readkit.inputs.roster import UnreadableMaterial, load_roster
 from reference_shading.meshio import load_geometry
 from reference_shading.textures import UnreadableImage, read_image
@@ -261,3 +262,86 @@ def test_sidecar_errors_are_named_by_the_sidecar_key(tmp_path, capsys, data, wha
     assert code == 2
     assert checks[("skinned", None, "error")] == f"roster.toml: classes.skinned.sidecar: {what}"
     assert checks[("box", "red", "pass")] is None
+
+
+# ------------------------------------------------------------------------------ the output folder
+
+def _inputs(tmp_path) -> dict:
+    """command -> its input file (a roster for audit and bench, a scene for render)."""
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE, encoding="utf-8")
+    return {"audit": _roster_with(tmp_path, ROSTER), "bench": tmp_path / "roster.toml", "render": scene}
+
+
+@pytest.fixture
+def work_started(monkeypatch):
+    """The first step of each command's work, recorded instead of run."""
+    import readkit.audit.bench
+    import readkit.commands.audit
+    import reference_shading.scene_io
+
+    calls = []
+    for module, name in ((readkit.commands.audit, "run_audit"), (readkit.audit.bench, "run_bench"),
+                         (reference_shading.scene_io, "load_scene")):
+        monkeypatch.setattr(module, name, lambda *a, _name=name, **k: calls.append(_name))
+    return calls
+
+
+@pytest.mark.parametrize("command", ["audit", "bench", "render"])
+@pytest.mark.parametrize("case, out, why", [
+    ("a file", "taken", "taken: expected an output folder, found a file"),
+    ("under a file", "taken/sub/dir", "taken/sub/dir: cannot create the output folder: {tmp}/taken is a file"),
+    ("no permission", "ro/out", "ro/out: cannot write the output folder: no permission to write in {tmp}/ro"),
+])
+def test_output_folder_is_checked_before_any_work(tmp_path, capsys, monkeypatch, work_started, command, case, out,
+                                                  why):
+    """--out that is a file, is under a file, or cannot be written: exit 2 at once, one line naming
+    the folder as given (no temporary file), nothing loaded, rendered or created. "no permission"
+    makes os.access say no for the folder (the tests run as root, where chmod does not stop writes;
+    test_read_only_output_parent does it with chmod)."""
+    (tmp_path / "taken").write_text("not a folder")
+    (tmp_path / "ro").mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: Path(p) != tmp_path / "ro" and real_access(p, mode))
+    code, _, err = run_cli(capsys, command, _inputs(tmp_path)[command], "--out", tmp_path / out)
+    assert code == 2
+    line = assert_one_error_line(err, f"readkit: error: {tmp_path}/{why.format(tmp=tmp_path)}")
+    assert ".tmp" not in line and work_started == []
+    assert not (tmp_path / "ro" / "out").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="running as root: chmod 0o555 does not stop writes")
+@pytest.mark.parametrize("command", ["audit", "bench", "render"])
+def test_read_only_output_parent(tmp_path, capsys, work_started, command):
+    (tmp_path / "ro").mkdir()
+    (tmp_path / "ro").chmod(0o555)
+    try:
+        code, _, err = run_cli(capsys, command, _inputs(tmp_path)[command], "--out", tmp_path / "ro" / "out")
+    finally:
+        (tmp_path / "ro").chmod(0o755)
+    assert code == 2 and work_started == []
+    assert_one_error_line(err, f"{tmp_path}/ro/out: cannot write the output folder: no permission to write in")
+
+
+def test_a_writable_output_folder_is_created_by_the_write_not_the_check(tmp_path):
+    from readkit.files import check_writable_dir
+
+    check_writable_dir(tmp_path / "new" / "deeper")
+    check_writable_dir(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_late_write_failure_names_the_file_not_its_temporary(tmp_path, monkeypatch):
+    """Should the folder stop being writable after the check, the error still names report.json."""
+    import tempfile
+
+    from readkit.files import write_atomic
+    from readkit.messages import one_line
+
+    def refuse(dir, prefix, suffix):
+        raise PermissionError(13, "Permission denied", f"{dir}/{prefix}x1y2z3{suffix}")
+
+    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    with pytest.raises(OSError) as info:
+        write_atomic(tmp_path / "report.json", "{}")
+    assert one_line(info.value) == f"{tmp_path / 'report.json'}: Permission denied"
