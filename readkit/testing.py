@@ -18,7 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from readkit.audit.result import AuditResult
-from readkit.inputs.roster_copy import reduced_roster
+from readkit.inputs.roster_copy import reduced_roster  # noqa: F401  (a helper for studios' tests)
 
 PASSING = ("pass", "warn")
 _CACHE: dict = {}

@@ -232,6 +232,22 @@ def measure(check, subject, team, view, value, unit, threshold, reason_if_bad=""
     return Measurement(check, subject, team, view, float(value), unit, threshold, status, reason=reason, **kw)
 
 
+def defaults_of(metrics: dict) -> dict[str, Threshold]:
+    """metric -> its default Threshold, from a METRICS table."""
+    return {k: m.threshold for k, m in metrics.items()}
+
+
+def each_frame(measure_frame, metric: str, defaults: dict[str, Threshold]):
+    """The run(inputs, thresholds) of a check that grades every frame on its own:
+    measure_frame(frame, colour space, the `metric` threshold of the frame's class, (class, team, view)),
+    frames in key order."""
+    def run(inputs: "Inputs", thresholds) -> list[Measurement]:
+        grading = Grading.of(thresholds, defaults)
+        return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])[metric], key)
+                for key, fr in sorted(inputs.frames.items())]
+    return run
+
+
 def incomplete(check, subject, team, view, unit, reason, threshold=None, **kw) -> Measurement:
     return Measurement(check, subject, team, view, None, unit, threshold, "incomplete", reason=reason, **kw)
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
                                      half_resolution, perceptual_on_mask, take_rows)
@@ -160,14 +160,10 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                    details=clean(details), evidence=evidence)
 
 
-def run(inputs: Inputs, thresholds) -> list[Measurement]:
-    grading = Grading.of(thresholds, THRESHOLDS)
-    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["chest_ratio"], key)
-            for key, fr in sorted(inputs.frames.items())]
-
-
-METRICS = {"chest_ratio": Metric("ratio of RMS ΔJ'", Threshold(good=1.15, poor=0.9), "chest band contrast over the strongest other band")}
-THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
+METRICS = {"chest_ratio": Metric("ratio of RMS ΔJ'", Threshold(good=1.15, poor=0.9),
+                          "chest band contrast over the strongest other band")}
+THRESHOLDS = defaults_of(METRICS)
+run = each_frame(measure_frame, "chest_ratio", THRESHOLDS)
 
 ANALYZER = Analyzer(
     id=ID,

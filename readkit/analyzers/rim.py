@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
 from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask
 from readkit.analyzers.evidence import Picture, PlotSeries
@@ -201,16 +201,12 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                    details=clean(details), evidence=evidence)
 
 
-def run(inputs: Inputs, thresholds) -> list[Measurement]:
-    grading = Grading.of(thresholds, THRESHOLDS)
-    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["rim_fraction"], key)
-            for key, fr in sorted(inputs.frames.items())]
-
-
 # The example roster (rim term on, rim lights) measures 0.40-0.65; with the rim term off and the key light
 # only, 0.06-0.10 (and ~85 % darker edge).
-METRICS = {"rim_fraction": Metric("fraction of edge brighter", Threshold(good=0.3, poor=0.15), "share of the silhouette edge brighter than the interior next to it")}
-THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
+METRICS = {"rim_fraction": Metric("fraction of edge brighter", Threshold(good=0.3, poor=0.15),
+                          "share of the silhouette edge brighter than the interior next to it")}
+THRESHOLDS = defaults_of(METRICS)
+run = each_frame(measure_frame, "rim_fraction", THRESHOLDS)
 
 ANALYZER = Analyzer(
     id=ID,

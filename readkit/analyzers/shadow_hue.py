@@ -47,7 +47,7 @@ from functools import lru_cache
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
 from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
@@ -369,15 +369,11 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     return m
 
 
-def run(inputs: Inputs, thresholds) -> list[Measurement]:
-    grading = Grading.of(thresholds, THRESHOLDS)
-    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["cool_shift"], key)
-            for key, fr in sorted(inputs.frames.items())]
-
-
 # a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
-METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=3.0, poor=0.6), "shift of the shadow pool toward blue beyond plain darkening")}
-THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
+METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=3.0, poor=0.6),
+                          "shift of the shadow pool toward blue beyond plain darkening")}
+THRESHOLDS = defaults_of(METRICS)
+run = each_frame(measure_frame, "cool_shift", THRESHOLDS)
 
 ANALYZER = Analyzer(
     id=ID,

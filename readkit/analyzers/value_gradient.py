@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from reference_shading.plan import Needs
-from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
+from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
                                      height_fraction_rows, perceptual_on_mask)
@@ -122,14 +122,10 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     return m
 
 
-def run(inputs: Inputs, thresholds) -> list[Measurement]:
-    grading = Grading.of(thresholds, THRESHOLDS)
-    return [measure_frame(fr, inputs.colour_space, grading.for_subject(key[0])["chest_minus_feet"], key)
-            for key, fr in sorted(inputs.frames.items())]
-
-
-METRICS = {"chest_minus_feet": Metric("ΔJ'", Threshold(good=8.0, poor=0.0), "chest minus feet mean lightness")}
-THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
+METRICS = {"chest_minus_feet": Metric("ΔJ'", Threshold(good=8.0, poor=0.0),
+                          "chest minus feet mean lightness")}
+THRESHOLDS = defaults_of(METRICS)
+run = each_frame(measure_frame, "chest_minus_feet", THRESHOLDS)
 
 ANALYZER = Analyzer(
     id=ID,
