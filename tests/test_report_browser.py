@@ -1,4 +1,4 @@
-"""The HTML report in a real headless Chromium (Debian's `chromium`; issue 5, Tests): a screenshot is
+"""The HTML report in a real headless Chromium (Debian's `chromium`): a screenshot is
 not blank, the page makes no network request and logs no console message, every check id is visible,
 and a class named with markup is shown as text.
 

@@ -1,4 +1,4 @@
-"""The HTML report (readkit.report.html_report.render_html, issue 5 item 3): every check id appears, roster
+"""The HTML report (readkit.report.html_report.render_html): every check id appears, roster
 names are escaped, nothing external is referenced, images are data URIs, output is deterministic."""
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from readkit.analyzers.evidence import ImageGrid, MaskSheet, Picture, PictureRow
 from readkit.audit.result import AuditResult
 from readkit.report.json_report import SCHEMA
 from readkit.report.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
-from readkit.report.html_report import (CSP, build_context, expected_text, format_number, render_html,
+from readkit.report.html_report import (build_context, expected_text, format_number, render_html,
                                  score_band)
 
 CHECK_IDS = tuple(all_analyzers())
@@ -182,8 +182,9 @@ def test_verdict_comes_before_the_evidence(sample_html):
 
 
 def test_nothing_external_no_script_and_the_csp(sample_html):
-    assert f'<meta http-equiv="Content-Security-Policy" content="{CSP}">' in sample_html
-    assert CSP == "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
+    # the page's policy, written out here: nothing but inline styles and data: images
+    assert ('<meta http-equiv="Content-Security-Policy" content="default-src \'none\'; img-src data:; '
+            'style-src \'unsafe-inline\'">') in sample_html
     low = sample_html.lower()
     for bad in ("http://", "https://", "<script", "<link", "@import", "url(", "<iframe", "<object", "javascript:"):
         assert bad not in low, bad
