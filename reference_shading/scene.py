@@ -72,7 +72,7 @@ class Material:
     rim_mask: float = 1.0                    # k_r
     rim_mask_amount: float = 0.0             # engine: k_r = lerp(1, exponent_texture.A, amount)
     warp: np.ndarray | None = None           # (N,3) linear RGB ramp indexed by half-Lambert; None = h^2
-    fresnel_ranges: Vec3 = (0.0, 0.5, 1.0)   # engine f_s (min, mid, max)
+    fresnel_ranges: Vec3 = (0.0, 0.5, 1.0)   # f_s (min, mid, max), both tf2 variants
     phong: bool = True
     phong_boost: float = 1.0
     phong_tint: Vec3 = (1.0, 1.0, 1.0)

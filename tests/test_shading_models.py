@@ -179,6 +179,51 @@ def test_tf2_engine_and_paper_differ_by_the_written_out_amount():
     assert abs(e[0] - per_light) == pytest.approx(0.0029296875, abs=1e-12)
 
 
+def _tf2_view(variant, k_s, terms=("specular", "rim"), **kw):
+    """The view-dependent part alone (specular, rim): n = Z, v at 60 degrees to it (n.v = 0.5),
+    light 1 mirrored about n (v.r = 1, n.l = 0.5) and light 2 along n (v.r = 0.5, n.l = 1)."""
+    s = surface([Z], v=(S3 / 2, 0.0, 0.5), k_s=k_s, k_spec=8.0)
+    lights = [light((-S3 / 2, 0.0, 0.5)), light(Z)]
+    tf2 = get_model("tf2")
+    return tf2.shade(s, lights, black(), Z, Material(variant=variant, exponent=8.0, **kw), frozenset(terms))[0]
+
+
+def test_tf2_paper_specular_mask_multiplies_both_lobes():
+    # paper: sum_i c_i k_s max(f_s (v.r_i)^k_spec, f_r k_r (v.r_i)^k_rim); f = 0.5, f_s = f^2 = 1/4,
+    # f_r = f^4 = 1/16, k_r = 1, k_spec = 8, k_rim = 4.
+    #   light 1: max(1/4 * 1, 1/16 * 1) = 1/4 (spec wins);  light 2: max(1/4 * 2^-8, 1/16 * 2^-4) = 2^-8 (rim wins)
+    k_s = 0.5
+    want = k_s * 0.25 + k_s * 2.0 ** -8          # k_s outside the max: the rim lobe is masked too
+    np.testing.assert_allclose(_tf2_view("paper", k_s), [want] * 3, rtol=0, atol=1e-15)
+    # a zero specular mask leaves no view-dependent light at all, rim included
+    np.testing.assert_array_equal(_tf2_view("paper", 0.0), np.zeros(3))
+    assert get_model("tf2").terms_needed(Material(variant="paper", specular_mask=0.0), [light(Z)]) \
+        == frozenset({"ambient", "diffuse", "dedicated_rim"})
+
+
+def test_tf2_engine_specular_mask_leaves_the_rim_alone():
+    # engine (Source SDK skin shader), unchanged: S = (sum_i c_i sat(n.l_i) (v.r_i)^8) k_s f_s,
+    # R = (sum_i c_i sat(n.l_i) (v.r_i)^4) k_r f_r, max(S, R) after the sums.
+    #   sums: spec 0.5 * 1 + 1 * 2^-8, rim 0.5 * 1 + 1 * 2^-4
+    k_s = 0.1
+    spec = (0.5 + 2.0 ** -8) * k_s * 0.25         # 0.0125977
+    rim = (0.5 + 2.0 ** -4) * 1.0 * 0.0625        # 0.0351563: wins, not scaled by k_s
+    np.testing.assert_allclose(_tf2_view("engine", k_s), [max(spec, rim)] * 3, rtol=0, atol=1e-15)
+    assert get_model("tf2").terms_needed(Material(specular_mask=0.0), [light(Z)]) \
+        == frozenset({"ambient", "diffuse", "rim", "dedicated_rim"})
+
+
+@pytest.mark.parametrize("variant", ["paper", "engine"])
+def test_tf2_fresnel_ranges_are_the_specular_fresnel_of_both_variants(variant):
+    # f_s from (min, mid, max) = (0.25, 0.5, 1) at n.v = 0.5: g = f^2 = 1/4 < 1/2 -> lerp(0.25, 0.5, 2g) = 0.375
+    # (the default (0, 0.5, 1) gives f^2 = 0.25). The spec lobe alone:
+    # paper: sum_i c_i k_s f_s (v.r_i)^8 = 0.375 (1 + 2^-8); engine masks by sat(n.l): 0.375 (0.5 + 2^-8)
+    lobes = {"paper": 1.0 + 2.0 ** -8, "engine": 0.5 + 2.0 ** -8}[variant]
+    out = _tf2_view(variant, 1.0, ["specular"], fresnel_ranges=(0.25, 0.5, 1.0))
+    np.testing.assert_allclose(out, [0.375 * lobes] * 3, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_tf2_view(variant, 1.0, ["specular"]), [0.25 * lobes] * 3, rtol=0, atol=1e-15)
+
+
 def test_tf2_rim_boost_and_saturated_dedicated_rim():
     # n = up = Z, v grazing along +X: n.v = 0 -> f_r = 1; a(v) = C[+X]; k_r = 2 (a boosted mask)
     cube = np.array([[0.4, 0.2, 0.1], [9.0] * 3, [9.0] * 3, [9.0] * 3, [0.0] * 3, [9.0] * 3])

@@ -10,17 +10,21 @@ variant "engine" (default): the Source SDK 2013 skin pixel shader.
 
 variant "paper": the equation as printed.
     I = k_d [a(n) + sum_i c_i w((alpha n.l_i + beta)^gamma)]
-      + sum_i c_i max(f_s k_s (v.r_i)^k_spec, f_r k_r (v.r_i)^k_rim)
+      + sum_i c_i k_s max(f_s (v.r_i)^k_spec, f_r k_r (v.r_i)^k_rim)
       + sat(n.u) f_r k_r a(v)
     with (alpha, beta, gamma) = material.half_lambert; the half-Lambert value is clamped to [0,1]
     before the power (no NaN), gamma is applied before the warp as in the paper's eq. 1 (the two
     orders agree for gamma = 1, the TF2 setting, and with no ramp, where w(x) = x);
-    f_s = sat(1 - n.v)^2 (the paper's Fresnel, clamped; fresnel_ranges are engine-only);
+    k_s (the specular mask) multiplies both lobes inside the sum, as printed, so a zero mask also
+    removes the per-light rim (the dedicated rim, which has no k_s, stays);
+    f_s is the paper's "artist-tuned Fresnel": in TF2 the artists tune it with the material's
+    fresnel_ranges (min, mid, max), so f_s = the same ranges formula as the engine's (SHADING.md
+    section 2); the default (0, 0.5, 1) gives f_s = sat(1 - n.v)^2;
     f_r = sat(1 - n.v)^4; the spec/rim bases v.r_i are clamped to [0,1]; the dedicated rim's n.u is
     clamped to >= 0 (sat), so light from the ambient cube never subtracts below the horizon.
-    Paper and engine share the material's scalars: phong_boost multiplies the spec part and
-    phong_tint the view-dependent and dedicated-rim parts, rim_boost the dedicated rim; at their
-    defaults (1, white, 1) this is exactly the printed equation.
+    Paper and engine share the material's scalars: phong_boost multiplies the spec lobe (inside the
+    max) and phong_tint the view-dependent and dedicated-rim parts, rim_boost the dedicated rim; at
+    their defaults (1, white, 1) this is exactly the printed equation.
 
 Both: k_rim = max(rim_exponent, 1); k_spec > 0 (ValueError otherwise); every light given is used
 (no 4-light cap). Each term is a module-level pure function; `shade` calls only those in `terms`.
@@ -36,7 +40,7 @@ from .ambient import ambient_cube
 from .common import dot, dot_with, normalize, sat
 from .ramps import ramp_lookup
 from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
-                    lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, surface_normal, view_fresnel)
+                    lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, surface_normal)
 
 NAME = "tf2"
 TERMS = ("ambient", "diffuse", "specular", "rim", "dedicated_rim")
@@ -79,20 +83,22 @@ def terms_needed(material, lights) -> frozenset:
 
     ambient is always listed (the renderer drops it when the scene's cube is black); diffuse, specular
     and rim need a light with non-zero colour; specular needs phong on, phong_boost != 0 and a
-    non-zero specular mask (the texture's first channel when there is one, else the constant); rim needs rim on and rim_mask != 0; dedicated_rim
-    needs rim on, rim_mask != 0 and rim_boost != 0. A black phong_tint removes all three.
+    non-zero specular mask (the texture's first channel when there is one, else the constant); rim needs
+    rim on and rim_mask != 0, and in the paper variant (where k_s multiplies the rim lobe too) a
+    non-zero specular mask; dedicated_rim needs rim on, rim_mask != 0 and rim_boost != 0. A black
+    phong_tint removes all three.
     """
     terms = {"ambient"}
     lit = bool(active_lights(lights))
     if lit:
         terms.add("diffuse")
     tint_on = bool(np.any(np.asarray(material.phong_tint, float) != 0))
-    spec_on = (material.phong and float(material.phong_boost) != 0.0
-               and _nonzero_mask(material.specular_mask, material.specular_mask_texture))
+    k_s_on = _nonzero_mask(material.specular_mask, material.specular_mask_texture)
+    spec_on = material.phong and float(material.phong_boost) != 0.0 and k_s_on
     rim_on = material.rim and float(material.rim_mask) != 0.0
     if tint_on and lit and spec_on:
         terms.add("specular")
-    if tint_on and lit and rim_on:
+    if tint_on and lit and rim_on and (k_s_on or material.variant != "paper"):
         terms.add("rim")
     if tint_on and rim_on and float(material.rim_boost) != 0.0:
         terms.add("dedicated_rim")
@@ -234,19 +240,13 @@ def diffuse_paper(geometry, warp=None, alpha=0.5, beta=0.5, gamma=1.0) -> np.nda
     return total
 
 
-def fresnel_paper(ndotv) -> np.ndarray:
-    """Paper f_s = sat(1 - n.v)^2."""
-    f = view_fresnel(ndotv)
-    return f * f
-
-
-def specular_paper(vdotr, f_s, k_s, k_spec, phong_boost=1.0) -> np.ndarray:
-    """One light's spec part: f_s k_s phong_boost sat(v.r_i)^k_spec. (N,)"""
-    return f_s * k_s * phong_boost * lobe(vdotr, k_spec)
+def specular_paper(vdotr, f_s, k_spec, phong_boost=1.0) -> np.ndarray:
+    """One light's spec lobe: f_s phong_boost sat(v.r_i)^k_spec (k_s is applied outside the max). (N,)"""
+    return f_s * phong_boost * lobe(vdotr, k_spec)
 
 
 def rim_paper(vdotr, f_r, k_r, k_rim) -> np.ndarray:
-    """One light's rim part: f_r k_r sat(v.r_i)^k_rim. (N,)"""
+    """One light's rim lobe: f_r k_r sat(v.r_i)^k_rim (k_s is applied outside the max). (N,)"""
     return f_r * k_r * lobe(vdotr, k_rim)
 
 
@@ -365,12 +365,13 @@ def _view_paper(n, v, u, amb, geometry, ndotv, k_s, k_spec, k_r, k_rim, material
     view = None
     want_s, want_r = "specular" in terms, "rim" in terms
     if (want_s or want_r) and geometry:
-        f_s = fresnel_paper(ndotv) if want_s else None
+        f_s = fresnel_ranges(ndotv, tuple(material.fresnel_ranges)) if want_s else None
         f_r = rim_fresnel(ndotv) if want_r else None
         for g in geometry:
-            s = specular_paper(g.ldotr, f_s, k_s, k_spec, _per_sample_or_float(material.phong_boost)) if want_s else None
+            s = specular_paper(g.ldotr, f_s, k_spec, _per_sample_or_float(material.phong_boost)) if want_s else None
             r = rim_paper(g.ldotr, f_r, k_r, k_rim) if want_r else None
             m = np.maximum(s, r) if (want_s and want_r) else (s if want_s else r)
+            m *= k_s                                  # k_s max(f_s ..., f_r k_r ...): both lobes
             term = g.c * m[:, None]
             view = term if view is None else view + term
     if "dedicated_rim" in terms:
