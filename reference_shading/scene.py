@@ -11,9 +11,12 @@ Conventions (stated once, used everywhere):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .shading.ramps import ColourStops
 
 Vec3 = tuple[float, float, float]
 
@@ -71,7 +74,8 @@ class Material:
     exponent_texture: np.ndarray | None = None   # R -> 1 + 149 R; A -> rim mask (engine)
     rim_mask: float = 1.0                    # k_r
     rim_mask_amount: float = 0.0             # engine: k_r = lerp(1, exponent_texture.A, amount)
-    warp: np.ndarray | None = None           # (N,3) linear RGB ramp indexed by half-Lambert; None = h^2
+    warp: np.ndarray | ColourStops | None = None   # ramp indexed by half-Lambert (None = h^2): an (M,3)
+                                             # linear RGB table, sampled as a 1-D texture, or colour stops
     fresnel_ranges: Vec3 = (0.0, 0.5, 1.0)   # f_s (min, mid, max), both tf2 variants
     phong: bool = True
     phong_boost: float = 1.0

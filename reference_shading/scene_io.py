@@ -120,9 +120,10 @@ def parse_choice(value, where: str, choices) -> str:
     return value
 
 
-def parse_ramp(value, where: str, base_dir: Path) -> np.ndarray:
-    """Warp ramp: an image path (row 0 read left to right, linear data) or [[pos, colour], ...] stops."""
-    from .shading.ramps import ramp_from_stops
+def parse_ramp(value, where: str, base_dir: Path):
+    """Warp ramp: an image path (its middle row, read left to right as linear data: an (M,3) table that
+    ramp_lookup samples as a 1-D texture) or [[pos, colour], ...] stops (ColourStops, evaluated exactly)."""
+    from .shading.ramps import MAX_STOPS, ramp_from_stops
     from .textures import read_image
 
     if isinstance(value, str):
@@ -131,6 +132,8 @@ def parse_ramp(value, where: str, base_dir: Path) -> np.ndarray:
         return np.ascontiguousarray((row[:, :3] if row.shape[1] >= 3 else np.repeat(row[:, :1], 3, 1)), np.float64)
     if not isinstance(value, list) or not value:
         raise ValueError(f"{where}: expected an image path or a list of [position, colour] stops")
+    if len(value) > MAX_STOPS:
+        raise ValueError(f"{where}: expected at most {MAX_STOPS} stops, found {len(value)}")
     stops = []
     for i, stop in enumerate(value):
         if not isinstance(stop, list) or len(stop) != 2:

@@ -8,7 +8,7 @@ from reference_shading.shading import MODELS, get_model
 from reference_shading.shading import terms as T
 from reference_shading.shading.ambient import ambient_cube
 from reference_shading.shading.common import LightSample, Surface
-from reference_shading.shading.ramps import ramp_lookup, sample_texture
+from reference_shading.shading.ramps import ramp_from_stops, ramp_lookup, sample_texture
 
 M = 8   # samples per example
 
@@ -85,6 +85,20 @@ def test_lookups_stay_within_texel_range(t, m, uv):
     tex = np.linspace(0.1, 0.8, m * 2 * 3).reshape(m, 2, 3)
     out = sample_texture(tex, uv)
     assert np.all(out >= 0.1 - 1e-12) and np.all(out <= 0.8 + 1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(pos=st.lists(st.sampled_from([0.0, 0.125, 0.3, 0.5, 0.7, 1.0]) | st.floats(0, 1), min_size=1, max_size=7),
+       data=st.data(), t=arrays(np.float64, (M,), elements=st.floats(-0.5, 1.5, width=64)))
+def test_colour_stops_equal_np_interp_on_the_stops(pos, data, t):
+    """Exact stop evaluation is np.interp's piecewise-linear function of the sorted stops (repeated
+    positions included: np.interp also takes the later stop there), channel by channel."""
+    cols = data.draw(arrays(np.float64, (len(pos), 3), elements=st.floats(0, 4, width=64)))
+    ramp = ramp_from_stops(list(zip(pos, cols.tolist())))
+    order = np.argsort(pos, kind="stable")
+    p, c = np.asarray(pos)[order], cols[order]
+    want = np.stack([np.interp(np.clip(t, 0, 1), p, c[:, ch]) for ch in range(3)], axis=1)
+    np.testing.assert_allclose(ramp_lookup(ramp, t), want, rtol=1e-12, atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None)

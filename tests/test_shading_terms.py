@@ -65,13 +65,16 @@ def test_warp_lookup_at_zero_half_one_and_engine_doubling():
     np.testing.assert_allclose(tf2.diffuse_engine(geometry, None), [[0] * 3, [0.25] * 3, [1] * 3])
 
 
-def test_ramp_lookup_ends_clamping_nearest_and_one_texel():
-    ramp = np.array([[0.0], [10.0], [20.0], [30.0]])
-    t = np.array([0.0, 1.0, -0.5, 1.5, 0.5, np.nan])
-    # index t*(M-1): 0 -> 0, 1 -> 3 (last texel), clamped, 0.5 -> 1.5 -> 15, NaN -> 0
-    np.testing.assert_allclose(ramp_lookup(ramp, t)[:, 0], [0, 30, 0, 30, 15, 0])
-    # nearest: floor(idx + 0.5): 1.5 -> 2 -> 20; 1/3 -> exactly texel 1
-    np.testing.assert_allclose(ramp_lookup(ramp, np.array([0.5, 1 / 3, 0.49]), "nearest")[:, 0], [20, 10, 10])
+def test_ramp_lookup_samples_texel_centres_like_a_gpu():
+    """A ramp table is a 1-D texture as tex1D reads it: texel i centred at (i + 0.5)/M, clamp to
+    edge, linear filter between the two nearest centres (nearest: the texel containing t)."""
+    ramp = np.array([[0.0], [10.0], [20.0], [30.0]])      # centres at 1/8, 3/8, 5/8, 7/8
+    t = np.array([0.125, 0.25, 0.5, 0.875, 0.0, 0.1, 0.95, 1.0, -0.5, 1.5, np.nan])
+    # 1/4 is halfway between the first two centres; below 1/8 and above 7/8 the edge texel holds
+    np.testing.assert_allclose(ramp_lookup(ramp, t)[:, 0], [0, 5, 15, 30, 0, 0, 30, 30, 0, 30, 0], atol=1e-12)
+    # nearest: texel floor(4 t), so the edges sit at 1/4, 1/2, 3/4 (ties go up)
+    near = ramp_lookup(ramp, np.array([0.24, 0.26, 0.5, 0.74, 0.99, 1.0]), "nearest")[:, 0]
+    np.testing.assert_allclose(near, [0, 10, 20, 20, 30, 30])
     one = np.array([[0.3, 0.6, 0.9]])
     np.testing.assert_allclose(ramp_lookup(one, np.array([0.0, 0.5, 1.0])), np.tile(one, (3, 1)))
     assert ramp_lookup(ramp, np.array([0.5], np.float32)).dtype == np.float32
@@ -81,17 +84,59 @@ def test_ramp_lookup_ends_clamping_nearest_and_one_texel():
         ramp_lookup(np.zeros((0, 3)), t)
 
 
-def test_ramp_from_stops():
-    r = ramp_from_stops([(1.0, (1, 1, 1)), (0.0, (0, 0, 0))], size=5)   # unsorted on purpose
-    np.testing.assert_allclose(r[:, 0], [0, 0.25, 0.5, 0.75, 1.0])
-    r = ramp_from_stops([(0.5, (0.2, 0.4, 0.6))], size=4)
-    np.testing.assert_allclose(r, np.tile([0.2, 0.4, 0.6], (4, 1)))
-    hard = ramp_from_stops([(0.0, (0, 0, 0)), (0.5, (0, 0, 0)), (0.5, (1, 1, 1)), (1.0, (1, 1, 1))], size=4)
-    np.testing.assert_allclose(hard[:, 1], [0, 0, 1, 1])   # texels at 0, 1/3, 2/3, 1
+@pytest.mark.parametrize("m", [256, 32])
+def test_ramp_image_of_its_own_texel_centres_reads_back_the_identity(m):
+    """An image ramp whose texel i holds (i + 0.5)/M (what a linear 0..1 ramp exported at M texels
+    holds) gives back t between the first and last centres, and the edge texel beyond them.
+    Addressed at the ends (index t (M - 1)) this was off by up to 0.5/(M - 1): 2.0e-3 at 256, 1.6e-2 at 32."""
+    ramp = np.repeat(((np.arange(m) + 0.5) / m)[:, None], 3, axis=1)
+    t = np.linspace(0.0, 1.0, 4097)
+    want = np.clip(t, 0.5 / m, 1 - 0.5 / m)
+    np.testing.assert_allclose(ramp_lookup(ramp, t), np.repeat(want[:, None], 3, axis=1), rtol=0, atol=1e-12)
+    t32 = t.astype(np.float32)
+    np.testing.assert_allclose(ramp_lookup(ramp.astype(np.float32), t32)[:, 0], np.clip(t32, 0.5 / m, 1 - 0.5 / m),
+                               rtol=0, atol=1e-6)
+
+
+def test_colour_stops_are_evaluated_exactly_between_the_stops():
+    stops = [(1.0, (1.0, 1.0, 1.0)), (0.0, (0.0, 0.0, 0.0)), (0.3, (0.6, 0.3, 0.0))]   # unsorted on purpose
+    ramp = ramp_from_stops(stops)
+    t = np.array([0.0, 0.1, 0.3, 0.65, 1.0, -1.0, 2.0, np.nan])
+    # piecewise linear at t itself: 0.1 is a third of the way to the 0.3 stop; 0.65 halfway from 0.3 to 1
+    want = [[0, 0, 0], [0.2, 0.1, 0.0], [0.6, 0.3, 0.0], [0.8, 0.65, 0.5], [1, 1, 1], [0, 0, 0], [1, 1, 1], [0, 0, 0]]
+    np.testing.assert_allclose(ramp_lookup(ramp, t), want, rtol=0, atol=1e-15)
+    assert ramp_lookup(ramp, t.astype(np.float32)).dtype == np.float32
+    # outside the first and last stop the colour holds; one stop is a constant
+    inner = ramp_from_stops([(0.25, (0.2, 0.4, 0.6)), (0.75, (0.4, 0.4, 0.4))])
+    np.testing.assert_allclose(ramp_lookup(inner, np.array([0.0, 0.5, 1.0])),
+                               [[0.2, 0.4, 0.6], [0.3, 0.4, 0.5], [0.4, 0.4, 0.4]], rtol=0, atol=1e-15)
+    single = ramp_from_stops([(0.5, (0.2, 0.4, 0.6))])
+    np.testing.assert_allclose(ramp_lookup(single, np.array([0.0, 0.7])), np.tile([0.2, 0.4, 0.6], (2, 1)))
+    # two stops at one position are a hard edge; the later one holds from that position on
+    hard = ramp_from_stops([(0.0, (0, 0, 0)), (0.5, (0, 0, 0)), (0.5, (1, 1, 1)), (1.0, (1, 1, 1))])
+    np.testing.assert_allclose(ramp_lookup(hard, np.array([0.4999, 0.5, 0.5001]))[:, 1], [0, 1, 1])
     with pytest.raises(ValueError, match="ramp stop 0"):
         ramp_from_stops([(1.5, (0, 0, 0))])
-    with pytest.raises(ValueError, match="at least one"):
+    with pytest.raises(ValueError, match="expected 1 to 256"):
         ramp_from_stops([])
+
+
+def test_colour_stops_from_a_scene_file_reach_the_engine_diffuse_exactly(tmp_path):
+    """warp = [[pos, colour], ...] in a material: the engine's w = 2 ramp(h) at h itself."""
+    from reference_shading.scene_io import material_from_dict
+
+    m = material_from_dict({"warp": [[0.0, [0.0, 0.0, 0.0]], [0.3, [0.6, 0.3, 0.0]], [1.0, [1.0, 1.0, 1.0]]]},
+                           "s.toml: materials.skin", tmp_path, "skin")
+    tf2 = get_model("tf2")
+    ndotl = np.array([-0.4, -0.8, 0.3])                 # h = 0.3, 0.1, 0.65
+    n = np.array([[0.0, 0.0, 1.0]] * 3)
+    ls = [(np.stack([np.sqrt(1 - ndotl ** 2), np.zeros(3), ndotl], axis=1), np.ones((3, 3)))]
+    geometry = tf2.light_geometry(n, n, ls, np.ones(3), reflection=False)
+    want = 2 * np.array([[0.6, 0.3, 0.0], [0.2, 0.1, 0.0], [0.8, 0.65, 0.5]])
+    np.testing.assert_allclose(tf2.diffuse_engine(geometry, m.warp), want, rtol=0, atol=1e-15)
+    # the lookup makes a pass per stop: an untrusted file is bounded before anything is built
+    with pytest.raises(ValueError, match=r"^s.toml: materials.skin.warp: expected at most 256 stops, found 257$"):
+        material_from_dict({"warp": [[0.0, [0.0, 0.0, 0.0]]] * 257}, "s.toml: materials.skin", tmp_path, "skin")
 
 
 def test_texture2d_lookup_bilinear_clamped():

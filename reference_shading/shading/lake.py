@@ -10,8 +10,10 @@ NEAREST filtering gives hard cel boundaries. Params (material.params):
   default evenly spaced (i / len(levels)), so the shadow/lit boundary is at t = 0.5 for two levels;
 - "specular_start": t from which the lit end becomes the pseudo-specular band, default 0.95;
 - "specular_amount": a, how far those texels mix k_d toward white (1), default 0.75;
-- "size": texels in the ramp, default 256. Texel j sits at t = j/(size-1) (ramp_lookup convention), so
-  boundaries are quantised to 1/(2(size-1)); with an even size t = 0.5 falls exactly on a texel edge.
+- "size": texels in the ramp, default 256. Texel j covers [j/size, (j+1)/size) and takes the band of
+  its centre (j + 0.5)/size (a 1-D texture read with nearest filtering, ramp_lookup's convention), so
+  boundaries move to the nearest texel edge, by at most 1/(2 size); with an even size t = 0.5 is a
+  texel edge.
 The highlight is view independent, as in the paper. The bands are flat colours of k_d, so light
 colours enter only through their Rec. 709 luminance Y(c_i) (which holds intensity, attenuation and
 shadow visibility): a point in cast shadow, or a scene without lights, gets the darkest band, never
@@ -79,13 +81,13 @@ def terms_needed(material, lights) -> frozenset:
 def lake_ramp(levels=(0.45, 1.0), boundaries=None, specular_start=0.95, size=256) -> np.ndarray:
     """(size, 2) texture: column 0 the band level, column 1 the pseudo-specular flag (0 or 1).
 
-    Texel j at t_j = j/(size-1) takes levels[number of boundaries <= t_j]; the flag is 1 where
-    t_j >= specular_start.
+    Texel j, centred at t_j = (j + 0.5)/size, takes levels[number of boundaries <= t_j]; the flag is
+    1 where t_j >= specular_start.
     """
     levels = np.asarray(levels, dtype=np.float64)
     if boundaries is None:
         boundaries = [i / len(levels) for i in range(1, len(levels))]
-    t = np.linspace(0.0, 1.0, size)
+    t = (np.arange(size) + 0.5) / size
     band = np.searchsorted(np.asarray(boundaries, dtype=np.float64), t, side="right")
     return np.stack([levels[band], (t >= specular_start).astype(np.float64)], axis=1)
 

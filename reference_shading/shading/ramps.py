@@ -1,24 +1,44 @@
 """Ramp and texture lookups: 1D warp / cel ramps, 2D toon textures, and UV texture sampling.
 
-Two addressing conventions, both stated here once:
+The addressing conventions, stated here once:
 
-- *Ramps and toon textures* (`ramp_lookup`, `texture2d_lookup`): the coordinate t in [0,1] is clamped,
-  and the texel centres sit at the ends: index = t * (M - 1), so t = 0 reads exactly the first texel
-  and t = 1 exactly the last (SHADING.md section 5, "ramp lookups at exactly 0 and 1"). A 1-texel ramp
-  is a constant.
+- *Ramp tables* (`ramp_lookup` of an (M,C) array: a warp ramp read from an image, Lake's cel
+  texture): a 1-D texture as a GPU samples one (tex1D, as the Source shaders read the light warp):
+  texel i is centred at (i + 0.5) / M, the coordinate is clamped to the edge (below the first
+  centre the first texel holds, above the last the last), "linear" interpolates between the two
+  nearest centres, "nearest" takes the texel containing t (floor(t M)). A 1-texel ramp is a constant.
+- *Colour stops* (`ramp_lookup` of a `ColourStops`, what `ramp_from_stops` makes of a material's
+  [[position, colour], ...] list): evaluated exactly, piecewise linear in linear RGB between the
+  stops at the input value itself (no table in between), held constant outside the first and last.
+- *Toon textures* (`texture2d_lookup`, X-Toon): clamped, texel centres at the ends
+  (index = t (size - 1)), so t = 0 and t = 1 read exactly the first and last texels.
 - *Surface textures* (`sample_texture`, used by the renderer for albedo, masks, exponent maps): wrap
   (repeat) addressing, texel centres at (i + 0.5) / W, v = 0 at the bottom row (glTF/OBJ convention:
   row coordinate = (1 - v) * H).
 
-All functions are elementwise numpy over flat sample arrays (no per-pixel matmul).
+All coordinates are clamped to [0,1] with NaN -> 0 (SHADING.md section 5, "ramp lookups at exactly
+0 and 1"). All functions are elementwise numpy over flat sample arrays (no per-pixel matmul).
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from .common import gather_rows
 
 FILTERS = ("linear", "nearest")
+MAX_STOPS = 256           # colour stops in one ramp (untrusted input; the lookup makes a pass per stop)
+
+
+class ColourStops(NamedTuple):
+    """A ramp given as colour stops, evaluated exactly by `ramp_lookup` (make one with `ramp_from_stops`).
+
+    positions: (K,) non-decreasing in [0,1]; colours: (K,3) linear RGB, colours[k] at positions[k].
+    """
+
+    positions: np.ndarray
+    colours: np.ndarray
 
 
 def _out_dtype(*arrays) -> np.dtype:
@@ -34,57 +54,110 @@ def _check_filter(filter: str) -> None:
         raise ValueError(f"ramp filter {filter!r}: expected one of {FILTERS}")
 
 
+def check_ramp(ramp, what: str) -> None:
+    """ValueError naming `what` unless `ramp` is a ColourStops of 1 to MAX_STOPS stops (positions
+    non-decreasing in [0,1], (K,3) colours) or an (M,3) table with M >= 1."""
+    if isinstance(ramp, ColourStops):
+        pos, cols = np.asarray(ramp.positions), np.asarray(ramp.colours)
+        if (pos.ndim != 1 or not 1 <= len(pos) <= MAX_STOPS or cols.shape != (len(pos), 3) or np.any(np.diff(pos) < 0)
+                or not np.all((pos >= 0) & (pos <= 1))):
+            raise ValueError(f"{what}: expected 1 to {MAX_STOPS} stops, positions non-decreasing in [0,1] and (K,3) colours, "
+                             f"got positions {pos.shape} and colours {cols.shape}")
+        return
+    w = np.asarray(ramp)
+    if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 1:
+        raise ValueError(f"{what}: expected an (M,3) ramp, got shape {w.shape}")
+
+
+def scaled(ramp, k: float):
+    """The ramp k ramp(t) (a table or ColourStops): k ramp(t) = ramp_lookup(scaled(ramp, k), t),
+    bit for bit when k is a power of two (the engine's warp doubling)."""
+    if isinstance(ramp, ColourStops):
+        return ColourStops(ramp.positions, k * np.asarray(ramp.colours))
+    return k * np.asarray(ramp)
+
+
 def ramp_lookup(ramp, t, filter: str = "linear") -> np.ndarray:
     """Look a 1D ramp up at t.
 
-    ramp: (M,C) or (M,) texels (M >= 1), linear values. t: (N,) coordinates; clamped to [0,1], NaN -> 0.
-    index = t * (M - 1); "linear" interpolates the two neighbouring texels, "nearest" takes
-    floor(index + 0.5) (so with M = 2 the boundary is at exactly t = 0.5, ties go up).
-    Returns (N,C) (or (N,) for a 1D ramp) in the dtype of t (float64 for non-float t).
+    ramp: a ColourStops (evaluated exactly, `filter` does not apply), or (M,C) or (M,) texels
+    (M >= 1, linear values) sampled as a GPU samples a 1-D texture (module docstring): texel i
+    centred at (i + 0.5)/M, clamp to edge; "linear" between the two nearest centres, "nearest" the
+    texel floor(t M) (with M = 2 the boundary is at exactly t = 0.5, ties go up).
+    t: (N,) coordinates; clamped to [0,1], NaN -> 0.
+    Returns (N,C) (or (N,) for a 1D table) in the dtype of t (float64 for non-float t).
     """
     _check_filter(filter)
+    t = np.asarray(t)
+    dtype = t.dtype if t.dtype in (np.float32, np.float64) else np.dtype(np.float64)
+    if isinstance(ramp, ColourStops):
+        return _stops_lookup(ramp, t, dtype)
     ramp = np.asarray(ramp)
     if ramp.ndim not in (1, 2) or ramp.shape[0] < 1:
         raise ValueError(f"ramp: expected an (M,C) or (M,) array with M >= 1, got shape {ramp.shape}")
-    t = np.asarray(t)
-    dtype = t.dtype if t.dtype in (np.float32, np.float64) else np.dtype(np.float64)
     ramp = ramp.astype(dtype, copy=False)
     m = ramp.shape[0]
-    tc = np.fmax(np.minimum(t.astype(dtype, copy=False), dtype.type(1)), dtype.type(0))   # [0,1], NaN -> 0
     if m == 1:
-        return np.broadcast_to(ramp[0], tc.shape + ramp.shape[1:]).copy()
-    idx = tc * (m - 1)
+        return np.broadcast_to(ramp[0], t.shape + ramp.shape[1:]).copy()
+    # x = t M - 1/2: the coordinate in texels, texel i's centre at x = i; clamp to edge: x in [0, M-1]
+    x = np.multiply(t, m, dtype=dtype)
+    x -= dtype.type(0.5)
+    np.minimum(x, dtype.type(m - 1), out=x)
+    np.fmax(x, dtype.type(0), out=x)                      # NaN -> 0
     if filter == "nearest":
-        i = np.minimum(np.floor(idx + 0.5).astype(np.intp), m - 1)
-        return gather_rows(ramp, i)
-    i0 = idx.astype(np.intp)                             # idx >= 0: truncation is floor
+        return gather_rows(ramp, np.floor(x + dtype.type(0.5)).astype(np.intp))     # floor(t M), clamped
+    i0 = x.astype(np.intp)                                # x >= 0: truncation is floor
     np.minimum(i0, m - 2, out=i0)
-    frac = np.subtract(idx, i0, dtype=dtype, casting="unsafe")     # idx - float(i0) in one pass
-    # per texel pair: value = ramp[i0] + slope[i0] frac, channel by channel into contiguous columns,
-    # each a take from a contiguous table ("wrap" only skips the bounds check: 0 <= i0 <= m - 2)
+    frac = np.subtract(x, i0, dtype=dtype, casting="unsafe")     # x - float(i0) in one pass
     cols = ramp.reshape(m, -1)
-    out = np.empty(tc.shape + (cols.shape[1],), dtype, order="F")
-    base = np.empty_like(tc)
-    for ch in range(cols.shape[1]):
-        o = out[..., ch]
-        np.ascontiguousarray(cols[1:, ch] - cols[:-1, ch]).take(i0, out=o, mode="wrap")
-        o *= frac
-        np.ascontiguousarray(cols[:-1, ch]).take(i0, out=base, mode="wrap")
-        o += base
+    out = _piecewise_linear(cols[:-1], cols[1:] - cols[:-1], i0, frac)     # per texel pair i0, i0 + 1
     return out if ramp.ndim == 2 else out[..., 0]
 
 
-def ramp_from_stops(stops, size: int = 256) -> np.ndarray:
-    """An (size,3) linear-RGB ramp from colour stops [(pos, (r,g,b)), ...], pos in [0,1].
+def _stops_lookup(stops: ColourStops, t, dtype) -> np.ndarray:
+    """(N,3) piecewise-linear colours at t, in `dtype`: colour_i + slope_i (t - pos_i) for the last
+    stop i at or below t (at two stops of one position, a hard edge, the later one), the end
+    colours held outside the stops, NaN -> t = 0: what np.interp gives, but the stop is found by
+    K - 1 comparisons (K <= MAX_STOPS) and each channel read like a table (np.interp, channel by
+    channel, measured 4-9x slower on 40k float32 samples on the 2-core VM)."""
+    pos = np.asarray(stops.positions, dtype)
+    cols = np.asarray(stops.colours, dtype)
+    x = np.fmax(np.minimum(t, dtype.type(1)), dtype.type(0))   # [0,1], NaN -> 0
+    i = np.zeros(x.shape, np.uint8)
+    for p in pos[1:]:
+        i += x >= p
+    i = i.astype(np.intp)
+    slope = np.zeros((len(pos), 3), dtype)                # past the last stop: 0, its colour holds
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        slope[:-1] = np.diff(cols, axis=0) / np.diff(pos)[:, None]
+    slope[~np.isfinite(slope)] = 0                        # a hard edge (width 0, or too narrow for its slope)
+    d = x - pos.take(i, mode="wrap")
+    np.fmax(d, dtype.type(0), out=d)                      # below the first stop (i = 0, d < 0) its colour holds
+    return _piecewise_linear(cols, slope, i, d)
 
-    Texel i sits at position i / (size - 1) (the `ramp_lookup` convention); between stops the colour
-    is interpolated linearly in linear RGB, outside the first/last stop it is held constant.
-    Stops are sorted by position (stable, so two stops at one position make a hard edge).
+
+def _piecewise_linear(start, slope, i, d) -> np.ndarray:
+    """(N,C) start[i] + slope[i] d in d's dtype, channel by channel into contiguous columns, each a
+    take from a contiguous (K,) table ("wrap" only skips the bounds check: 0 <= i < K here)."""
+    out = np.empty(d.shape + (start.shape[1],), d.dtype, order="F")
+    base = np.empty_like(d)
+    for ch in range(start.shape[1]):
+        o = out[..., ch]
+        np.ascontiguousarray(slope[:, ch]).take(i, out=o, mode="wrap")
+        o *= d
+        np.ascontiguousarray(start[:, ch]).take(i, out=base, mode="wrap")
+        o += base
+    return out
+
+
+def ramp_from_stops(stops) -> ColourStops:
+    """ColourStops from [(pos, (r,g,b)), ...], pos in [0,1], colours linear RGB.
+
+    Stops are sorted by position (stable, so two stops at one position make a hard edge, the later
+    one holding from that position on). `ramp_lookup` evaluates the result exactly.
     """
-    if size < 1:
-        raise ValueError(f"ramp size {size}: expected >= 1")
-    if not stops:
-        raise ValueError("ramp stops: expected at least one (pos, (r,g,b)) stop")
+    if not stops or len(stops) > MAX_STOPS:
+        raise ValueError(f"ramp stops: expected 1 to {MAX_STOPS} (pos, (r,g,b)) stops, got {len(stops)}")
     pos, cols = [], []
     for k, stop in enumerate(stops):
         try:
@@ -98,10 +171,7 @@ def ramp_from_stops(stops, size: int = 256) -> np.ndarray:
         pos.append(p)
         cols.append(c)
     order = np.argsort(np.asarray(pos), kind="stable")
-    pos = np.asarray(pos)[order]
-    cols = np.asarray(cols)[order]
-    x = np.linspace(0.0, 1.0, size) if size > 1 else np.zeros(1)
-    return np.stack([np.interp(x, pos, cols[:, ch]) for ch in range(3)], axis=1)
+    return ColourStops(np.asarray(pos)[order], np.asarray(cols)[order])
 
 
 def texture2d_lookup(tex, x, y) -> np.ndarray:

@@ -38,7 +38,7 @@ import numpy as np
 from ..scene import TF2_VARIANTS
 from .ambient import ambient_cube
 from .common import dot, dot_with, normalize, sat
-from .ramps import ramp_lookup
+from .ramps import check_ramp, ramp_lookup, scaled
 from .terms import (active_lights, as_rgb, check_exponent, float_dtype, fresnel_ranges, half_lambert,
                     lobe, lobe_from_log, log_lobe_base, reflect_dot, rim_fresnel, surface_normal)
 
@@ -65,9 +65,7 @@ def validate_material(m) -> None:
         raise ValueError(f"material {m.name!r} half_lambert: expected (alpha, beta, gamma), got {m.half_lambert!r}")
     check_exponent(hl[2], f"material {m.name!r} half_lambert gamma")
     if m.warp is not None:
-        w = np.asarray(m.warp)
-        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 1:
-            raise ValueError(f"material {m.name!r} warp: expected an (M,3) ramp, got shape {w.shape}")
+        check_ramp(m.warp, f"material {m.name!r} warp")
 
 
 def _nonzero_mask(constant, texture) -> bool:
@@ -158,9 +156,10 @@ def rim_exponent(material) -> float:
 
 def diffuse_engine(geometry, warp=None) -> np.ndarray:
     """sum_i c_i w_i, w_i = 2 ramp(h_i) with a warp ramp (ramp value 0.5 -> x1), else h_i^2;
-    h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d. `geometry`: list of LightGeometry."""
+    h_i = sat(0.5 n.l_i + 0.5). (N,3), not yet times k_d. `geometry`: list of LightGeometry;
+    warp: a ramp table (sampled as a 1-D texture) or ColourStops (exact), see ramps.py."""
     total = None
-    warp2 = None if warp is None else 2.0 * np.asarray(warp)      # 2 ramp(h) = ramp2(h) exactly (x2 is exact)
+    warp2 = None if warp is None else scaled(warp, 2.0)       # 2 ramp(h) = ramp2(h) exactly (x2 is exact)
     for g in geometry:
         h = half_lambert(g.ndotl)
         w = ramp_lookup(warp2, h, "linear") if warp is not None else (h * h)[:, None]
@@ -283,7 +282,7 @@ def _prepare(surface, lights, ambient, up, material, terms):
     u = normalize(np.asarray(up, dtype)[None, :])[0]
     ls = [(np.asarray(s.l, dtype), np.asarray(s.c, dtype), _shared(getattr(s, "direction", None), dtype))
           for s in lights]
-    warp = None if material.warp is None else np.asarray(material.warp, dtype)
+    warp = material.warp                  # a table (ramp_lookup reads it in the shading dtype) or ColourStops
     return terms, dtype, n, v, amb, u, ls, warp, _shared(getattr(surface, "view_dir", None), dtype)
 
 
