@@ -59,12 +59,39 @@ def test_gooch_warm_faces_the_light_cool_in_shadow():
     # k_d = 0.5: warm = (0.4,0.4,0) + 0.6*0.5 = (0.7,0.7,0.3); cool = (0,0,0.4) + 0.2*0.5 = (0.1,0.1,0.5)
     np.testing.assert_allclose(out, [[0.7, 0.7, 0.3], [0.4, 0.4, 0.4], [0.1, 0.1, 0.5]], atol=1e-15)
     assert out[2, 2] > out[2, 0] and out[0, 0] > out[0, 2]
-    # custom params, and a shadowed key light (c = 0) is fully cool
+    # custom params: warm = (0.3, 0.3, 0) + 1 * 0.5 = (0.8, 0.8, 0.5), cool = (0, 0, 0.2); no light: all cool
     mat = Material(model="gooch", params={"b": 0.2, "y": 0.3, "alpha": 0.0, "beta": 1.0})
-    out = g.shade(s, [light(Z, c=(0, 0, 0), m=3)], black(), Z, mat, g.TERMS)
-    np.testing.assert_allclose(out, np.tile([0.0, 0.0, 0.2], (3, 1)), atol=1e-15)
+    out = g.shade(s, [light(Z, m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, [[0.8, 0.8, 0.5], [0.4, 0.4, 0.35], [0.0, 0.0, 0.2]], atol=1e-15)
+    np.testing.assert_allclose(g.shade(s, [], black(), Z, mat, g.TERMS), np.tile([0.0, 0.0, 0.2], (3, 1)), atol=1e-15)
     with pytest.raises(ValueError, match="params.b"):
         g.shade(s, [], black(), Z, Material(model="gooch", params={"b": "blue"}), g.TERMS)
+
+
+def test_gooch_blend_follows_the_normal_alone_as_printed():
+    """Gooch et al. 1998: t = (1 + n.l)/2, I = t k_warm + (1 - t) k_cool. The key light's colour,
+    brightness and cast shadow do not enter the blend (c_0 = half grey, or 0 in shadow)."""
+    g = get_model("gooch")
+    s = surface([Z, (1.0, 0.0, 0.0), -Z])
+    want = [[0.7, 0.7, 0.3], [0.4, 0.4, 0.4], [0.1, 0.1, 0.5]]        # k_d = 0.5, t = 1, 1/2, 0
+    for c in ((0.5, 0.5, 0.5), (0.0, 0.0, 0.0), (3.0, 0.2, 0.1)):
+        np.testing.assert_allclose(g.shade(s, [light(Z, c=c, m=3)], black(), Z, Material(model="gooch"), g.TERMS),
+                                   want, atol=1e-15)
+
+
+def test_gooch_key_light_weight_option_dims_the_warm_side_by_the_key_luminance():
+    """The documented deviation, off by default: t = sat(Y(c_0)) (1 + n.l_0)/2, so the key light's
+    brightness and shadow visibility steer the tone (a shadowed point is fully cool)."""
+    g = get_model("gooch")
+    s = surface([Z, (1.0, 0.0, 0.0), -Z])
+    mat = Material(model="gooch", params={"key_light_weight": True})
+    # Y(0.5 grey) = 0.5: t = 0.5, 0.25, 0 -> t warm + (1 - t) cool with warm (0.7,0.7,0.3), cool (0.1,0.1,0.5)
+    out = g.shade(s, [light(Z, c=(0.5, 0.5, 0.5), m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, [[0.4, 0.4, 0.4], [0.25, 0.25, 0.45], [0.1, 0.1, 0.5]], atol=1e-15)
+    out = g.shade(s, [light(Z, c=(0.0, 0.0, 0.0), m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, np.tile([0.1, 0.1, 0.5], (3, 1)), atol=1e-15)
+    with pytest.raises(ValueError, match="params.key_light_weight: expected true or false"):
+        g.shade(s, [], black(), Z, Material(model="gooch", params={"key_light_weight": 1}), g.TERMS)
 
 
 def test_lake_flat_bands_boundary_and_pseudo_specular():
