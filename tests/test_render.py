@@ -83,6 +83,36 @@ def _expected_engine(n, m=MATERIAL, lights=LIGHTS, cube=CUBE):
     return s_prime + kd * diffuse
 
 
+def _expected_paper(n, m=MATERIAL, lights=LIGHTS, cube=CUBE):
+    """Scalar re-derivation of SHADING.md §1 (as printed) for one unit normal n, v = +Z, up = +Y:
+    k_d [a(n) + sum c h] + sum c k_s max(f_s base^k_spec, f_r k_r base^k_rim) + sat(n.u) f_r k_r a(v),
+    h = sat(0.5 n.l + 0.5) (gamma 1, no warp), f_s from the Fresnel ranges, boosts as the material's."""
+    v = np.array([0.0, 0.0, 1.0])
+
+    def amb(x):
+        return (x[0] ** 2 * cube[0 if x[0] >= 0 else 1] + x[1] ** 2 * cube[2 if x[1] >= 0 else 3]
+                + x[2] ** 2 * cube[4 if x[2] >= 0 else 5])
+
+    nv = float(n @ v)
+    f = min(max(1 - nv, 0.0), 1.0)
+    g = f * f
+    lo, mid, hi = m.fresnel_ranges
+    f_s = lo + (mid - lo) * 2 * g if g < 0.5 else mid + (hi - mid) * (2 * g - 1)
+    f_r = f ** 4
+    diffuse = amb(n).copy()
+    view = np.zeros(3)
+    for light in lights:
+        l = np.array(light.direction)
+        c = np.array(light.colour) * light.intensity
+        nl = float(n @ l)
+        diffuse += c * min(max(0.5 * nl + 0.5, 0.0), 1.0)
+        base = min(max(float(v @ (2 * nl * n - l)), 0.0), 1.0)
+        view += c * m.specular_mask * max(f_s * m.phong_boost * base ** m.exponent,
+                                          f_r * m.rim_mask * base ** m.rim_exponent)
+    dedicated = m.rim_boost * max(float(n[1]), 0.0) * f_r * m.rim_mask * amb(v)
+    return np.array(m.albedo) * diffuse + view + dedicated
+
+
 def _pixel_normal(row, col):
     x = (col + 0.5) / W * SPAN - SPAN / 2
     y = SPAN / 2 - (row + 0.5) / H * SPAN
@@ -99,6 +129,14 @@ def test_sphere_matches_the_engine_equation_per_pixel(sphere_geometry, sphere_vi
         assert np.allclose(result.aovs["normal"][row, col], n, atol=1e-4)
         assert np.allclose(result.aovs["ndotl"][row, col], [n @ np.array(l.direction) for l in LIGHTS], atol=1e-4)
         assert np.allclose(result.linear[row, col], _expected_engine(n), atol=1e-4), (row, col)
+
+
+def test_sphere_matches_the_paper_equation_per_pixel(sphere_geometry, sphere_vis):
+    """k_s = 0.8 masks both lobes, f_s follows the material's Fresnel ranges (0.25, 0.5, 1)."""
+    paper = Material(**{**MATERIAL.__dict__, "variant": "paper"})
+    result = render(_scene(sphere_geometry, material=paper), visibility=sphere_vis)
+    for row, col in PIXELS:
+        assert np.allclose(result.linear[row, col], _expected_paper(_pixel_normal(row, col)), atol=1e-4), (row, col)
 
 
 def test_paper_variant_differs_from_engine_on_the_sphere(sphere_geometry, sphere_vis):
@@ -240,17 +278,18 @@ def _two_material_sphere(sphere_geometry):
                                material_names=["left", "right"])
 
 
+@pytest.mark.parametrize("variant", ["engine", "paper"])
 @pytest.mark.parametrize("differ,calls", [({"albedo": (0.1, 0.5, 0.8), "specular_mask": 0.3, "exponent": 20.0}, 1),
                                           ({"phong_boost": 3.0, "fresnel_ranges": (0.1, 0.6, 0.9)}, 1),
                                           ({"rim_boost": 0.5}, 2)])
-def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometry, monkeypatch, differ, calls):
+def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometry, monkeypatch, differ, calls, variant):
     """Albedo, masks and exponent reach the model per sample, and TF2 takes phong_boost and the
     Fresnel ranges per sample too (PER_SAMPLE_PARAMS), so such materials are shaded in one call;
     any other difference (rim_boost) keeps them apart. Pixels are the same either way."""
     import reference_shading.render as render_module
 
     geometry = _two_material_sphere(sphere_geometry)
-    left = Material(**{**MATERIAL.__dict__, "name": "left"})
+    left = Material(**{**MATERIAL.__dict__, "name": "left", "variant": variant})
     right = Material(**{**left.__dict__, "name": "right", **differ})
     scene = Scene(geometry=geometry, materials=[left, right], lights=list(LIGHTS), ambient=AmbientCube(np.array(CUBE)),
                   camera=_camera(2), up=(0, 1, 0))
