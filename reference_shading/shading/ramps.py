@@ -16,8 +16,9 @@ The addressing conventions, stated here once:
   (repeat) addressing, texel centres at (i + 0.5) / W, v = 0 at the bottom row (glTF/OBJ convention:
   row coordinate = (1 - v) * H).
 
-All coordinates are clamped to [0,1] with NaN -> 0 (SHADING.md section 5, "ramp lookups at exactly
-0 and 1"). All functions are elementwise numpy over flat sample arrays (no per-pixel matmul).
+Ramp, stop and toon coordinates are clamped to [0,1] with NaN -> 0 (SHADING.md section 5, "ramp
+lookups at exactly 0 and 1"). All functions are elementwise numpy over flat sample arrays (no
+per-pixel matmul).
 """
 from __future__ import annotations
 
