@@ -59,12 +59,39 @@ def test_gooch_warm_faces_the_light_cool_in_shadow():
     # k_d = 0.5: warm = (0.4,0.4,0) + 0.6*0.5 = (0.7,0.7,0.3); cool = (0,0,0.4) + 0.2*0.5 = (0.1,0.1,0.5)
     np.testing.assert_allclose(out, [[0.7, 0.7, 0.3], [0.4, 0.4, 0.4], [0.1, 0.1, 0.5]], atol=1e-15)
     assert out[2, 2] > out[2, 0] and out[0, 0] > out[0, 2]
-    # custom params, and a shadowed key light (c = 0) is fully cool
+    # custom params: warm = (0.3, 0.3, 0) + 1 * 0.5 = (0.8, 0.8, 0.5), cool = (0, 0, 0.2); no light: all cool
     mat = Material(model="gooch", params={"b": 0.2, "y": 0.3, "alpha": 0.0, "beta": 1.0})
-    out = g.shade(s, [light(Z, c=(0, 0, 0), m=3)], black(), Z, mat, g.TERMS)
-    np.testing.assert_allclose(out, np.tile([0.0, 0.0, 0.2], (3, 1)), atol=1e-15)
+    out = g.shade(s, [light(Z, m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, [[0.8, 0.8, 0.5], [0.4, 0.4, 0.35], [0.0, 0.0, 0.2]], atol=1e-15)
+    np.testing.assert_allclose(g.shade(s, [], black(), Z, mat, g.TERMS), np.tile([0.0, 0.0, 0.2], (3, 1)), atol=1e-15)
     with pytest.raises(ValueError, match="params.b"):
         g.shade(s, [], black(), Z, Material(model="gooch", params={"b": "blue"}), g.TERMS)
+
+
+def test_gooch_blend_follows_the_normal_alone_as_printed():
+    """Gooch et al. 1998: t = (1 + n.l)/2, I = t k_warm + (1 - t) k_cool. The key light's colour,
+    brightness and cast shadow do not enter the blend (c_0 = half grey, or 0 in shadow)."""
+    g = get_model("gooch")
+    s = surface([Z, (1.0, 0.0, 0.0), -Z])
+    want = [[0.7, 0.7, 0.3], [0.4, 0.4, 0.4], [0.1, 0.1, 0.5]]        # k_d = 0.5, t = 1, 1/2, 0
+    for c in ((0.5, 0.5, 0.5), (0.0, 0.0, 0.0), (3.0, 0.2, 0.1)):
+        np.testing.assert_allclose(g.shade(s, [light(Z, c=c, m=3)], black(), Z, Material(model="gooch"), g.TERMS),
+                                   want, atol=1e-15)
+
+
+def test_gooch_key_light_weight_option_dims_the_warm_side_by_the_key_luminance():
+    """The documented deviation, off by default: t = sat(Y(c_0)) (1 + n.l_0)/2, so the key light's
+    brightness and shadow visibility steer the tone (a shadowed point is fully cool)."""
+    g = get_model("gooch")
+    s = surface([Z, (1.0, 0.0, 0.0), -Z])
+    mat = Material(model="gooch", params={"key_light_weight": True})
+    # Y(0.5 grey) = 0.5: t = 0.5, 0.25, 0 -> t warm + (1 - t) cool with warm (0.7,0.7,0.3), cool (0.1,0.1,0.5)
+    out = g.shade(s, [light(Z, c=(0.5, 0.5, 0.5), m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, [[0.4, 0.4, 0.4], [0.25, 0.25, 0.45], [0.1, 0.1, 0.5]], atol=1e-15)
+    out = g.shade(s, [light(Z, c=(0.0, 0.0, 0.0), m=3)], black(), Z, mat, g.TERMS)
+    np.testing.assert_allclose(out, np.tile([0.1, 0.1, 0.5], (3, 1)), atol=1e-15)
+    with pytest.raises(ValueError, match="params.key_light_weight: expected true or false"):
+        g.shade(s, [], black(), Z, Material(model="gooch", params={"key_light_weight": 1}), g.TERMS)
 
 
 def test_lake_flat_bands_boundary_and_pseudo_specular():
@@ -177,6 +204,51 @@ def test_tf2_engine_and_paper_differ_by_the_written_out_amount():
     # max(0.125, 0.03125) + max(0.25*2^-8, 0.0625*2^-4) = 0.12890625 instead of 0.1259765625
     per_light = 0.88125 + 0.12890625 + 0.021875
     assert abs(e[0] - per_light) == pytest.approx(0.0029296875, abs=1e-12)
+
+
+def _tf2_view(variant, k_s, terms=("specular", "rim"), **kw):
+    """The view-dependent part alone (specular, rim): n = Z, v at 60 degrees to it (n.v = 0.5),
+    light 1 mirrored about n (v.r = 1, n.l = 0.5) and light 2 along n (v.r = 0.5, n.l = 1)."""
+    s = surface([Z], v=(S3 / 2, 0.0, 0.5), k_s=k_s, k_spec=8.0)
+    lights = [light((-S3 / 2, 0.0, 0.5)), light(Z)]
+    tf2 = get_model("tf2")
+    return tf2.shade(s, lights, black(), Z, Material(variant=variant, exponent=8.0, **kw), frozenset(terms))[0]
+
+
+def test_tf2_paper_specular_mask_multiplies_both_lobes():
+    # paper: sum_i c_i k_s max(f_s (v.r_i)^k_spec, f_r k_r (v.r_i)^k_rim); f = 0.5, f_s = f^2 = 1/4,
+    # f_r = f^4 = 1/16, k_r = 1, k_spec = 8, k_rim = 4.
+    #   light 1: max(1/4 * 1, 1/16 * 1) = 1/4 (spec wins);  light 2: max(1/4 * 2^-8, 1/16 * 2^-4) = 2^-8 (rim wins)
+    k_s = 0.5
+    want = k_s * 0.25 + k_s * 2.0 ** -8          # k_s outside the max: the rim lobe is masked too
+    np.testing.assert_allclose(_tf2_view("paper", k_s), [want] * 3, rtol=0, atol=1e-15)
+    # a zero specular mask leaves no view-dependent light at all, rim included
+    np.testing.assert_array_equal(_tf2_view("paper", 0.0), np.zeros(3))
+    assert get_model("tf2").terms_needed(Material(variant="paper", specular_mask=0.0), [light(Z)]) \
+        == frozenset({"ambient", "diffuse", "dedicated_rim"})
+
+
+def test_tf2_engine_specular_mask_leaves_the_rim_alone():
+    # engine (Source SDK skin shader), unchanged: S = (sum_i c_i sat(n.l_i) (v.r_i)^8) k_s f_s,
+    # R = (sum_i c_i sat(n.l_i) (v.r_i)^4) k_r f_r, max(S, R) after the sums.
+    #   sums: spec 0.5 * 1 + 1 * 2^-8, rim 0.5 * 1 + 1 * 2^-4
+    k_s = 0.1
+    spec = (0.5 + 2.0 ** -8) * k_s * 0.25         # 0.0125977
+    rim = (0.5 + 2.0 ** -4) * 1.0 * 0.0625        # 0.0351563: wins, not scaled by k_s
+    np.testing.assert_allclose(_tf2_view("engine", k_s), [max(spec, rim)] * 3, rtol=0, atol=1e-15)
+    assert get_model("tf2").terms_needed(Material(specular_mask=0.0), [light(Z)]) \
+        == frozenset({"ambient", "diffuse", "rim", "dedicated_rim"})
+
+
+@pytest.mark.parametrize("variant", ["paper", "engine"])
+def test_tf2_fresnel_ranges_are_the_specular_fresnel_of_both_variants(variant):
+    # f_s from (min, mid, max) = (0.25, 0.5, 1) at n.v = 0.5: g = f^2 = 1/4 < 1/2 -> lerp(0.25, 0.5, 2g) = 0.375
+    # (the default (0, 0.5, 1) gives f^2 = 0.25). The spec lobe alone:
+    # paper: sum_i c_i k_s f_s (v.r_i)^8 = 0.375 (1 + 2^-8); engine masks by sat(n.l): 0.375 (0.5 + 2^-8)
+    lobes = {"paper": 1.0 + 2.0 ** -8, "engine": 0.5 + 2.0 ** -8}[variant]
+    out = _tf2_view(variant, 1.0, ["specular"], fresnel_ranges=(0.25, 0.5, 1.0))
+    np.testing.assert_allclose(out, [0.375 * lobes] * 3, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(_tf2_view(variant, 1.0, ["specular"]), [0.25 * lobes] * 3, rtol=0, atol=1e-15)
 
 
 def test_tf2_rim_boost_and_saturated_dedicated_rim():
