@@ -37,6 +37,8 @@ def read_image(path, where: str = "", colour: bool = True) -> np.ndarray:
                     raise _Refused(f"image is {w}x{h}, above the safety limit of {MAX_PIXELS} pixels")
                 im.load()
                 arr = _to_array(im)
+                if im.format == "PNG" and _png_colour_16(path):
+                    arr = _png_colour_16_bit(path)
     except _Refused as exc:
         raise UnreadableImage(f"{label}: {exc}") from None
     except (Image.DecompressionBombError, Image.DecompressionBombWarning):
@@ -69,6 +71,26 @@ def _problem(exc: Exception) -> str:
 
 class _Refused(ValueError):
     """An image PIL can read that read_image will not take (too large, unsupported mode)."""
+
+
+def _png_colour_16(path: Path) -> bool:
+    """True for a 16-bit PNG in colour or with alpha (IHDR bit depth 16, colour type 2, 4 or 6):
+    the ones Pillow reads at 8-bit precision (it keeps the high byte)."""
+    with open(path, "rb") as fh:
+        head = fh.read(26)
+    return len(head) == 26 and head[24] == 16 and head[25] in (2, 4, 6)
+
+
+def _png_colour_16_bit(path: Path) -> np.ndarray:
+    """A 16-bit colour PNG at its full precision, float (H,W,3|4) in [0,1], via OpenCV (which reads
+    it as BGR(A) uint16; grey+alpha comes back as BGRA with the grey repeated)."""
+    import cv2
+
+    a = cv2.imdecode(np.fromfile(path, np.uint8), cv2.IMREAD_UNCHANGED)
+    if a is None or a.dtype != np.uint16 or a.ndim != 3:
+        raise _Refused("cannot read the 16-bit PNG at full precision")
+    order = [2, 1, 0, 3][:a.shape[2]]
+    return a[..., order].astype(np.float64) / 65535.0
 
 
 def _to_array(im) -> np.ndarray:

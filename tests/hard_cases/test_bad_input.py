@@ -283,11 +283,7 @@ def test_texture_bit_depths_and_channels_known_values(tmp_path, bits, colour_typ
     p.write_bytes(png_bytes(5, 3, bits, colour_type, rows))
     got = read_image(p, "tex", colour=colour)
     want = rows / top
-    tol = 1e-6
-    if bits == 16 and colour_type != 0:
-        # PIL reads 16-bit RGB/RGBA/grey+alpha PNGs at 8-bit precision (it keeps the high byte):
-        # 1/255 before decoding, times the sRGB curve's largest slope (2.4/1.055 * 1.055**1.4 < 2.3)
-        tol = (2.3 if colour else 1.0) / 255
+    tol = 1e-6                          # 16-bit colour PNGs too: read at full precision, not 8 bits
     if channels == 2 and bits == 16:    # ... and 16-bit grey+alpha as RGBA, the grey repeated
         assert got.shape == (3, 5, 4)
         grey, alpha = want[..., 0], want[..., 1]
