@@ -151,6 +151,16 @@ def test_grey_paint_gooch_is_cool():
     assert m.status == "pass" and m.value > 5                  # blue added to a grey paint
 
 
+@pytest.mark.parametrize("source", ["render", "image"])
+def test_flat_colour_art_has_no_shading_to_judge(source):
+    """A flat warm paint with a little noise (±0.4 % of the colour, well under 1 J'): nothing the
+    lighting does, so the finding is incomplete in both readings, not a pass or fail decided by noise."""
+    rng = np.random.default_rng(3)
+    rgb = KD * (1.0 + rng.uniform(-0.004, 0.004, MASK.shape))[..., None]
+    m = run1(frame(rgb, source=source))
+    assert m.status == "incomplete" and m.reason == sh.NO_SHADING
+
+
 def test_image_estimate_is_marked():
     for rgb, ok in ((gooch(), True), (lambert(), False), (tf2_warp(), True)):
         m = run1(frame(rgb, source="image"))
@@ -163,11 +173,13 @@ def test_image_estimate_is_marked():
 def test_hard_frames(name, source):
     """The shared hard frames, from the n·l and albedo AOVs and (image) estimated: the finding
     contract holds; a black figure, or too few pixels for a shadow and a lit pool, is incomplete;
-    grey shading on grey paint (or a flat achromatic figure) has no shift and fails."""
+    a flat figure has no shading to judge (incomplete); grey shading on grey paint has no shift and fails."""
     (m,) = assert_finding_contract([run1(hard_frame(name, source))])
     if name in ("black", "two_rows", "thin_line") + NOTHING_TO_MEASURE:
         assert m.status == "incomplete"
-    if name in ("white", "grey", "shaded_grey", "hdr", "huge"):
+    if name in ("white", "grey", "hdr", "huge"):
+        assert m.status == "incomplete" and m.reason == sh.NO_SHADING
+    if name == "shaded_grey":
         assert m.status == "fail" and m.value == pytest.approx(0.0, abs=1e-6)   # grey on grey: no shift
 
 

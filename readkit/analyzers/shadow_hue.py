@@ -18,6 +18,10 @@ Per bin: n, mean J', mean chroma, chroma-weighted circular mean hue of shaded an
 (circular_mean_hue, chroma floor 2) and their difference, mean cool and red shift.
 Pools: shadow  n·l < −0.25 (n·l < 0 when fewer than MIN_POOL pixels face that far away),
        terminator |n·l| < 0.25,   lit  n·l ≥ 0.5 (n·l ≥ 0.25 as fallback).
+No shading to judge: when the lit and shadow pools differ by less than FLAT_SPREAD in the lightness
+the lighting adds to the paint (J'(shaded) − J'(albedo)), or, on an image, the brightest and darkest
+pixels of every region differ by less than that in J', the finding is incomplete with NO_SHADING
+(flat colour art, an unlit render) rather than graded on noise.
 Sub-criteria (each in details with value and pass):
   not_black      J'(shadow) / J'(lit) ≥ 0.15                        ("cool, not black")
   shadows_cool   cool shift of the shadow pool > 0.6 (a'b' units)
@@ -63,6 +67,9 @@ NOT_BLACK_FLOOR = 0.15
 TERMINATOR = 0.25
 QUANTILE = 0.2
 MARGIN = 0.6          # a'b' units: smaller residual shifts do not count as cool / warm / red
+FLAT_SPREAD = 2.0     # J': lit and shadow sides closer than this carry no shading to judge
+NO_SHADING = (f"no shading to judge: the lit and shadow sides differ by less than {FLAT_SPREAD:g} J' (flat colour "
+              "art or an unlit render), so there is no shadow colour to measure")
 
 
 def warm_axis(space: str) -> np.ndarray:
@@ -212,6 +219,9 @@ def analyse_render(frame, space):
     pt = pool(term) if term.sum() >= MIN_BIN else None
     if pl["J"] <= 1e-6:
         return None, "the lit side is black too: nothing to compare the shadows with"
+    lift = jab_s[:, 0] - jab_a[:, 0]                 # lightness the lighting added to the paint, per pixel
+    if abs(float(lift[lit].mean()) - float(lift[shadow].mean())) < FLAT_SPREAD:
+        return None, NO_SHADING
     bins = bin_stats(jab_s, jab_a, res, n, space)
     return {"method": "aovs", "shadow": ps, "lit": pl, "terminator": pt, "bins": bins,
             "criteria": criteria(ps, pl, pt, bins),
@@ -289,6 +299,8 @@ def analyse_image(frame, space):
                      "J_bright": float(J[b].mean())})
     if dark.sum() < MIN_BIN or bright.sum() < MIN_BIN:
         return None, "no region of similar colour large enough to compare its dark and bright pixels"
+    if max(u["J_bright"] - u["J_dark"] for u in used) < FLAT_SPREAD:
+        return None, NO_SHADING
     pools = dark | bright
     res = np.zeros(mask.shape + (2,))
     res[pools] = residual(jab[pools], to_perceptual(darkened(stand_in[pools], rgb[pools]), space))
