@@ -109,6 +109,15 @@ def up_rotation(up: str) -> np.ndarray:
     return _UP[up].copy()
 
 
+def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
+    """Σ det(a − c, b − c, d − c) / 6 over the faces (c the centroid of the vertices they use): the
+    enclosed volume, positive when the faces wind counter-clockwise seen from outside."""
+    v = np.asarray(vertices, np.float64)
+    c = v[np.unique(faces)].mean(axis=0)
+    a, b, d = v[faces[:, 0]] - c, v[faces[:, 1]] - c, v[faces[:, 2]] - c
+    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum() / 6.0)
+
+
 def orient_outward(geom: Geometry) -> Geometry:
     """The geometry with every connected body whose faces wind inward (negative signed volume about
     its centroid) flipped: its faces reversed and its vertices' normals negated. Bodies that already
@@ -120,13 +129,9 @@ def orient_outward(geom: Geometry) -> Geometry:
         return geom
     mesh = trimesh.Trimesh(geom.vertices, faces, process=False)
     body = trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(faces))
-    v = np.asarray(geom.vertices, np.float64)
     flip = np.zeros(len(faces), bool)
     for b in np.unique(body):
-        f = faces[body == b]
-        c = v[np.unique(f)].mean(axis=0)
-        a, p, q = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
-        if np.einsum("ij,ij->i", a, np.cross(p, q)).sum() < 0:
+        if signed_volume(geom.vertices, faces[body == b]) < 0:
             flip[body == b] = True
     if not flip.any():
         return geom

@@ -9,7 +9,8 @@ import pytest
 import trimesh
 
 from readkit.cli import main
-from readkit.inputs.diagnostics import blocked, diagnose_geometry, file_axis, signed_volume
+from readkit.inputs.diagnostics import blocked, diagnose_geometry, file_axis
+from reference_shading.meshio import signed_volume
 from readkit.inputs.roster import load_roster
 from readkit.report.json_report import validate_report
 

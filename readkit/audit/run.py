@@ -79,10 +79,11 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
 
     t = time.perf_counter()
     inputs = audit_inputs(roster, rendered, plan)
+    refuted = blocked(diagnostics)
     measurements: list[Measurement] = []
     for i, (cid, analyzer) in enumerate(analyzers.items()):
         ta = time.perf_counter()
-        measurements.extend(run_analyzer(analyzer, inputs, roster, blocked(diagnostics)))
+        measurements.extend(run_analyzer(analyzer, inputs, roster, refuted))
         for cls, reason in rendered.broken.items():
             measurements.append(error_finding(cid, cls, reason))
         timings[f"analyze.{cid}"] = time.perf_counter() - ta

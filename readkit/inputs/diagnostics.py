@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from readkit.analyzers.bands import HEIGHT_FRACTIONS
+from reference_shading.meshio import signed_volume
 
 SEVERITIES = ("info", "warning")
 UP_RATIO = 1.25            # another extent this many times the height: lying down (a T-pose is ~1.0)
@@ -56,13 +57,12 @@ def file_axis(up: str, loaded_axis: int) -> str:
     return ("+" if direction[k] > 0 else "-") + AXIS_NAMES[k]
 
 
-def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
-    """Σ det(a − c, b − c, d − c) / 6 over the faces (c the vertex centroid): the enclosed volume,
-    positive when the faces wind counter-clockwise seen from outside."""
-    v = np.asarray(vertices, np.float64)
-    v = v - v.mean(axis=0)
-    a, b, d = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum() / 6.0)
+def lying_axis(geom) -> int | None:
+    """The loaded axis (0 x or 2 z) along which a geometry is more than UP_RATIO times longer than
+    along +Y (its up once loaded), or None when it stands."""
+    extent = geom.bounds[1] - geom.bounds[0]
+    across = 0 if extent[0] >= extent[2] else 2
+    return across if extent[across] > UP_RATIO * extent[1] else None
 
 
 def diagnose_geometry(name: str, geom, up: str, roles: dict[str, list[str]]) -> list[Diagnostic]:
@@ -72,8 +72,8 @@ def diagnose_geometry(name: str, geom, up: str, roles: dict[str, list[str]]) -> 
     lo, hi = geom.bounds
     extent = hi - lo
     height = float(extent[1])
-    across = int(np.argmax([extent[0], -1.0, extent[2]]))
-    if extent[across] > UP_RATIO * height:
+    across = lying_axis(geom)
+    if across is not None:
         axis = file_axis(up, across)[1]            # most files are +Y or +Z up: offer + first
         other, flip = "+" + axis, "-" + axis
         out.append(Diagnostic(
@@ -123,8 +123,8 @@ def diagnose_geometry(name: str, geom, up: str, roles: dict[str, list[str]]) -> 
 
 
 def diagnose_roster(roster) -> list[Diagnostic]:
-    """Geometry diagnostics of every class whose mesh loads (one that does not is reported by the
-    render step as that class's error findings); each distinct mesh once, the class mesh first."""
+    """Geometry diagnostics of every class whose class mesh loads (one that does not is reported by
+    the render step as that class's error findings); a team's own mesh is not diagnosed."""
     out = []
     for name, spec in roster.classes.items():
         try:

@@ -20,7 +20,7 @@ import numpy as np
 import tomli_w
 
 from readkit.analyzers.bands import BAND_ORDER, HEIGHT_FRACTIONS
-from readkit.inputs.diagnostics import UP_RATIO
+from readkit.inputs.diagnostics import lying_axis
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".webp"}
 WARP = [[0.0, "#2C3C58"], [0.36, "#4A5C7A"], [0.5, "#A85444"], [0.62, "#C88A74"], [1.0, "#F6EEE2"]]
@@ -40,11 +40,10 @@ RIG = {"ambient": {"py": "#6A7488", "ny": "#3A302A", "px": "#4A5262", "nx": "#4A
 
 
 def detect_up(geom) -> str:
-    """"+Y" unless another axis of the (as loaded, +Y up) geometry is UP_RATIO times longer: then
-    that axis, positive (most files are +Y or +Z up)."""
-    extent = geom.bounds[1] - geom.bounds[0]
-    across = int(np.argmax([extent[0], -1.0, extent[2]]))
-    return ("+X", "+Y", "+Z")[across] if extent[across] > UP_RATIO * extent[1] else "+Y"
+    """"+Y" unless the (as loaded, +Y up) geometry lies along another axis (diagnostics.lying_axis):
+    then that axis, positive (most files are +Y or +Z up)."""
+    across = lying_axis(geom)
+    return "+Y" if across is None else ("+X", "+Y", "+Z")[across]
 
 
 def band_labels(geom) -> list[str]:
