@@ -5,18 +5,25 @@ above 1 are allowed, negative ones are clipped to 0 (colour-science would pass t
 Every perceptual space is returned on a common **0–100 lightness scale**:
 
 - ``"cam16ucs"`` (default): CAM16-UCS J', a', b' (Li et al. 2017) via colour-science
-  ``XYZ_to_CAM16UCS``: the D65 white with Y_w = 100, L_A = 64 cd/m², Y_b = 20, average surround,
-  illuminant discounted so that white is neutral (a', b' ≈ 0; without discounting it lands at about
-  (-1.9, -1.1)). XYZ and XYZ_w both enter on the 0–1 scale, which that function scales by 100
-  itself (see to_perceptual).
+  ``XYZ_to_CAM16UCS`` under stated viewing conditions (`ViewingConditions`; default: the sRGB
+  reference display of IEC 61966-2-1, white 80 cd/m², seen in a dim room: L_A = 16 cd/m², Y_b = 20,
+  dim surround), the D65 white with Y_w = 100, illuminant discounted so that white is neutral
+  (a', b' ≈ 0; without discounting it lands at about (-1.9, -1.1)). XYZ and XYZ_w both enter on the
+  0–1 scale, which that function scales by 100 itself (see to_perceptual).
 - ``"oklab"``: Oklab (Ottosson 2020) ×100, so L in 0–100 like the others. Fast.
 - ``"cielab"``: CIE L*a*b* (D65), for comparison.
 
 ΔE in any of them is the Euclidean distance (a UCS distance; CIEDE2000 compresses large
 differences such as RED vs BLU, ANALYZERS.md).
+
+A space is named by a string ("cam16ucs", ...) or by a `Space`: the same name carrying the
+ViewingConditions it is evaluated under (a roster's `[viewing]` table); a plain name means
+DEFAULT_VIEWING. Only CAM16-UCS depends on them (Oklab and CIELAB have none).
 """
 from __future__ import annotations
 
+import math
+from dataclasses import asdict, dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -31,7 +38,84 @@ _M_RGB_TO_XYZ = np.array([[0.4124, 0.3576, 0.1805],
                           [0.2126, 0.7152, 0.0722],
                           [0.0193, 0.1192, 0.9505]])
 _XYZ_W = _M_RGB_TO_XYZ.sum(axis=1)            # white of this matrix, so white maps exactly to neutral
-_CAM16_L_A, _CAM16_Y_B = 64.0, 20.0           # adapting luminance (cd/m²), relative background (Y_w = 100)
+SURROUNDS = {"average": "Average", "dim": "Dim", "dark": "Dark"}   # CIE 159:2004 surround -> colour-science's
+
+
+@dataclass(frozen=True)
+class ViewingConditions:
+    """How the picture is seen, as CAM16 needs it (CIE 159:2004; Li et al. 2017).
+
+    white_cd_m2: luminance of the display's white L_W (cd/m²). Default 80: the sRGB reference display
+        (IEC 61966-2-1); gaming monitors are often set to 120–250 (a roster's [viewing] says so).
+    background: Y_b, the luminance of the background relative to white (%); 20 is the grey-world
+        value CIE 159 recommends when the background is not known.
+    surround: "average" (surround brighter than 20 % of white: a lit office), "dim" (under 20 %: a
+        dimly lit room, CIE 159's condition for watching a display or television), "dark" (none: a
+        cinema). Default "dim": a player in front of a monitor in a dim room.
+
+    The adapting luminance follows from them, L_A = L_W · Y_b / 100 (CIE 159's grey-world rule: the
+    eye adapts to a 20 % grey of the scene): 16 cd/m² by default. It is *not* the sRGB reference's
+    64 lux ambient (an illuminance, colour-science's sRGB example turns it into L_A = 64/(5π) ≈ 4.07
+    cd/m² for a print-like surround); readkit up to 0.1 used 64 cd/m² with an average surround.
+    Against that old setting, ΔE and ΔJ' come out ×0.907 (median over 20,000 random pairs;
+    tests/test_viewing.py), so every threshold in J' or ΔE units was scaled by that factor.
+    """
+
+    white_cd_m2: float = 80.0
+    background: float = 20.0
+    surround: str = "dim"
+
+    def __post_init__(self):
+        if not (isinstance(self.white_cd_m2, (int, float)) and math.isfinite(self.white_cd_m2)
+                and 0.1 <= self.white_cd_m2 <= 10000):
+            raise ValueError(f"white_cd_m2: expected a luminance in cd/m² from 0.1 to 10000, found {self.white_cd_m2!r}")
+        if not (isinstance(self.background, (int, float)) and math.isfinite(self.background)
+                and 0.1 <= self.background <= 100):
+            raise ValueError(f"background: expected Y_b in % of white, from 0.1 to 100, found {self.background!r}")
+        if self.surround not in SURROUNDS:
+            raise ValueError(f"surround: expected one of {', '.join(SURROUNDS)}, found {self.surround!r}")
+
+    @property
+    def adapting_cd_m2(self) -> float:
+        """L_A = L_W · Y_b / 100 (cd/m²)."""
+        return self.white_cd_m2 * self.background / 100.0
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "adapting_cd_m2": self.adapting_cd_m2}
+
+
+DEFAULT_VIEWING = ViewingConditions()
+
+
+class Space(str):
+    """A colour-space name that carries its viewing conditions: Space("cam16ucs", ViewingConditions(...)).
+
+    It *is* the name (compares, hashes, prints and serialises as "cam16ucs"), so tables keyed by
+    the name (SPACE_LABEL) and reports read it as before; `viewing` is what to_perceptual uses. A
+    cache of converted colours must key on `space_key(space)`, which includes the conditions.
+    """
+
+    viewing: ViewingConditions
+
+    def __new__(cls, name: str, viewing: ViewingConditions | None = None):
+        if name not in SPACES:
+            raise ValueError(f"colour space {name!r}: expected one of {', '.join(SPACES)}")
+        obj = super().__new__(cls, name)
+        obj.viewing = viewing or DEFAULT_VIEWING
+        return obj
+
+    def __reduce__(self):
+        return (Space, (str(self), self.viewing))
+
+
+def viewing_of(space) -> ViewingConditions:
+    """The ViewingConditions a space name or Space is evaluated under (DEFAULT_VIEWING for a name)."""
+    return getattr(space, "viewing", DEFAULT_VIEWING)
+
+
+def space_key(space) -> tuple:
+    """A cache key for converted colours: the name and, for CAM16-UCS, its viewing conditions."""
+    return (str(space), viewing_of(space) if str(space) == "cam16ucs" else None)
 
 # Rec. 709 luminance weights: grayscale "value alone" view.
 LUMA = _M_RGB_TO_XYZ[1]
@@ -72,8 +156,9 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
             # to XYZ_to_CAM16 by 100 itself: both go in on the 0–1 scale, so the adapting white has
             # Y_w = 100 against Y_b = 20 (passing them x100 would make Y_w 10,000: 18 % grey J' 64.7
             # instead of 52.3).
-            out = colour.XYZ_to_CAM16UCS(flat, XYZ_w=_XYZ_W, L_A=_CAM16_L_A, Y_b=_CAM16_Y_B,
-                                         surround=colour.VIEWING_CONDITIONS_CAM16["Average"],
+            v = viewing_of(space)
+            out = colour.XYZ_to_CAM16UCS(flat, XYZ_w=_XYZ_W, L_A=v.adapting_cd_m2, Y_b=v.background,
+                                         surround=colour.VIEWING_CONDITIONS_CAM16[SURROUNDS[v.surround]],
                                          discount_illuminant=True)
         elif space == "oklab":
             out = colour.XYZ_to_Oklab(flat) * 100.0
@@ -159,7 +244,7 @@ _POLES: dict = {}
 
 
 def _pole_hue(rgb, space):
-    key = (rgb, space)
+    key = (rgb, space_key(space))
     if key not in _POLES:
         _POLES[key] = float(hue_angle(to_perceptual(np.array(rgb), space)))
     return _POLES[key]

@@ -40,7 +40,7 @@ def test_bright_rim_passes():
     assert m.value == pytest.approx(1.0) and m.status == "pass"
     assert m.details["rim_fraction"] == 1.0 and m.details["outline_fraction"] == 0.0
     assert m.details["width_px"] == 1 and m.details["band_px"] == int(EDGE.sum())
-    assert m.unit == "fraction of edge brighter by ΔJ' CAM16-UCS > 2"
+    assert m.unit == "fraction of edge brighter by ΔJ' CAM16-UCS > 1.8"
 
 
 def test_dark_outline_fails():

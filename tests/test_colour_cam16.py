@@ -14,13 +14,33 @@ def test_matches_the_independent_path_on_many_colours():
     np.testing.assert_allclose(to_perceptual(rgb), cam16ucs(rgb), rtol=1e-9, atol=1e-9)
 
 
+def grey_j_prime(Y: float, L_A: float, Y_b: float, c: float) -> float:
+    """J' of a neutral grey of relative luminance Y by CAM16's equations written out (Li et al. 2017;
+    illuminant discounted, so every cone channel of a grey is 100·Y): F_L from L_A, the compressed
+    response R_a, achromatic A = (2 + 1 + 1/20)·R_a − 0.305 (N_bb cancels in A/A_w), J = 100
+    (A/A_w)^(c·z) with z = 1.48 + √(Y_b/100), then J' = 1.7 J / (1 + 0.007 J)."""
+    k = 1.0 / (5.0 * L_A + 1.0)
+    f_l = 0.2 * k ** 4 * (5.0 * L_A) + 0.1 * (1.0 - k ** 4) ** 2 * (5.0 * L_A) ** (1.0 / 3.0)
+
+    def r_a(channel):
+        x = (f_l * channel / 100.0) ** 0.42
+        return 400.0 * x / (x + 27.13) + 0.1
+
+    a, a_w = 3.05 * r_a(100.0 * Y) - 0.305, 3.05 * r_a(100.0) - 0.305
+    j = 100.0 * (a / a_w) ** (c * (1.48 + np.sqrt(Y_b / 100.0)))
+    return 1.7 * j / (1.0 + 0.007 * j)
+
+
 def test_known_values():
-    # white: J' = 100, neutral; black: J' = 0; 18 % grey: J' 52.28 with Y_w = 100 against Y_b = 20
-    # (64.68 would mean the white went in at Y_w = 10,000: the scale-1-vs-100 trap of ANALYZERS.md)
+    # white: J' = 100, neutral; black: J' = 0; 18 % grey by the hand formula under the default
+    # conditions (L_A 16 cd/m², Y_b 20, dim: c = 0.59) — 57.93; with the white at Y_w = 10,000 (the
+    # scale-1-vs-100 trap of ANALYZERS.md) it would be 10.5, under the old L_A 64 average 52.28
+    expected = grey_j_prime(0.18, 16.0, 20.0, 0.59)
+    assert abs(expected - 57.93) < 0.01
     out = to_perceptual(np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.18, 0.18, 0.18]]))
     np.testing.assert_allclose(out[0], [100.0, 0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(out[1], [0.0, 0.0, 0.0], atol=1e-9)
-    assert abs(out[2, 0] - 52.28) < 0.01 and np.hypot(*out[2, 1:]) < 1e-6
+    assert abs(out[2, 0] - expected) < 1e-9 and np.hypot(*out[2, 1:]) < 1e-6
     assert to_perceptual(np.zeros((0, 3))).shape == (0, 3)
     assert to_perceptual(np.zeros((2, 4, 3))).shape == (2, 4, 3)
     np.testing.assert_array_equal(to_perceptual(np.array([np.nan, np.nan, np.nan])), to_perceptual(np.zeros(3)))

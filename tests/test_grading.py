@@ -58,7 +58,7 @@ poor = -200.0
     assert medic.threshold == Threshold(-100.0, -200.0)       # graded with medic's own threshold ...
     assert medic.threshold.score(medic.value) >= 90.0         # ... which the value would pass ...
     assert medic.status == "fail" and "black" in medic.reason  # ... yet black shadows fail
-    assert scout.status == "fail" and scout.threshold == Threshold(3.0, 0.6)
+    assert scout.status == "fail" and scout.threshold == Threshold(2.7, 0.55)
 
 
 def test_a_class_override_of_one_metric_leaves_the_others_at_roster_level(tmp_path):

@@ -21,7 +21,7 @@ import numpy as np
 
 from readkit.analyzers.base import Frame
 from readkit.analyzers.evidence import Table
-from readkit.colour import SPACES, to_perceptual
+from readkit.colour import SPACES, space_key, to_perceptual
 
 BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
 HEIGHT_FRACTIONS = {"feet": (0.0, 0.12), "legs": (0.12, 0.45), "waist": (0.45, 0.55),
@@ -204,9 +204,10 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
         return to_perceptual(arr[mask], space)
     idx = np.flatnonzero(mask)
     flat = arr.reshape(-1, 3)
-    if space not in entry.spaces:
-        entry.spaces[space] = (np.zeros(mask.size, bool), np.zeros((mask.size, 3)), np.zeros((mask.size, 3)))
-    done, jab, snap = entry.spaces[space]
+    key = space_key(space)                          # the name and its viewing conditions
+    if key not in entry.spaces:
+        entry.spaces[key] = (np.zeros(mask.size, bool), np.zeros((mask.size, 3)), np.zeros((mask.size, 3)))
+    done, jab, snap = entry.spaces[key]
     have = done[idx]
     if have.any():
         old = idx[have]

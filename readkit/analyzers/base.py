@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 
 from readkit.analyzers.evidence import KINDS as EVIDENCE_KINDS
+from readkit.colour import Space, ViewingConditions
 from reference_shading.plan import Needs
 
 STATUSES = ("pass", "warn", "fail", "incomplete", "error")
@@ -185,7 +186,16 @@ class Inputs:
 
     @property
     def colour_space(self) -> str:
-        return self.settings.get("colour_space", "cam16ucs")
+        """settings "colour_space" as a readkit.colour.Space carrying settings "viewing" (a dict of
+        ViewingConditions fields; the default conditions when absent)."""
+        viewing = self.settings.get("viewing")
+        if isinstance(viewing, dict):
+            viewing = ViewingConditions(**{k: v for k, v in viewing.items() if k != "adapting_cd_m2"})
+        name = self.settings.get("colour_space", "cam16ucs")
+        try:
+            return Space(name, viewing)
+        except ValueError:
+            return name                  # an unknown name: the analyzer reports it as incomplete
 
 
 @dataclass

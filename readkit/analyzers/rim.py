@@ -36,7 +36,7 @@ from readkit.analyzers.evidence import Picture, PlotSeries
 from readkit.colour import SPACE_LABEL
 
 ID = "rim_highlight"
-DELTA = 2.0            # J' units: brighter/darker than this counts as rim/outline
+DELTA = 1.8            # J' units: brighter/darker than this counts as rim/outline (2 ×0.907, viewing conditions)
 FROM_ABOVE = 0.1
 MIN_BAND = 4
 N_ANGLE_BINS = 12

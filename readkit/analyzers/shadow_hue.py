@@ -66,8 +66,8 @@ MIN_BIN = 3
 NOT_BLACK_FLOOR = 0.15
 TERMINATOR = 0.25
 QUANTILE = 0.2
-MARGIN = 0.6          # a'b' units: smaller residual shifts do not count as cool / warm / red
-FLAT_SPREAD = 2.0     # J': lit and shadow sides closer than this carry no shading to judge
+MARGIN = 0.55         # a'b' units: smaller residual shifts do not count as cool / warm / red (0.6 ×0.907)
+FLAT_SPREAD = 1.8     # J': lit and shadow sides closer than this carry no shading to judge (2 ×0.907)
 NO_SHADING = (f"no shading to judge: the lit and shadow sides differ by less than {FLAT_SPREAD:g} J' (flat colour "
               "art or an unlit render), so there is no shadow colour to measure")
 
@@ -381,8 +381,9 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     return m
 
 
-# a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
-METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=3.0, poor=0.6),
+# a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0;
+# 3.0 / 0.6 under the old viewing conditions, ×0.907 under the stated ones (readkit.colour.ViewingConditions)
+METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=2.7, poor=0.55),
                           "shift of the shadow pool toward blue beyond plain darkening")}
 THRESHOLDS = defaults_of(METRICS)
 run = each_frame(measure_frame, "cool_shift", THRESHOLDS)

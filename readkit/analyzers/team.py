@@ -41,14 +41,16 @@ from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, 
                             simulate_cvd, to_perceptual, warmth)
 
 CHECK = "team_separation"
-REGION_FLOOR = 3.0                       # ΔE (in the analysis space): a pixel the team materials change
+REGION_FLOOR = 2.7                       # ΔE (in the analysis space): a pixel the team materials change
 CVD_SEVERITIES = (1.0, 0.6)              # full, and partial (anomalous trichromacy is the common case)
 CVD_VARIANTS = tuple(f"{k}_{s:.1f}" for k in CVD_KINDS for s in CVD_SEVERITIES)
 THUMBNAIL_FACTOR = 4                     # area downsample when no thumbnails are given
 
+# ΔE thresholds: 16 / 8 and 8 / 4 under the old viewing conditions, ×0.907 under the stated ones
+# (readkit.colour.ViewingConditions), as is REGION_FLOOR (3)
 METRICS = {
-    "delta_e": Metric("ΔE", Threshold(good=16.0, poor=8.0), "team-mean ΔE, normal vision"),
-    "delta_e_cvd": Metric("ΔE", Threshold(good=8.0, poor=4.0), "worst team-mean ΔE over the CVD simulations"),
+    "delta_e": Metric("ΔE", Threshold(good=14.5, poor=7.25), "team-mean ΔE, normal vision"),
+    "delta_e_cvd": Metric("ΔE", Threshold(good=7.25, poor=3.6), "worst team-mean ΔE over the CVD simulations"),
     "warm_cool": Metric("warmth difference", Threshold(good=0.5, poor=0.0),
                         "warmth(warm team) − warmth(cool team), in [−2, 2]"),
 }

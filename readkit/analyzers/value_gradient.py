@@ -122,7 +122,8 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     return m
 
 
-METRICS = {"chest_minus_feet": Metric("ΔJ'", Threshold(good=8.0, poor=0.0),
+# good: 8 J' under the old viewing conditions, ×0.907 under the stated ones (readkit.colour.ViewingConditions)
+METRICS = {"chest_minus_feet": Metric("ΔJ'", Threshold(good=7.25, poor=0.0),
                           "chest minus feet mean lightness")}
 THRESHOLDS = defaults_of(METRICS)
 run = each_frame(measure_frame, "chest_minus_feet", THRESHOLDS)

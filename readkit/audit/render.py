@@ -179,4 +179,5 @@ def audit_inputs(roster, rendered, plan):
                   thumbnails=rendered.thumbnails, teams=roster.team_names,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),
-                            "colour_space": roster.quality.colour_space})
+                            "colour_space": roster.quality.colour_space,
+                            "viewing": roster.viewing.to_dict()})

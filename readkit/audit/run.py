@@ -23,7 +23,7 @@ from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
 from readkit.audit.render import Progress, Rendered, audit_inputs, render_roster
 from readkit.audit.result import AuditResult
-from readkit.colour import rgba8
+from readkit.colour import DEFAULT_VIEWING, rgba8
 from readkit.inputs.diagnostics import Diagnostic, blocked, diagnose_image, diagnose_roster
 from readkit.inputs.image_manifest import NoFigure, load_image_manifest
 from readkit.inputs.roster import load_roster
@@ -179,7 +179,7 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
 
     t = time.perf_counter()
     inputs = Inputs(frames=frames, silhouettes={}, thumbnails={}, teams=teams,
-                    settings={"colour_space": "cam16ucs", "source": "images"})
+                    settings={"colour_space": "cam16ucs", "viewing": DEFAULT_VIEWING.to_dict(), "source": "images"})
     measurements: list[Measurement] = []
     for i, (cid, analyzer) in enumerate(analyzers.items()):
         ta = time.perf_counter()
@@ -201,7 +201,8 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
     for m in measurements:
         if m.reason:
             m.reason = relative_text(m.reason, base)
-    settings = {"source": "images", "colour_space": "cam16ucs", "checks": list(analyzers), "teams": teams,
+    settings = {"source": "images", "colour_space": "cam16ucs", "viewing": DEFAULT_VIEWING.to_dict(),
+                "checks": list(analyzers), "teams": teams,
                 "classes": list(dict.fromkeys(e.class_name for e in entries)),
                 "images": {"::".join(e.key): relative_text(str(e.image), base) for e in entries},
                 "not_applicable": [cid for cid, a in analyzers.items() if not a.works_on_images],

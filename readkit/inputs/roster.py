@@ -13,6 +13,7 @@ Layout (top level):
 
     name, generate, views, silhouette_sizes, checks     scalars / lists
     [quality]            height_px, spp, thumbnail_px, colour_space, threads
+    [viewing]            white_cd_m2, background, surround (readkit.colour.ViewingConditions)
     [thresholds.<id>]    good, poor   (and/or [thresholds.<id>.<metric>] good, poor)
     [rig]                ambient = {...}; [[rig.lights]] ...
     [roles]              default role -> part labels for every class
@@ -34,6 +35,7 @@ import numpy as np
 
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Grading, Threshold
+from readkit.colour import DEFAULT_VIEWING, SURROUNDS, ViewingConditions
 from reference_shading.meshio import default_sidecar, orient_outward
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
@@ -52,8 +54,9 @@ DEFAULT_ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest"
 GENERATOR_PREFIX = "readkit.examples."
 _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
-_TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
-             "roles", "materials", "teams", "classes"}
+_TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "viewing", "thresholds",
+             "rig", "roles", "materials", "teams", "classes"}
+_VIEWING_KEYS = {"white_cd_m2", "background", "surround"}
 _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
@@ -169,6 +172,7 @@ class Roster:
     silhouette_sizes: list[int] = field(default_factory=lambda: list(DEFAULT_SILHOUETTE_SIZES))
     thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
     quality: Quality = field(default_factory=Quality)
+    viewing: ViewingConditions = DEFAULT_VIEWING        # how the colours are seen ([viewing])
     checks: list[str] = field(default_factory=lambda: list(all_analyzers()))
     generate: str | None = None
     _geometry: dict = field(default_factory=dict, repr=False, compare=False)
@@ -270,8 +274,8 @@ class Roster:
                      camera=camera, name=f"{self.name}/{class_name}/{team}/{view}")
 
     def settings(self) -> dict:
-        """JSON-able settings for reports: quality, views, sizes, checks."""
-        return {**self.quality.to_dict(), "views": list(self.views),
+        """JSON-able settings for reports: quality, viewing conditions, views, sizes, checks."""
+        return {**self.quality.to_dict(), "viewing": self.viewing.to_dict(), "views": list(self.views),
                 "silhouette_sizes": list(self.silhouette_sizes), "checks": list(self.checks)}
 
 
@@ -320,6 +324,7 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     _unique(checks, f"{f}: checks")
 
     quality = _quality(doc.get("quality", {}), f"{f}: quality")
+    viewing = viewing_conditions(doc.get("viewing", {}), f"{f}: viewing")
     thresholds = _thresholds(doc.get("thresholds", {}), f"{f}: thresholds")
     rig = _rig(doc.get("rig", {}), f"{f}: rig")
     default_roles = _roles(doc.get("roles", DEFAULT_ROLES), f"{f}: roles")
@@ -344,7 +349,7 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
         raise ValueError(next(iter(missing.values())))
     return Roster(name=name, path=path, teams=teams, classes=classes, rig=rig, views=views,
                   silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
-                  generate=generate, missing=missing)
+                  generate=generate, missing=missing, viewing=viewing)
 
 
 def _quality(d, where) -> Quality:
@@ -357,6 +362,17 @@ def _quality(d, where) -> Quality:
     space = parse_choice(d.get("colour_space", q.colour_space), f"{where}.colour_space", COLOUR_SPACES)
     threads = parse_number(d.get("threads", q.threads), f"{where}.threads", 0, 1024, integer=True)
     return Quality(height_px=height, spp=spp, thumbnail_px=thumb, colour_space=space, threads=threads)
+
+
+def viewing_conditions(d, where) -> ViewingConditions:
+    """[viewing] (roster or image manifest): a missing key keeps ViewingConditions' default."""
+    d = _table(d, where)
+    check_keys(d, _VIEWING_KEYS, where)
+    v = DEFAULT_VIEWING
+    white = parse_number(d.get("white_cd_m2", v.white_cd_m2), f"{where}.white_cd_m2", 0.1, 10000)
+    background = parse_number(d.get("background", v.background), f"{where}.background", 0.1, 100)
+    surround = parse_choice(d.get("surround", v.surround), f"{where}.surround", tuple(SURROUNDS))
+    return ViewingConditions(white_cd_m2=float(white), background=float(background), surround=surround)
 
 
 def _threshold(d, where) -> Threshold:
