@@ -112,12 +112,43 @@ def test_tf2_red_and_blu_pass_with_red_warm():
     assert main.details["mean_colour_srgb"] == {"red": TF2_RED, "blu": TF2_BLU}
 
 
-def test_swapped_teams_fail_warm_cool():
-    by = run(pair(TF2_BLU, TF2_RED))
+DECLARED = {"team_colours": {"red": list(srgb_hex(TF2_RED)), "blu": list(srgb_hex(TF2_BLU))}}
+
+
+def test_swapped_teams_fail_warm_cool_against_their_declared_colours():
+    by = run(pair(TF2_BLU, TF2_RED), settings=DECLARED)
     wc = by[("scout", "red|blu:warm_cool", "front")]
     assert wc.status == "fail" and wc.value < 0
     assert "warmer" in wc.reason
     assert by[("scout", "red|blu", "front")].status == "pass"       # still far apart
+    roster = by[("roster", "red|blu", None)]
+    assert roster.details["warm_cool_from"] == "declared team colours"
+    # each team is 180°-ish of hue away from the colour it declares
+    for team in ("red", "blu"):
+        d = by[("roster", f"{team}:declared", None)]
+        h_red = np.degrees(np.arctan2(*cam16ucs(lin(TF2_RED))[[2, 1]])) % 360
+        h_blu = np.degrees(np.arctan2(*cam16ucs(lin(TF2_BLU))[[2, 1]])) % 360
+        gap = abs((h_red - h_blu + 180) % 360 - 180)
+        assert d.status == "fail" and d.value == pytest.approx(gap, abs=1e-4)
+
+
+def test_warm_team_from_measured_hue_not_from_table_order():
+    # no declared colours: the team wearing red is the warm one, whatever order the teams come in
+    by = run(pair(TF2_BLU, TF2_RED))
+    wc = by[("scout", "blu|red:warm_cool", "front")]
+    assert wc.status == "pass" and wc.value > 0.5
+    assert by[("roster", "blu|red", None)].details["warm_cool_from"] == "measured team hues"
+    same = run(pair(TF2_RED, TF2_BLU), teams=["blu", "red"])
+    assert ("scout", "red|blu:warm_cool", "front") in same
+    assert not any(t.endswith(":declared") for _, t, _ in by if t)     # nothing declared, nothing compared
+
+
+def test_declared_colours_matching_the_render_pass():
+    by = run(pair(TF2_RED, TF2_BLU), settings=DECLARED)
+    for team in ("red", "blu"):
+        d = by[("roster", f"{team}:declared", None)]
+        assert d.status == "pass" and d.value == pytest.approx(0.0, abs=1e-6)
+        assert d.details["declared_srgb"] == d.details["rendered_srgb"]
 
 
 def _half_skin(team_hex, skin_hex="#E0B090", n=16):
@@ -281,11 +312,79 @@ _rgb8 = st.tuples(st.integers(0, 255), st.integers(0, 255), st.integers(0, 255))
 @given(_rgb8, _rgb8)
 def test_flat_pairs_match_direct_colour_science_and_swap_cleanly(c1, c2):
     h1, h2 = "#%02X%02X%02X" % c1, "#%02X%02X%02X" % c2
-    fwd = run({("a", "red", "v"): flat(lin(h1), n=2), ("a", "blu", "v"): flat(lin(h2), n=2)})
-    rev = run({("a", "red", "v"): flat(lin(h2), n=2), ("a", "blu", "v"): flat(lin(h1), n=2)})
+    frames = lambda x, y: {("a", "red", "v"): flat(lin(x), n=2), ("a", "blu", "v"): flat(lin(y), n=2)}
+    fwd, rev = run(frames(h1, h2), settings=DECLARED), run(frames(h2, h1), settings=DECLARED)
     assert_finding_contract(fwd.values())
     expected = de_cam16(lin(h1), lin(h2))
     assert fwd[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)
     assert rev[("a", "red|blu", "v")].value == pytest.approx(expected, rel=1e-6, abs=1e-9)
     wf, wr = fwd[("a", "red|blu:warm_cool", "v")], rev[("a", "red|blu:warm_cool", "v")]
     assert wf.status == "incomplete" or wf.value == pytest.approx(-wr.value, abs=1e-9)
+    # undeclared: the warmer team leads whichever table it is in, so the two runs agree
+    uf, ur = run(frames(h1, h2)), run(frames(h2, h1))
+    pf = [t for _, t, _ in uf if t and t.endswith(":warm_cool")]
+    pr = [t for _, t, _ in ur if t and t.endswith(":warm_cool")]
+    if pf and uf[("a", pf[0], "v")].status != "incomplete":
+        value = uf[("a", pf[0], "v")].value
+        assert value == pytest.approx(ur[("a", pr[0], "v")].value, abs=1e-9) and value >= 0.0
+        assert pf != pr or value == 0.0          # the same lead only on a tie (the given order then)
+
+
+# ------------------------------------------------------------------------- the whole figure
+SKIN, RED_SHIRT, RED_TROUSERS = "#E0AC8A", "#D8706A", "#5A2426"
+BLU_SHIRT, BLU_TROUSERS = "#88B0CC", "#2A3A4C"
+
+
+def _striped(rows, n=16, albedo=True) -> Frame:
+    """A 16x16 figure of horizontal stripes: rows [(count, hex)], top to bottom; the albedo AOV equal
+    to the colour (flat paint, no light) unless albedo=False (an image: the colours are all there is)."""
+    rgb = np.concatenate([np.broadcast_to(lin(hx), (k, n, 3)) for k, hx in rows]).astype(float)
+    return Frame(rgb=rgb, alpha=np.ones(rgb.shape[:2]), aovs={"albedo": rgb.copy()} if albedo else {})
+
+
+@pytest.mark.parametrize("albedo", [True, False])
+def test_blu_in_reds_shirt_is_crossed_on_that_share_of_its_figure(albedo):
+    red = [(4, SKIN), (6, RED_SHIRT), (6, RED_TROUSERS)]
+    blu = [(4, SKIN), (6, BLU_SHIRT), (6, BLU_TROUSERS)]
+    blu_in_red_shirt = [(4, SKIN), (6, RED_SHIRT), (6, BLU_TROUSERS)]
+    frames = {}
+    for cls, b in (("a", blu), ("b", blu), ("c", blu_in_red_shirt)):
+        frames[(cls, "red", "front")] = _striped(red, albedo=albedo)
+        frames[(cls, "blu", "front")] = _striped(b, albedo=albedo)
+    by = run(frames, settings=DECLARED)
+    # two figures wear the salmon shirt for RED, one on both teams (c): 2 > 1.5 x 1, so c's BLU shirt
+    # reads RED — 6 of its 16 rows; skin is worn on both teams by all three and reads as neither
+    c = by[("c", "red|blu:crossed", "front")]
+    assert c.value == pytest.approx(6 / 16) and c.status == "fail"
+    assert c.details["crossed_share"] == {"red": 0.0, "blu": pytest.approx(6 / 16)}
+    assert c.details["measured_on"] == ("albedo AOV" if albedo else "shaded colours")
+    assert "blu c (front) wears red's colours on 38%" in c.reason
+    for cls in ("a", "b"):
+        assert by[(cls, "red|blu:crossed", "front")].value == 0.0
+        assert by[(cls, "red|blu:crossed", "front")].status == "pass"
+    # where the teams differ, c still differs a lot: ΔE alone would pass it
+    assert by[("c", "red|blu", "front")].status == "pass"
+    # the team share: the rows whose colour differs between the teams
+    assert by[("a", "red|blu:share", "front")].value == pytest.approx(12 / 16)
+    assert by[("c", "red|blu:share", "front")].value == pytest.approx(6 / 16)
+
+
+def test_a_colour_both_teams_wear_reads_as_neither():
+    # every class wears a green shirt on both teams (like skin or metal): it is nobody's team colour
+    green = "#4C8C3C"
+    frames = {}
+    for cls in ("a", "b", "c"):
+        frames[(cls, "red", "front")] = _striped([(4, SKIN), (6, green), (6, RED_TROUSERS)])
+        frames[(cls, "blu", "front")] = _striped([(4, SKIN), (6, green), (6, BLU_TROUSERS)])
+    by = run(frames, settings=DECLARED)
+    for cls in ("a", "b", "c"):
+        m = by[(cls, "red|blu:crossed", "front")]
+        assert m.value == 0.0 and m.status == "pass"
+
+
+def test_small_team_share_fails():
+    # only the 2 bottom rows differ: 2/16 of the figure carries the team
+    frames = {("a", "red", "front"): _striped([(14, SKIN), (2, RED_TROUSERS)]),
+              ("a", "blu", "front"): _striped([(14, SKIN), (2, BLU_TROUSERS)])}
+    m = run(frames, settings=DECLARED)[("a", "red|blu:share", "front")]
+    assert m.value == pytest.approx(2 / 16) and m.status == "fail" and "only 12%" in m.reason

@@ -28,7 +28,8 @@ SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhoue
              height_px=96, spp=1, thumbnail_px=32)
 CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
-PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
+PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"},
+           "team_separation": {"pyro", "soldier", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
            "rim_highlight": {"medic"}}
 
@@ -191,8 +192,23 @@ def test_flawed_roster_fails_the_planted_checks(flawed_result):
     failing = {(c["id"], c["subject"]) for c in rep["checks"] if c["status"] == "fail"}
     assert {cid for cid, _ in failing} == set(CHECK_IDS)       # every kind of check catches its flaw
     for cid, subjects in PLANTED.items():
-        planted_class = next(s for s in sorted(subjects) if s != "roster" and s != "sniper")
-        assert (cid, planted_class) in failing, (cid, planted_class)
+        for planted_class in sorted(subjects - {"roster", "sniper"}):
+            assert (cid, planted_class) in failing, (cid, planted_class)
+
+
+def test_blu_in_reds_shirt_fails_although_the_team_colours_still_differ(flawed_result):
+    # the BLU soldier keeps BLU trousers and helmet, so where the teams differ they differ enough
+    # (ΔE passes); the whole figure tells: much of the BLU soldier wears RED's shirt colours
+    _, result = flawed_result
+    soldier = [c for c in result.report["checks"] if c["id"] == "team_separation" and c["subject"] == "soldier"]
+    by_metric = {}
+    for c in nonempty(soldier, "soldier team findings"):
+        by_metric.setdefault(c["metric"], []).append(c)
+    assert all(c["status"] == "pass" for c in by_metric["delta_e"])
+    crossed = nonempty(by_metric["crossed_share"], "crossed findings")
+    assert all(c["status"] == "fail" and c["details"]["crossed_share"]["blu"] > 0.15 for c in crossed)
+    assert all(c["details"]["crossed_share"]["red"] == 0.0 for c in crossed)
+    assert all("blu soldier" in c["reason"] and "red's colours" in c["reason"] for c in crossed)
 
 
 # The side effects the flawed roster's header documents: the demoman's black Lambert shadows, the

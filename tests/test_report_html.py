@@ -132,9 +132,10 @@ def sample():
 
 
 def roster_evidence(result: AuditResult, check: str, kind: type) -> list:
-    """The evidence of one kind on a check's roster-level finding."""
-    (m,) = [m for m in result.measurements if m.check == check and m.subject == "roster"]
-    return [e for e in m.evidence if isinstance(e, kind)]
+    """The evidence of one kind on a check's roster-level findings."""
+    found = [m for m in result.measurements if m.check == check and m.subject == "roster"]
+    assert found, f"no roster-level finding of {check}"
+    return [e for m in found for e in m.evidence if isinstance(e, kind)]
 
 
 def roster_block(context: dict, check: str, kind: str, title_start: str = "") -> dict:

@@ -1,8 +1,11 @@
 """Team separation: friend or foe at a glance, carried by colour (RED warm, BLU cool).
 
 ANALYZERS.md §1 and "Perceptual colour, done right". For each class and view, the frames of the two
-teams (Inputs.teams[0], the warm team, and Inputs.teams[1], the cool one) show the same pose under
-the same lights, so their pixels line up:
+teams (the first two of Inputs.teams) show the same pose under the same lights, so their pixels line
+up. Which team is the warm one comes from the teams' declared colours (settings "team_colours",
+the roster's `teams.<t>.colour`) when both are declared, else from their measured hues (the
+chroma-weighted mean hue of every team-coloured pixel of the roster): the warmer by
+readkit.colour.warmth, never the order the teams are written in.
 
 - per-pixel ΔE on the aligned pixels (covered and finite in both frames);
 - the **team-coloured region**: the pixels whose labels have the role "team" when both frames have
@@ -15,14 +18,26 @@ the same lights, so their pixels line up:
   readkit.colour.warmth (+1 warm pole, −1 cool pole);
 - the same ΔE of the means after Machado 2009 CVD simulation (protan, deutan, tritan at severity 1.0
   and 0.6, in linear RGB), in grayscale (|ΔJ'| of the luminance-only colours) and at thumbnail size
-  (Inputs.thumbnails when given, else a 4x area downsample of the frames).
+  (Inputs.thumbnails when given, else a 4x area downsample of the frames);
+- the whole figure, not only where the teams differ: the **team share** (the share of the figure's
+  aligned pixels that carry a team difference), and the **crossed share** — the share of one team's
+  figure in the *other* team's colours. Each team's palette is the 2-D histogram in (a', b') of its
+  team-coloured pixels across the whole roster (PALETTE_BIN units a bin, 3x3-smoothed, normalised);
+  a pixel of team T's figure with chroma ≥ CROSS_CHROMA reads as team O's when O's palette is more
+  than CROSS_RATIO times T's at its (a', b'). Skin, metal and other parts both teams share never
+  enter a palette, so they read as neither; a BLU figure wearing RED's shirt shows RED's shirt
+  colours, which every RED figure of the roster carries.
 
 Findings, all with check "team_separation", subject = class, view = view, team =
 ``"<warm>|<cool>"`` (e.g. "red|blu"): the team-mean ΔE in normal vision (threshold "delta_e");
 ``"<warm>|<cool>:cvd"``: the worst ΔE over the six CVD simulations ("delta_e_cvd"); and
 ``"<warm>|<cool>:warm_cool"``: warmth(warm team) − warmth(cool team) ("warm_cool"; below 0, i.e. RED
-not warmer than BLU, fails). Roster (subject "roster", team "<warm>|<cool>", view None): the smallest
-team-mean ΔE between the warm team of one class and the cool team of *another* class, same view.
+not warmer than BLU, fails); ``"<warm>|<cool>:share"``: the team share ("team_share");
+``"<warm>|<cool>:crossed"``: the larger crossed share of the two teams ("crossed_share"). Roster
+(subject "roster", team "<warm>|<cool>", view None): the smallest team-mean ΔE between the warm team
+of one class and the cool team of *another* class, same view; and per team with a declared colour
+(team "<t>:declared"): the hue angle between the declared colour and the team's rendered hue
+("declared_hue").
 """
 from __future__ import annotations
 
@@ -45,6 +60,11 @@ REGION_FLOOR = 2.7                       # ΔE (in the analysis space): a pixel 
 CVD_SEVERITIES = (1.0, 0.6)              # full, and partial (anomalous trichromacy is the common case)
 CVD_VARIANTS = tuple(f"{k}_{s:.1f}" for k in CVD_KINDS for s in CVD_SEVERITIES)
 THUMBNAIL_FACTOR = 4                     # area downsample when no thumbnails are given
+PALETTE_BIN = 4.0                        # a'b' units per bin of a team palette
+PALETTE_HALF_RANGE = 80.0                # a', b' in [-80, 80): CAM16-UCS sRGB colours stay inside
+CROSS_CHROMA = 5.0                       # less chromatic pixels carry no team hue (read as neither)
+CROSS_RATIO = 1.5                        # reads as the other team's where that many times more figures wear it
+PRESENCE = 0.02                          # a colour a figure wears: >= 2 % of its (smoothed) pixels
 
 # ΔE thresholds: 16 / 8 and 8 / 4 under the old viewing conditions, ×0.907 under the stated ones
 # (readkit.colour.ViewingConditions), as is REGION_FLOOR (3)
@@ -53,6 +73,12 @@ METRICS = {
     "delta_e_cvd": Metric("ΔE", Threshold(good=7.25, poor=3.6), "worst team-mean ΔE over the CVD simulations"),
     "warm_cool": Metric("warmth difference", Threshold(good=0.5, poor=0.0),
                         "warmth(warm team) − warmth(cool team), in [−2, 2]"),
+    "team_share": Metric("share of the figure", Threshold(good=0.3, poor=0.15),
+                         "share of the figure that differs between the teams"),
+    "crossed_share": Metric("share of the figure", Threshold(good=0.05, poor=0.15),
+                            "share of one team's figure in the other team's colours"),
+    "declared_hue": Metric("degrees", Threshold(good=20.0, poor=45.0),
+                           "hue angle between a team's declared colour and its rendered team colour"),
 }
 THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
@@ -104,7 +130,9 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
 
     Returns {"aligned": (H,W) bool or None when shapes differ, "de": per-pixel ΔE of aligned pixels,
     "region_a"/"region_b": (H,W) bool, "source": how the region was chosen, "jab_a"/"jab_b": perceptual
-    colours of each team's region pixels}. Only the pixels read are converted (to_perceptual).
+    colours of each team's region pixels, "figure_a"/"figure_b": (H,W) bool, the figure compared (the
+    aligned pixels, or each frame's own), "fig_a"/"fig_b": their perceptual colours in row-major
+    order}. Only the pixels read are converted (to_perceptual).
     """
     va, vb = valid_pixels(fa), valid_pixels(fb)
     roles = (fa.labels is not None and fb.labels is not None and "team" in fa.roles and "team" in fb.roles)
@@ -114,7 +142,9 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
         rb = (fb.role_mask("team") & vb) if roles else vb
         src = "labels with role 'team' (frames not aligned)" if roles else "whole character (frames not aligned)"
         return {"aligned": None, "de": np.zeros(0), "region_a": ra, "region_b": rb, "source": src,
-                "jab_a": perceptual_pixels(fa.rgb, ra, space), "jab_b": perceptual_pixels(fb.rgb, rb, space)}
+                "jab_a": perceptual_pixels(fa.rgb, ra, space), "jab_b": perceptual_pixels(fb.rgb, rb, space),
+                "figure_a": va, "figure_b": vb,
+                "fig_a": perceptual_pixels(fa.rgb, va, space), "fig_b": perceptual_pixels(fb.rgb, vb, space)}
     aligned = va & vb
     # each frame's covered pixels converted once (one call), shared with the other analyzers, which
     # read the same pixels (bands.figure_mask == valid_pixels); the aligned ones are a subset of them
@@ -134,7 +164,27 @@ def team_region(fa: Frame, fb: Frame, space: str) -> dict:
     region = np.zeros(aligned.shape, bool)
     region[aligned] = sel
     return {"aligned": aligned, "de": de, "region_a": region, "region_b": region, "source": src,
-            "jab_a": np.compress(sel, jab_a, axis=0), "jab_b": np.compress(sel, jab_b, axis=0)}
+            "jab_a": np.compress(sel, jab_a, axis=0), "jab_b": np.compress(sel, jab_b, axis=0),
+            "figure_a": aligned, "figure_b": aligned, "fig_a": jab_a, "fig_b": jab_b}
+
+
+def paint_pixels(fa: Frame, fb: Frame, reg: dict, space) -> dict:
+    """The paint of the figure, for the crossed share: {"fig_a"/"fig_b": (N,3) perceptual colours of
+    the figure pixels "figure_a"/"figure_b" ((H,W) bool), "region": (N,) bool, the pixels whose colour
+    differs between the teams (None when the frames do not line up), "source"}. From the "albedo" AOV of both frames when they have it and line up — paint, not light:
+    the TF2 warp's cool shadows and red terminator are not team colours — else the shaded colours of
+    team_region (images)."""
+    aligned = reg["aligned"]
+    alb_a, alb_b = fa.aovs.get("albedo"), fb.aovs.get("albedo")
+    if aligned is not None and alb_a is not None and alb_b is not None \
+            and np.shape(alb_a) == np.shape(fa.rgb) and np.shape(alb_b) == np.shape(fb.rgb):
+        ok = aligned & finite_rows(np.asarray(alb_a, float)) & finite_rows(np.asarray(alb_b, float))
+        ja, jb = perceptual_pixels(alb_a, ok, space), perceptual_pixels(alb_b, ok, space)
+        return {"fig_a": ja, "fig_b": jb, "region": delta_e(ja, jb) > REGION_FLOOR, "source": "albedo AOV",
+                "figure_a": ok, "figure_b": ok}
+    shaded = {"fig_a": reg["fig_a"], "fig_b": reg["fig_b"], "source": "shaded colours",
+              "figure_a": reg["figure_a"], "figure_b": reg["figure_b"]}
+    return {**shaded, "region": None if aligned is None else reg["region_a"][aligned]}
 
 
 def mean_linear(frame: Frame, region: np.ndarray) -> np.ndarray:
@@ -218,6 +268,87 @@ def _swatches(mean_a, mean_b, px: int = 12) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------------
+# team palettes: which colours carry which team, across the roster
+# --------------------------------------------------------------------------------------------------
+
+_N_BINS = int(round(2 * PALETTE_HALF_RANGE / PALETTE_BIN))
+
+
+def _ab_bins(jab) -> np.ndarray:
+    """Flat palette-bin index of each (a', b') (clipped to the palette's range)."""
+    jab = np.asarray(jab, float).reshape(-1, 3)
+    ia = np.clip(np.floor((jab[:, 1] + PALETTE_HALF_RANGE) / PALETTE_BIN), 0, _N_BINS - 1).astype(np.intp)
+    ib = np.clip(np.floor((jab[:, 2] + PALETTE_HALF_RANGE) / PALETTE_BIN), 0, _N_BINS - 1).astype(np.intp)
+    return ia * _N_BINS + ib
+
+
+def team_palette(pixel_sets) -> np.ndarray:
+    """(N_BINS, N_BINS) pixel counts of the (a', b') of the given (N,3) perceptual pixel sets: a
+    histogram with PALETTE_BIN-wide bins, each bin summed with its 8 neighbours (a colour a bin away
+    is the same paint under other light)."""
+    counts = np.zeros(_N_BINS * _N_BINS)
+    for jab in pixel_sets:
+        if len(jab):
+            counts += np.bincount(_ab_bins(jab), minlength=_N_BINS * _N_BINS)
+    grid = np.pad(counts.reshape(_N_BINS, _N_BINS), 1)
+    return sum(grid[1 + dy:1 + dy + _N_BINS, 1 + dx:1 + dx + _N_BINS] for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+
+
+def crossed_pixels(jab, own: np.ndarray, other: np.ndarray, shared: np.ndarray) -> np.ndarray:
+    """(N,) bool: which of a team's figure pixels (N,3) read as the other team's colour — chroma ≥
+    CROSS_CHROMA and, at its (a', b'), the other team's palette more than CROSS_RATIO times the own
+    one plus the shared palette (the colours both teams wear: skin, metal, leather)."""
+    jab = np.asarray(jab, float).reshape(-1, 3)
+    if not len(jab):
+        return np.zeros(0, bool)
+    idx = _ab_bins(jab)
+    po = other.reshape(-1)[idx]
+    rest = own.reshape(-1)[idx] + shared.reshape(-1)[idx]
+    return (np.hypot(jab[:, 1], jab[:, 2]) >= CROSS_CHROMA) & (po > 0) & (po > CROSS_RATIO * rest)
+
+
+def _paint_sets(res: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(team a's, team b's, shared) paint colours (N,3) of one class and view (paint_pixels): the
+    pixels that differ between the teams, per team, and those that do not (team a's colours)."""
+    paint = res["reg"]["paint"]
+    if paint["region"] is None:                 # not aligned: each figure is its team's
+        return paint["fig_a"], paint["fig_b"], np.zeros((0, 3))
+    r = paint["region"]
+    return (np.compress(r, paint["fig_a"], axis=0), np.compress(r, paint["fig_b"], axis=0),
+            np.compress(~r, paint["fig_a"], axis=0))
+
+
+def roster_palettes(results) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(team a's, team b's, shared) palettes of the roster: per (a', b') bin, how many class-views
+    wear that colour for team a, for team b, and on both teams — one vote per class and view where
+    the bin holds at least PRESENCE of that set's pixels (team_palette), whatever the part's size.
+    A colour is a team's when more of the roster's figures wear it for that team than otherwise."""
+    def vote(jab):
+        h = team_palette([jab])                 # each bin: its pixels and its 8 neighbours'
+        return (h >= PRESENCE * len(jab)).astype(float) if len(jab) else h
+
+    sums = [np.zeros((_N_BINS, _N_BINS)) for _ in range(3)]
+    for res in results:
+        for acc, jab in zip(sums, _paint_sets(res)):
+            acc += vote(jab)
+    return tuple(sums)
+
+
+def _crossed_picture(frame: Frame, figure: np.ndarray, crossed: np.ndarray, other_rgb) -> np.ndarray:
+    """(H,W,3) uint8: the figure in grey (its luminance), the pixels that read as the other team's in
+    that team's mean colour, the background white."""
+    h, w = figure.shape
+    out = np.full((h, w, 3), 255, np.uint8)
+    grey = linear_to_srgb8(grayscale(np.nan_to_num(np.asarray(frame.rgb, float))[figure]) * 0.6 + 0.2)
+    out[figure] = grey
+    hit = np.zeros((h, w), bool)
+    hit[figure] = crossed
+    if np.all(np.isfinite(other_rgb)):
+        out[hit] = linear_to_srgb8(np.asarray(other_rgb, float))
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
 # one class and view
 # --------------------------------------------------------------------------------------------------
 
@@ -226,6 +357,7 @@ def analyse_pair(fa: Frame, fb: Frame, space: str) -> dict | None:
     reg = team_region(fa, fb, space)
     if not reg["region_a"].any() or not reg["region_b"].any():
         return None
+    reg["paint"] = paint_pixels(fa, fb, reg, space)
     ma, mb = mean_linear(fa, reg["region_a"]), mean_linear(fb, reg["region_b"])
     cmp = compare_means(ma, mb, space)
     ha, spread_a, na = circular_mean_hue(reg["jab_a"])
@@ -234,7 +366,9 @@ def analyse_pair(fa: Frame, fb: Frame, space: str) -> dict | None:
     wa = float(warmth(ha, space)) if np.isfinite(ha) else float("nan")
     wb = float(warmth(hb, space)) if np.isfinite(hb) else float("nan")
     de = reg["de"]
-    return {"reg": reg, "mean_a": ma, "mean_b": mb, "cmp": cmp,
+    figure_px = 0.5 * (int(reg["figure_a"].sum()) + int(reg["figure_b"].sum()))
+    share = 0.5 * (int(reg["region_a"].sum()) + int(reg["region_b"].sum())) / figure_px if figure_px else float("nan")
+    return {"reg": reg, "mean_a": ma, "mean_b": mb, "cmp": cmp, "share": share,
             "hue_a": ha, "hue_b": hb, "spread_a": spread_a, "spread_b": spread_b,
             "chromatic_a": na, "chromatic_b": nb,
             "hue_gap": float(abs(hue_difference(ha, hb))) if hue_ok else float("nan"),
@@ -244,9 +378,35 @@ def analyse_pair(fa: Frame, fb: Frame, space: str) -> dict | None:
                            "n": int(de.size)} if de.size else None)}
 
 
-def estimate_accuracy(fa: Frame, fb: Frame, space: str, full: dict) -> dict:
-    """|change| of each team-mean ΔE (keys of compare_means) and of the warmth difference ("warm_cool")
-    when both frames are 2x area-downsampled (half resolution); {} when a frame is too small to halve."""
+def _swapped(res: dict) -> dict:
+    """The analyse_pair result with its two teams exchanged (every "_a" key with its "_b" twin)."""
+    def swap(d):
+        out = {}
+        for k, v in d.items():
+            twin = k[:-2] + ("_b" if k.endswith("_a") else "_a") if k.endswith(("_a", "_b")) else k
+            out[twin] = v
+        return out
+
+    res = swap(res)
+    res["reg"] = swap(res["reg"])
+    if "paint" in res["reg"]:
+        res["reg"]["paint"] = swap(res["reg"]["paint"])
+    return res
+
+
+def crossed_shares(res: dict, palettes: tuple) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """(share of team a's figure in team b's colours, the same of b in a's, and the two (N,) crossed
+    masks over the figure pixels), for palettes (a's, b's, shared) (crossed_pixels)."""
+    paint = res["reg"]["paint"]
+    xa = crossed_pixels(paint["fig_a"], palettes[0], palettes[1], palettes[2])
+    xb = crossed_pixels(paint["fig_b"], palettes[1], palettes[0], palettes[2])
+    return (float(xa.mean()) if xa.size else float("nan"), float(xb.mean()) if xb.size else float("nan"), xa, xb)
+
+
+def estimate_accuracy(fa: Frame, fb: Frame, space: str, full: dict, palettes: tuple | None = None) -> dict:
+    """|change| of each team-mean ΔE (keys of compare_means), of the warmth difference ("warm_cool"),
+    the team share ("share") and, given the palettes, the crossed share ("crossed") when both frames
+    are 2x area-downsampled (half resolution); {} when a frame is too small to halve."""
     if min(np.shape(fa.alpha)[:2] + np.shape(fb.alpha)[:2]) < 2:
         return {}
     half = analyse_pair(downsample_frame(fa, 2), downsample_frame(fb, 2), space)
@@ -256,6 +416,12 @@ def estimate_accuracy(fa: Frame, fb: Frame, space: str, full: dict) -> dict:
     w_full, w_half = full["warmth_a"] - full["warmth_b"], half["warmth_a"] - half["warmth_b"]
     if np.isfinite(w_full) and np.isfinite(w_half):
         out["warm_cool"] = abs(w_half - w_full)
+    if np.isfinite(full["share"]) and np.isfinite(half["share"]):
+        out["share"] = abs(half["share"] - full["share"])
+    if palettes is not None:
+        c_full, c_half = max(crossed_shares(full, palettes)[:2]), max(crossed_shares(half, palettes)[:2])
+        if np.isfinite(c_full) and np.isfinite(c_half):
+            out["crossed"] = abs(c_half - c_full)
     return out
 
 
@@ -267,20 +433,26 @@ def _delta_e_map(reg) -> np.ndarray | None:
     return m
 
 
-def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[list[Measurement], dict | None]:
+UNIT_SHARE = "share of the figure"
+_SUFFIXES = {"delta_e": "", "delta_e_cvd": ":cvd", "warm_cool": ":warm_cool", "team_share": ":share",
+             "crossed_share": ":crossed"}
+
+
+def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th, res, palettes) -> list[Measurement]:
+    """Every finding of one class and view; `res` is analyse_pair(fa, fb) (None: nothing to compare),
+    `palettes` the (warm, cool) team palettes of the roster."""
     ta, tb = teams
     pair = f"{ta}|{tb}"
     unit = f"ΔE {SPACE_LABEL[space]}"
     unit_w = f"warmth difference (cos to the warm–cool axis, {SPACE_LABEL[space]})"
-    res = analyse_pair(fa, fb, space)
     if res is None:
         reason = (f"no pixel of {cls} ({view}) is covered and finite in both the {ta} and the {tb} frame, "
                   "so the team colours could not be compared; check the alpha and the render")
-        return [incomplete(CHECK, cls, pair, view, unit, reason, threshold=th["delta_e"]),
-                incomplete(CHECK, cls, pair + ":cvd", view, unit, reason, threshold=th["delta_e_cvd"]),
-                incomplete(CHECK, cls, pair + ":warm_cool", view, unit_w, reason, threshold=th["warm_cool"])], None
+        units = {"delta_e": unit, "delta_e_cvd": unit, "warm_cool": unit_w}
+        return [incomplete(CHECK, cls, pair + suffix, view, units.get(metric, UNIT_SHARE), reason, threshold=th[metric])
+                for metric, suffix in _SUFFIXES.items()]
     cmp = res["cmp"]
-    acc = estimate_accuracy(fa, fb, space, res)
+    acc = estimate_accuracy(fa, fb, space, res, palettes)
     # thumbnail
     ta_f, tb_f = thumbs if thumbs is not None else (downsample_frame(fa, THUMBNAIL_FACTOR),
                                                     downsample_frame(fb, THUMBNAIL_FACTOR))
@@ -363,7 +535,41 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th) -> tuple[l
             f"too few chromatic pixels (chroma ≥ 2) in the team-coloured region of {where} to give a hue; "
             f"{ta}: {res['chromatic_a']} px, {tb}: {res['chromatic_b']} px",
             threshold=th["warm_cool"], details={"chromatic_px": {ta: res["chromatic_a"], tb: res["chromatic_b"]}}))
-    return out, res
+    out.append(measure(
+        CHECK, cls, pair + ":share", view, res["share"], UNIT_SHARE, th["team_share"],
+        reason_if_bad=(f"only {res['share']:.0%} of {where} differs between {ta} and {tb} "
+                       f"(expected ≥ {th['team_share'].good:.0%}); give more of the figure — shirt, sleeves, "
+                       "trousers, hat — the team colours"),
+        accuracy=_finite(acc.get("share")), accuracy_method="change at half resolution (2x area downsample)",
+        details={"region": res["reg"]["source"], "region_px": region_px, "aligned_px": n_aligned,
+                 "team_share": _finite(res["share"])}))
+    out.append(_crossed_finding(cls, view, fa, fb, teams, res, palettes, th["crossed_share"], acc))
+    return out
+
+
+def _crossed_finding(cls, view, fa, fb, teams, res, palettes, threshold, acc) -> Measurement:
+    """The larger crossed share of the two teams' figures (module docstring), with a picture of it."""
+    ta, tb = teams
+    share_a, share_b, xa, xb = crossed_shares(res, palettes)
+    worse = ta if not share_b > share_a else tb
+    other = tb if worse == ta else ta
+    value = max(share_a, share_b)
+    paint = res["reg"]["paint"]
+    frame, figure, crossed, other_mean = ((fa, paint["figure_a"], xa, res["mean_b"]) if worse == ta else
+                                          (fb, paint["figure_b"], xb, res["mean_a"]))
+    details = {"crossed_share": {ta: _finite(share_a), tb: _finite(share_b)}, "measured_on": paint["source"],
+               "palette": (f"(a', b') histogram of each team's team-coloured pixels across the roster, "
+                           f"{PALETTE_BIN:g}-unit bins, 3x3-smoothed; a pixel reads as the other team's "
+                           f"when that palette is > {CROSS_RATIO:g}x its own there (chroma ≥ {CROSS_CHROMA:g})")}
+    evidence = [Picture(_crossed_picture(frame, figure, crossed, other_mean),
+                        f"{worse} {cls} ({view}): in {other}'s colours (coloured) on {value:.0%} of the figure")]
+    return measure(
+        CHECK, cls, f"{ta}|{tb}:crossed", view, value, UNIT_SHARE, threshold,
+        reason_if_bad=(f"{worse} {cls} ({view}) wears {other}'s colours on {value:.0%} of its figure "
+                       f"(expected ≤ {threshold.good:.0%}): those parts read as {other} at a glance; give them "
+                       f"{worse}'s team colours or a neutral one"),
+        accuracy=_finite(acc.get("crossed")), accuracy_method="change at half resolution (2x area downsample)",
+        details=details, evidence=evidence)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -424,8 +630,71 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     with its own thresholds where it has them. The roster finding also carries the colour-blind,
     grayscale and thumbnail previews of every frame (readkit.analyzers.team_previews)."""
     out = _findings(inputs, Grading.of(thresholds, THRESHOLDS))
-    roster = next(m for m in out if m.subject == "roster")
+    roster = next(m for m in out if m.subject == "roster" and not (m.team or "").endswith(":declared"))
     roster.evidence.extend(preview_evidence(inputs.frames, inputs.thumbnails))
+    return out
+
+
+def _team_hue(results, side: str) -> tuple[float, np.ndarray]:
+    """(chroma-weighted mean hue of the paint, mean linear shaded colour) of one side ("a"/"b") of
+    analyse_pair results: every team-coloured pixel of the roster (paint_pixels: the albedo where
+    the renders give it, so the warp's deliberate cool shadows do not move a team's hue)."""
+    k = 0 if side == "a" else 1
+    jab = [p for p in (_paint_sets(r)[k] for r in results) if len(p)]
+    hue = circular_mean_hue(np.concatenate(jab))[0] if jab else float("nan")
+    means = [r["mean_" + side] for r in results if np.all(np.isfinite(r["mean_" + side]))]
+    return hue, (np.mean(means, axis=0) if means else np.full(3, np.nan))
+
+
+def _declared_hues(teams, declared: dict, space) -> dict:
+    """team -> hue of its declared colour (linear RGB in settings "team_colours"), for those declared."""
+    out = {}
+    for t in teams:
+        rgb = declared.get(t)
+        if rgb is not None and np.all(np.isfinite(np.asarray(rgb, float))):
+            h = circular_mean_hue(to_perceptual(np.asarray(rgb, float).reshape(1, 3), space), chroma_floor=1e-9)[0]
+            if np.isfinite(h):
+                out[t] = h
+    return out
+
+
+def warm_first(teams, declared_hue: dict, measured_hue: dict, space) -> tuple[tuple[str, str], str]:
+    """((warm, cool), how it was decided): by readkit.colour.warmth of the declared hues when both
+    teams declare a colour, else of the measured hues; the given order only on a tie or when a hue is
+    missing (said so)."""
+    for hues, source in ((declared_hue, "declared team colours"), (measured_hue, "measured team hues")):
+        if all(t in hues and np.isfinite(hues[t]) for t in teams):
+            wa, wb = (float(warmth(hues[t], space)) for t in teams)
+            if wa != wb:
+                return ((teams[0], teams[1]) if wa > wb else (teams[1], teams[0])), source
+    return (teams[0], teams[1]), "the order the teams are given (no hue tells them apart)"
+
+
+def _declared_findings(teams, declared: dict, declared_hue: dict, measured: dict, space, th) -> list[Measurement]:
+    """Per team with a declared colour: the hue angle between it and the team's rendered colour."""
+    out = []
+    for t in teams:
+        if t not in declared:
+            continue
+        hue, mean = measured[t]
+        d_hex, r_hex = _hex(np.asarray(declared[t], float)), _hex(mean)
+        details = {"declared_srgb": d_hex, "rendered_srgb": r_hex, "declared_hue_deg": _finite(declared_hue.get(t)),
+                   "rendered_hue_deg": _finite(hue), "space": space,
+                   "rendered": ("hue: chroma-weighted mean of the team-coloured paint (albedo) of every class and "
+                                "view; colour: their mean shaded colour")}
+        value = abs(float(hue_difference(declared_hue[t], hue))) if t in declared_hue and np.isfinite(hue) else None
+        sw = np.zeros((12, 24, 3), np.uint8)
+        sw[:, :12] = linear_to_srgb8(np.asarray(declared[t], float))
+        if np.all(np.isfinite(mean)):
+            sw[:, 12:] = linear_to_srgb8(mean)
+        evidence = [Picture(sw, f"{t}: declared colour {d_hex} (left), mean rendered team colour {r_hex}, shaded (right)")]
+        out.append(measure(
+            CHECK, "roster", f"{t}:declared", None, value, "degrees of hue", th["declared_hue"],
+            reason_if_bad=(f"{t}'s rendered team colour {r_hex} (hue {hue:.0f}°) is {value:.0f}° of hue away from its "
+                           f"declared colour {d_hex}; bring the team materials back to the declared colour, or declare "
+                           "the colour the team is meant to have") if value is not None else
+                          f"{t}: the declared colour or the rendered team colours have no hue to compare",
+            details=details, evidence=evidence))
     return out
 
 
@@ -442,40 +711,72 @@ def _findings(inputs: Inputs, grading: Grading) -> list[Measurement]:
         return [incomplete(CHECK, "roster", None, None, unit,
                            f"needs two teams to compare, Inputs.teams is {teams!r}", threshold=th["delta_e"])]
     teams = teams[:2]
-    ta, tb = teams
     keys = [k for k in inputs.frames if k[1] in teams]
     classes = list(dict.fromkeys(k[0] for k in keys))
     views = list(dict.fromkeys(k[2] for k in keys))
+    # pass 1: every class and view measured in the given team order
+    measured: dict = {}                       # (class, view) -> analyse_pair result or None
+    problems: dict = {}                       # (class, view) -> ("missing", team) or ("error", text)
+    for cls in classes:
+        for view in views:
+            fa, fb = inputs.frames.get((cls, teams[0], view)), inputs.frames.get((cls, teams[1], view))
+            if fa is None and fb is None:
+                continue
+            if fa is None or fb is None:
+                problems[(cls, view)] = ("missing", teams[0] if fa is None else teams[1])
+                continue
+            try:
+                measured[(cls, view)] = analyse_pair(fa, fb, space)
+            except ValueError as exc:
+                problems[(cls, view)] = ("error", f"{cls} {view}: {exc}")
+    results = [r for r in measured.values() if r is not None]
+    hue_a, mean_a = _team_hue(results, "a")
+    hue_b, mean_b = _team_hue(results, "b")
+    team_measured = {teams[0]: (hue_a, mean_a), teams[1]: (hue_b, mean_b)}
+    declared = {t: c for t, c in (inputs.settings.get("team_colours") or {}).items() if t in teams and c is not None}
+    declared_hue = _declared_hues(teams, declared, space)
+    (ta, tb), order_source = warm_first(teams, declared_hue, {t: v[0] for t, v in team_measured.items()}, space)
+    swap = (ta, tb) != (teams[0], teams[1])
+    if swap:
+        measured = {k: (_swapped(r) if r is not None else None) for k, r in measured.items()}
+        results = [r for r in measured.values() if r is not None]
+    palettes = roster_palettes(results)
+    # pass 2: the findings, warm team first
     out: list[Measurement] = []
     means: dict = {}
     for cls in classes:
         th_c = grading.for_subject(cls)
         for view in views:
-            fa, fb = inputs.frames.get((cls, ta, view)), inputs.frames.get((cls, tb, view))
-            if fa is None and fb is None:
+            if (cls, view) in problems:
+                kind, text = problems[(cls, view)]
+                reason = f"no {text} frame of {cls} in the {view} view to compare with" if kind == "missing" else text
+                out.append(incomplete(CHECK, cls, f"{ta}|{tb}", view, unit, reason, threshold=th_c["delta_e"]))
                 continue
-            if fa is None or fb is None:
-                missing = ta if fa is None else tb
-                out.append(incomplete(CHECK, cls, f"{ta}|{tb}", view, unit,
-                                      f"no {missing} frame of {cls} in the {view} view to compare with",
-                                      threshold=th_c["delta_e"]))
+            if (cls, view) not in measured:
                 continue
+            fa, fb = inputs.frames[(cls, ta, view)], inputs.frames[(cls, tb, view)]
             ka, kb = inputs.thumbnails.get((cls, ta, view)), inputs.thumbnails.get((cls, tb, view))
             thumbs = (ka, kb) if ka is not None and kb is not None else None
+            res = measured[(cls, view)]
             try:
-                found, res = _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th_c)
+                out.extend(_class_view_findings(cls, view, fa, fb, thumbs, (ta, tb), space, th_c, res, palettes))
             except ValueError as exc:
                 out.append(incomplete(CHECK, cls, f"{ta}|{tb}", view, unit, f"{cls} {view}: {exc}",
                                       threshold=th_c["delta_e"]))
                 continue
-            out.extend(found)
             if res is not None:
                 means[(cls, view)] = (res["mean_a"], res["mean_b"])
     if not classes:
         out.append(incomplete(CHECK, "roster", f"{ta}|{tb}", None, unit,
                               f"no frames of team {ta} or {tb} were given", threshold=th["delta_e"]))
         return out
-    out.append(_roster(means, classes, views, teams, space, th))
+    roster = _roster(means, classes, views, (ta, tb), space, th)
+    roster.details["warm_cool_from"] = order_source
+    roster.details["team_colours"] = {t: {"declared_srgb": _hex(np.asarray(declared[t], float)) if t in declared else None,
+                                          "rendered_srgb": _hex(team_measured[t][1]),
+                                          "rendered_hue_deg": _finite(team_measured[t][0])} for t in (ta, tb)}
+    out.append(roster)
+    out.extend(_declared_findings((ta, tb), declared, declared_hue, team_measured, space, th))
     return out
 
 
@@ -493,7 +794,7 @@ ANALYZER = Analyzer(
         "and BLU's on the cool side, and repeats the distance as seen by colour-blind players (protan, "
         "deutan, tritan, full and partial), in grayscale and at gameplay thumbnail size. Across the "
         "roster, no RED character may come close to any BLU character of another class."),
-    needs=Needs(shading=True, aovs=frozenset({"coverage"})),
+    needs=Needs(shading=True, aovs=frozenset({"coverage", "albedo"})),
     metrics=METRICS,
     run=run,
     reads=frozenset({"frames", "thumbnails"}),

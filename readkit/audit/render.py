@@ -180,4 +180,6 @@ def audit_inputs(roster, rendered, plan):
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),
                             "colour_space": roster.quality.colour_space,
-                            "viewing": roster.viewing.to_dict()})
+                            "viewing": roster.viewing.to_dict(),
+                            "team_colours": {t: (list(team.colour) if team.colour is not None else None)
+                                             for t, team in roster.teams.items()}})
