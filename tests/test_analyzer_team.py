@@ -388,3 +388,21 @@ def test_small_team_share_fails():
               ("a", "blu", "front"): _striped([(14, SKIN), (2, BLU_TROUSERS)])}
     m = run(frames, settings=DECLARED)[("a", "red|blu:share", "front")]
     assert m.value == pytest.approx(2 / 16) and m.status == "fail" and "only 12%" in m.reason
+
+
+def test_identical_noisy_teams_get_the_same_warm_cool_status_in_every_view():
+    # RED and BLU the same colour, each render with its own small noise: the warm/cool value is a
+    # sign of noise, inside its accuracy, so no view fails it and every view says the same
+    rng = np.random.default_rng(3)
+    frames = {}
+    for view in ("front", "three_quarter", "side", "back"):
+        for team in ("red", "blu"):
+            rgb = np.clip(lin(TF2_RED) + rng.normal(0.0, 0.004, (24, 24, 3)), 0.0, 1.0)
+            frames[("scout", team, view)] = Frame(rgb=rgb, alpha=np.ones((24, 24)))
+    by = run(frames, settings=DECLARED)
+    wc = [by[("scout", "red|blu:warm_cool", v)] for v in ("front", "three_quarter", "side", "back")]
+    assert {m.status for m in wc} == {"warn"}
+    assert all(abs(m.value) <= m.accuracy for m in wc if m.value < 0)
+    assert any(m.value < 0 for m in wc)               # the noise does flip the sign somewhere ...
+    assert all("not a verdict" in m.reason for m in wc if m.value < 0)    # ... and it is said so
+    assert all(by[("scout", "red|blu", v)].status == "fail" for v in ("front", "side"))

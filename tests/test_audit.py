@@ -46,8 +46,10 @@ def small_result(small_roster):
 
 @pytest.fixture(scope="module")
 def flawed_result(tmp_path_factory):
+    # 128 px at 4 spp: coarser, the engineer's flat chest is within its own accuracy of the fail point
+    # (a warning, not a verdict) in every view
     path = reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed"), views=["front", "back"],
-                          silhouette_sizes=[64, 32], height_px=96, spp=1, thumbnail_px=32)
+                          silhouette_sizes=[64, 32], height_px=128, spp=4, thumbnail_px=32)
     return path, run_audit(path, accuracy=False)
 
 

@@ -122,3 +122,42 @@ def test_threshold_tables_are_checked_against_the_declared_metrics(tmp_path, tab
 def test_a_flat_threshold_applies_to_the_one_metric(tmp_path):
     roster = roster_with(tmp_path, top="[thresholds.value_gradient]\ngood = 5.0\npoor = 1.0\n")
     assert dict(roster.grading(all_analyzers()["value_gradient"])) == {"chest_minus_feet": Threshold(5.0, 1.0)}
+
+
+# ----------------------------------------------------------------- no verdict on noise (settle)
+
+def test_a_fail_within_its_accuracy_of_the_fail_point_is_a_warning():
+    from readkit.analyzers.base import measure, settle
+    th = Threshold(good=1.15, poor=0.9, metric="chest_ratio")
+    near = measure("c", "engineer", "red", "front", 0.88, "ratio", th, "flat chest", accuracy=0.05)
+    assert near.status == "warn" and "not a verdict" in near.reason and "flat chest" in near.reason
+    far = measure("c", "engineer", "red", "front", 0.80, "ratio", th, "flat chest", accuracy=0.05)
+    assert far.status == "fail" and far.reason == "flat chest"
+    unknown = measure("c", "engineer", "red", "front", 0.88, "ratio", th, "flat chest")
+    assert unknown.status == "fail"                       # no accuracy: the threshold decides
+    # on the fail point to rounding: the sign of a rounding error decides nothing
+    sign = Threshold(good=0.5, poor=0.0)
+    assert measure("c", "s", "t", "v", -1e-15, "", sign, "x").status == "warn"
+    assert measure("c", "s", "t", "v", -1e-3, "", sign, "x").status == "fail"
+    # report dicts (after the audit's coarse run) settle the same way; fails decided by an
+    # analyzer on other grounds (the value passes its threshold) stay fails
+    assert settle("fail", 0.88, 0.05, {"good": 1.15, "poor": 0.9}, "r")[0] == "warn"
+    assert settle("fail", 1.2, 0.5, {"good": 1.15, "poor": 0.9}, "black shadows") == ("fail", "black shadows")
+    assert settle("warn", 0.95, 0.5, th, "r") == ("warn", "r")
+
+
+def test_the_audit_settles_after_the_coarse_accuracy(tmp_path):
+    from readkit.audit.run import settle_report
+    from readkit.analyzers.base import Measurement
+    th = Threshold(good=8.0, poor=0.0)
+    ms = [Measurement("value_gradient", "box", "red", "front", -0.4, "ΔJ'", th, "fail", reason="inverted"),
+          Measurement("value_gradient", "box", "blu", "front", -3.0, "ΔJ'", th, "fail", reason="inverted")]
+    report = {"status": "fail", "checks": [
+        {"key": m.key, "status": m.status, "value": m.value, "accuracy": 0.5, "threshold": th.to_dict(),
+         "reason": m.reason, "unit": m.unit} for m in ms]}
+    settle_report(report, ms)
+    assert [c["status"] for c in report["checks"]] == ["warn", "fail"] and report["status"] == "fail"
+    assert ms[0].status == "warn" and "±0.5" in ms[0].reason and ms[1].status == "fail"
+    report["checks"] = report["checks"][:1]
+    settle_report(report, ms[:1])
+    assert report["status"] == "warn"

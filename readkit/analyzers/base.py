@@ -230,8 +230,39 @@ class Measurement:
         return self.threshold.score(self.value)
 
 
+ROUNDING = 1e-9       # of |good − poor|: a value this close to the fail point is on it (float rounding)
+
+
+def on_the_fail_point(value, accuracy, good, poor) -> bool:
+    """True when a failing value lies within its own accuracy of the fail point `poor` (or on it, to
+    rounding): the verdict would turn on noise. Missing or non-finite accuracy counts as 0."""
+    if value is None or not np.isfinite(value):
+        return False
+    acc = float(accuracy) if accuracy is not None and np.isfinite(accuracy) else 0.0
+    return abs(float(value) - float(poor)) <= max(acc, ROUNDING * abs(float(good) - float(poor)))
+
+
+def settle(status: str, value, accuracy, threshold, reason: str, unit: str = "") -> tuple[str, str]:
+    """(status, reason) with no verdict on noise: a "fail" that its threshold gave (threshold.status
+    of the value) and whose value lies within its accuracy of the fail point becomes "warn", saying
+    so. Fails an analyzer decides on other grounds (black shadows, an outline) stay fails."""
+    if status != "fail" or threshold is None or value is None or not np.isfinite(value):
+        return status, reason
+    good, poor = (threshold.good, threshold.poor) if isinstance(threshold, Threshold) else \
+        (threshold["good"], threshold["poor"])
+    graded = Threshold(good, poor).status(float(value))
+    if graded != "fail" or not on_the_fail_point(value, accuracy, good, poor):
+        return status, reason
+    acc = float(accuracy) if accuracy is not None and np.isfinite(accuracy) else 0.0
+    note = (f"not a verdict: {float(value):.3g} lies within its accuracy (±{acc:.2g}) of the fail point {poor:g}"
+            f"{' ' + unit if unit else ''}, so at this quality it cannot be told from a warning; "
+            "a finer run (readkit bench) decides")
+    return "warn", f"{note}. {reason}" if reason else note
+
+
 def measure(check, subject, team, view, value, unit, threshold, reason_if_bad="", **kw) -> Measurement:
-    """A Measurement graded by its threshold; non-finite values become "incomplete" with a reason."""
+    """A Measurement graded by its threshold (settle: no fail within its own accuracy of the fail
+    point); non-finite values become "incomplete" with a reason."""
     if value is None or not np.isfinite(value):
         return Measurement(check, subject, team, view, None, unit, threshold, "incomplete",
                            reason=kw.pop("reason", "") or reason_if_bad or "could not be measured", **kw)
@@ -239,6 +270,7 @@ def measure(check, subject, team, view, value, unit, threshold, reason_if_bad=""
     reason = kw.pop("reason", "")
     if status != "pass" and not reason:
         reason = reason_if_bad
+    status, reason = settle(status, float(value), kw.get("accuracy"), threshold, reason)
     return Measurement(check, subject, team, view, float(value), unit, threshold, status, reason=reason, **kw)
 
 

@@ -100,8 +100,9 @@ def valid_pixels(frame: Frame) -> np.ndarray:
 def downsample_frame(frame: Frame, factor: int) -> Frame:
     """Area (box) downsample by an integer factor, alpha-weighted; NaN pixels count as transparent.
 
-    rgb_out = Σ(α·rgb) / Σα over each factor×factor block, α_out = Σα / factor². Labels are dropped
-    (no meaningful average). A frame smaller than one block is returned unchanged.
+    rgb_out = Σ(α·rgb) / Σα over each factor×factor block, α_out = Σα / factor²; labels nearest (each
+    block's first pixel), so a half-resolution estimate measures the same regions. A frame smaller
+    than one block is returned unchanged.
     """
     rgb = np.asarray(frame.rgb, dtype=np.float64)
     alpha = np.asarray(frame.alpha, dtype=np.float64)
@@ -122,7 +123,9 @@ def downsample_frame(frame: Frame, factor: int) -> Frame:
     out_rgb = np.empty(pm_sum.shape)
     for c in range(3):
         out_rgb[..., c] = np.where(pos, pm_sum[..., c] / den, 0.0)
-    return Frame(rgb=out_rgb, alpha=a_sum / factor ** 2, source=frame.source)
+    labels = None if frame.labels is None else np.asarray(frame.labels)[:h:factor, :w:factor]
+    return Frame(rgb=out_rgb, alpha=a_sum / factor ** 2, source=frame.source, labels=labels,
+                 label_names=list(frame.label_names), roles=dict(frame.roles))
 
 
 def team_region(fa: Frame, fb: Frame, space: str) -> dict:
@@ -378,6 +381,19 @@ def analyse_pair(fa: Frame, fb: Frame, space: str) -> dict | None:
                            "n": int(de.size)} if de.size else None)}
 
 
+def warmth_standard_error(res: dict) -> float:
+    """Twice the standard error of warmth(a) − warmth(b) from the pixels' hue scatter: each mean hue's
+    standard error is its circular spread / √n (radians), and warmth = cos(h − axis) moves by at most
+    that much, so two independent means give 2·√(se_a² + se_b²). Noise alone cannot move the warm/cool
+    value further than this (about 95 %), so a value inside it has no sign to grade."""
+    out = 0.0
+    for side in ("a", "b"):
+        spread, n = res["spread_" + side], res["chromatic_" + side]
+        if n and np.isfinite(spread):
+            out += (np.radians(spread) / np.sqrt(n)) ** 2
+    return 2.0 * float(np.sqrt(out))
+
+
 def _swapped(res: dict) -> dict:
     """The analyse_pair result with its two teams exchanged (every "_a" key with its "_b" twin)."""
     def swap(d):
@@ -525,7 +541,9 @@ def _class_view_findings(cls, view, fa, fb, thumbs, teams, space, th, res, palet
             reason_if_bad=(f"{ta} should read warmer than {tb}: in {where} warmth({ta}) = {res['warmth_a']:+.2f} "
                            f"(hue {res['hue_a']:.0f}°), warmth({tb}) = {res['warmth_b']:+.2f} "
                            f"(hue {res['hue_b']:.0f}°); shift {ta} toward red-orange and {tb} toward blue"),
-            accuracy=_finite(acc.get("warm_cool")), accuracy_method="change at half resolution (2x area downsample)",
+            accuracy=_finite(max(acc.get("warm_cool", 0.0), warmth_standard_error(res))),
+            accuracy_method=("the larger of the change at half resolution (2x area downsample) and twice the "
+                             "standard error of the two mean hues (circular spread / √n, in warmth)"),
             details={"hue_deg": details["hue_deg"], "warmth": details["warmth"],
                      "hue_gap_deg": details["hue_gap_deg"], "warm_reads_warm": details["warm_reads_warm"],
                      "cool_reads_cool": details["cool_reads_cool"], "space": space}))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from readkit import __version__
 from readkit.analyzers import all_analyzers
-from readkit.analyzers.base import Inputs, Measurement
+from readkit.analyzers.base import Inputs, Measurement, settle
 from readkit.audit.analyze import error_finding, run_analyzer
 from readkit.audit.accuracy import add_accuracy
 from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
@@ -28,7 +28,7 @@ from readkit.inputs.diagnostics import Diagnostic, blocked, diagnose_image, diag
 from readkit.inputs.image_manifest import NoFigure, load_image_manifest
 from readkit.inputs.roster import load_roster
 from readkit.messages import one_line, relative_text
-from readkit.report.json_report import build_report, json_clean, load_report
+from readkit.report.json_report import apply_baseline, build_report, json_clean, load_report, overall_status
 
 
 # ----------------------------------------------------------------------------------------- the audit
@@ -103,11 +103,31 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     timings["report"] = time.perf_counter() - t
     if accuracy and (rendered.frames or rendered.silhouettes):
         _add_accuracy(report, roster, analyzers, timings, progress)
+        settle_report(report, measurements, base_doc)
     timings["total"] = time.perf_counter() - t_start
     report["timings"] = json_clean(timings, 4)
     if progress:
         progress("report", 1, 1, roster.name)
     return AuditResult(report=report, measurements=measurements, renders=rendered.renders, analyzers=analyzers)
+
+
+def settle_report(report: dict, measurements: list[Measurement], baseline: dict | None = None) -> None:
+    """readkit.analyzers.base.settle on every finding once the coarse run's accuracy is attached (a
+    fail within its accuracy of the fail point is a warning), in report.json and in the findings the
+    HTML reads; the overall status and the baseline marks follow."""
+    changed = {}
+    for c in report["checks"]:
+        status, reason = settle(c["status"], c.get("value"), c.get("accuracy"), c.get("threshold"),
+                                c.get("reason", ""), c.get("unit", ""))
+        if status != c["status"]:
+            c["status"], c["reason"] = status, reason
+            changed[c["key"]] = c
+    for m in measurements:
+        if m.key in changed:
+            m.status, m.reason = changed[m.key]["status"], changed[m.key]["reason"]
+    report["status"] = overall_status(report["checks"])
+    if changed and baseline is not None:
+        apply_baseline(report, baseline)
 
 
 def _add_accuracy(report: dict, roster, analyzers: dict, timings: dict, progress: Progress | None = None) -> None:
