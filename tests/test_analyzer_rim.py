@@ -50,9 +50,12 @@ def test_dark_outline_fails():
     assert "outline" in m.reason
 
 
-def test_no_edge_treatment_fails():
+def test_no_edge_treatment_on_a_flat_disk_is_not_a_verdict():
+    # one flat grey, no light, no edge: the old verdict was "fail, no rim" (issue: flat art graded by
+    # its absence of lighting); now there is nothing to judge, and the measured numbers stay in details
     m = run1(figure(None))
-    assert m.value == pytest.approx(0.0) and m.status == "fail" and m.details["outline_fraction"] == 0.0
+    assert m.value is None and m.status == "incomplete" and "no shading to judge" in m.reason
+    assert m.details["rim_fraction"] == 0.0 and m.details["outline_fraction"] == 0.0
     assert m.details["band_delta_J"] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -94,11 +97,12 @@ def test_mixed_edge_known_value():
 @pytest.mark.parametrize("name", sorted(HARD_FRAMES))
 def test_hard_frames(name, source):
     """The shared hard frames, with the normal AOV and (image) with directions from the mask: the
-    finding contract holds; a flat figure has no rim; too little figure, or one too thin for an
-    interior band, is incomplete."""
+    finding contract holds; a flat figure has no shading to judge (and no rim in its details); too
+    little figure, or one too thin for an interior band, is incomplete."""
     (m,) = assert_finding_contract([run1(hard_frame(name, source))])
     if name in FLAT:
-        assert m.value == pytest.approx(0.0)
+        assert m.status == "incomplete" and m.reason == rim.NO_SHADING
+        assert m.details["rim_fraction"] == pytest.approx(0.0)
     if name in NOTHING_TO_MEASURE + ("thin_line", "two_rows"):
         assert m.status == "incomplete"
 
@@ -119,7 +123,11 @@ def test_property_sign_and_translation(edge, inside, dx, dy):
     f = figure(edge, inside=inside)
     m = run1(f)
     g = Frame(rgb=np.roll(f.rgb, (dy, dx), axis=(0, 1)), alpha=np.roll(f.alpha, (dy, dx), axis=(0, 1)))
-    assert run1(g).value == pytest.approx(m.value, abs=1e-9)
+    mg = run1(g)
+    assert mg.status == m.status and mg.details["rim_fraction"] == pytest.approx(m.details["rim_fraction"], abs=1e-9)
+    if m.status == "incomplete":          # neither rim nor outline on flat paint: nothing to judge
+        assert m.reason == rim.NO_SHADING and abs(edge - inside) <= max(inside * 0.25, 0.01) + 1e-9
+        return
     assert 0.0 <= m.value <= 1.0
     net = m.details["rim_minus_outline"]
     # 25 % more (less) luminance plus 0.01 is well over 2 J' at any grey level
@@ -175,3 +183,25 @@ def test_large_figure_uses_a_wider_band():
     rgb[disk & (rho >= 87)] = 0.8                      # a 3-px bright ring
     m = run1(Frame(rgb=rgb, alpha=disk.astype(float)))
     assert m.details["width_px"] == 3 and m.value > 0.95 and m.status == "pass"
+
+
+def test_flat_art_without_edges_has_no_shading_to_judge():
+    # two flat paints side by side, no lighting at all: no rim could be missing
+    f = figure()
+    f.rgb[DISK & (_c < 40)] = [0.6, 0.1, 0.1]
+    f.rgb[DISK & (_c >= 40)] = [0.1, 0.2, 0.6]
+    m = run1(f)
+    assert m.status == "incomplete" and m.reason.startswith("no shading to judge")
+    assert m.details["shading_spread"] == pytest.approx(0.0, abs=1e-9)
+    # the same art with a black ink line is still judged: an outline is a verdict with or without shading
+    f.rgb[EDGE] = 0.0
+    m = run1(f)
+    assert m.status == "fail" and m.details["outline_fraction"] == 1.0
+
+
+def test_shaded_figure_without_rim_still_fails():
+    # a lightness gradient across the disk (lit from the left), no bright edge: shading there is, rim there is not
+    f = figure()
+    f.rgb[DISK] = (0.05 + 0.5 * np.clip(1.0 - _c / 80.0, 0, 1))[DISK][:, None]
+    m = run1(f)
+    assert m.status == "fail" and m.details["shading_spread"] > rim.FLAT_SPREAD

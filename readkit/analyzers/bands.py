@@ -14,6 +14,7 @@ Every function here returns which method was used so a finding can say so.
 from __future__ import annotations
 
 import math
+import warnings
 import weakref
 from dataclasses import dataclass, field
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from readkit.analyzers.base import Frame
 from readkit.analyzers.evidence import Table
-from readkit.colour import SPACES, space_key, to_perceptual
+from readkit.colour import SPACES, chroma, space_key, to_perceptual
 
 BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
 HEIGHT_FRACTIONS = {"feet": (0.0, 0.12), "legs": (0.12, 0.45), "waist": (0.45, 0.55),
@@ -346,3 +347,64 @@ def finite_or_none(x) -> float | None:
     except (TypeError, ValueError):
         return None
     return x if np.isfinite(x) else None
+
+
+def albedo_regions(jab, mask, labels=None) -> np.ndarray:
+    """(H,W) int region id of similar albedo per mask pixel (-1 outside): the part labels when given,
+    else k-means (k ≤ 3, fixed seed) on the a'b' of the brighter chromatic pixels, centres closer
+    than 8 a'b' units merged (one paint split by its shading), every pixel given its nearest seed's
+    region (readkit.analyzers.shadow_hue's module doc)."""
+    from scipy.cluster.vq import kmeans2
+    from scipy.ndimage import distance_transform_edt
+
+    region = np.full(mask.shape, -1, int)
+    if labels is not None:
+        region[mask] = np.asarray(labels)[mask]
+        return region
+    J, C = jab[..., 0], chroma(jab)
+    ref = mask & (C >= 2.0)
+    if ref.sum() >= 2:
+        ref &= J >= np.median(J[ref])
+    if ref.sum() < 6:
+        region[mask] = 0
+        return region
+    ab = jab[ref][:, 1:]
+    if np.hypot(*np.ptp(ab, axis=0)) < 8.0:
+        # every centre would lie within 8 of every other and be merged below: one region (and no
+        # k-means on identical points, which divides by zero in its ++ initialisation)
+        region[mask] = 0
+        return region
+    k = int(min(3, ref.sum() // 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # "one of the clusters is empty": merged below anyway
+        centres, lab = kmeans2(ab, k, seed=0, minit="++", iter=20)
+    # merge centres closer than 8 (a'b' units): one albedo split by shading variation
+    root = list(range(k))
+    for i in range(k):
+        for j in range(i):
+            if np.hypot(*(centres[i] - centres[j])) < 8.0:
+                root[i] = root[j]
+                break
+    lab = np.asarray(root)[lab]
+    seed = np.full(mask.shape, -1, int)
+    seed[ref] = lab
+    _, (ri, ci) = distance_transform_edt(seed < 0, return_indices=True)
+    region[mask] = seed[ri, ci][mask]
+    return region
+
+
+def shading_spread(frame: Frame, space) -> float:
+    """How much lightness varies inside one paint: the largest 20-80 % quantile spread of J' within an
+    albedo region (albedo_regions) of the figure; ~0 for flat-colour art or an unlit render."""
+    mask = figure_mask(frame)
+    if not mask.any():
+        return 0.0
+    jab = perceptual_on_mask(frame.rgb, mask, space)
+    region = albedo_regions(jab, mask, frame.labels)
+    spread = 0.0
+    for r in np.unique(region[mask]):
+        j = jab[..., 0][mask & (region == r)]
+        if j.size >= 4:
+            lo, hi = np.quantile(j, [0.2, 0.8])
+            spread = max(spread, float(hi - lo))
+    return spread

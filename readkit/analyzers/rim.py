@@ -22,6 +22,12 @@ gradient of the mask blurred with σ = 1.5 px), averaged with weights max(ΔJ', 
 rim_from_above when that mean exceeds 0.1 (the paper's dedicated rim term ∝ n·u lights tops).
 Also the mean ΔJ' of the rim-band pixels in the top half of the figure's box minus the bottom half.
 
+No shading to judge: when lightness barely varies inside any one paint (bands.shading_spread below
+FLAT_SPREAD J': flat-colour art, an unlit render) there is no lighting whose rim could be missing, so
+a rim that would not pass is incomplete with that reason — unless the edge reads as a dark outline
+(outline fraction ≥ OUTLINE_VERDICT), which flat art can draw and which this check exists to catch. A
+painted bright edge on flat art is a rim and passes.
+
 Accuracy: change of the value at half resolution (2x2 box mean).
 """
 from __future__ import annotations
@@ -31,7 +37,8 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
-from readkit.analyzers.bands import clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask
+from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask,
+                                    shading_spread)
 from readkit.analyzers.evidence import Picture, PlotSeries
 from readkit.colour import SPACE_LABEL
 
@@ -40,6 +47,11 @@ DELTA = 1.8            # J' units: brighter/darker than this counts as rim/outli
 FROM_ABOVE = 0.1
 MIN_BAND = 4
 N_ANGLE_BINS = 12
+FLAT_SPREAD = 1.8      # J': paints whose lightness varies less than this carry no shading (as shadow_hue)
+OUTLINE_VERDICT = 0.6  # an edge this much darker is a dark outline, shading or not
+NO_SHADING = (f"no shading to judge: lightness varies by less than {FLAT_SPREAD:g} J' inside every paint of the "
+              "figure (flat colour art or an unlit render), so there is no lighting whose rim could be missing; "
+              "audit a shaded render or screenshot")
 
 
 def band_width(mask: np.ndarray) -> int:
@@ -170,7 +182,7 @@ def estimate_accuracy(frame, space, value) -> float | None:
 
 
 def _verdict(rim: float, outline: float) -> str:
-    if outline >= 0.6:
+    if outline >= OUTLINE_VERDICT:
         return "the edge reads as a dark outline"
     if outline > rim:
         return "more of the edge darkens than lights up"
@@ -192,6 +204,11 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
                 PlotSeries(tuple(px), tuple(py), "outward direction of the edge (degrees, 90 = up)",
                            f"edge minus interior J' {SPACE_LABEL[space]}")]
     value = a["value"]
+    spread = shading_spread(frame, space)
+    if spread < FLAT_SPREAD and a["outline_fraction"] < OUTLINE_VERDICT and threshold.status(value) != "pass":
+        return incomplete(ID, cls, team, view, unit, NO_SHADING, threshold,
+                          details=clean(dict(details, shading_spread=spread)), evidence=evidence)
+    details["shading_spread"] = spread
     reason = (f"{a['rim_fraction']:.0%} of the edge is brighter than the interior beside it and "
               f"{a['outline_fraction']:.0%} darker (expected at least {threshold.good:.0%} brighter); "
               f"{_verdict(a['rim_fraction'], a['outline_fraction'])} — see the edge-minus-interior map")

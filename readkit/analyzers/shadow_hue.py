@@ -45,7 +45,6 @@ Accuracy: change of the value at half resolution (2x2 box mean of image and AOVs
 """
 from __future__ import annotations
 
-import warnings
 from functools import lru_cache
 
 import numpy as np
@@ -53,7 +52,7 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
-from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
+from readkit.analyzers.bands import (albedo_regions, clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
 from readkit.analyzers.evidence import PlotSeries
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
@@ -227,47 +226,6 @@ def analyse_render(frame, space):
             "criteria": criteria(ps, pl, pt, bins),
             "pools": {"shadow": "n·l < -0.25" if np.all(n[shadow] < -0.25) else "n·l < 0 (fallback)",
                       "lit": "n·l >= 0.5" if np.all(n[lit] >= 0.5) else "n·l >= 0.25 (fallback)"}}, None
-
-
-def albedo_regions(jab, mask, labels=None) -> np.ndarray:
-    """(H,W) int region id of similar albedo per mask pixel (-1 outside); see the module doc."""
-    from scipy.cluster.vq import kmeans2
-    from scipy.ndimage import distance_transform_edt
-
-    region = np.full(mask.shape, -1, int)
-    if labels is not None:
-        region[mask] = np.asarray(labels)[mask]
-        return region
-    J, C = jab[..., 0], chroma(jab)
-    ref = mask & (C >= 2.0)
-    if ref.sum() >= 2:
-        ref &= J >= np.median(J[ref])
-    if ref.sum() < 6:
-        region[mask] = 0
-        return region
-    ab = jab[ref][:, 1:]
-    if np.hypot(*np.ptp(ab, axis=0)) < 8.0:
-        # every centre would lie within 8 of every other and be merged below: one region (and no
-        # k-means on identical points, which divides by zero in its ++ initialisation)
-        region[mask] = 0
-        return region
-    k = int(min(3, ref.sum() // 2))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")          # "one of the clusters is empty": merged below anyway
-        centres, lab = kmeans2(ab, k, seed=0, minit="++", iter=20)
-    # merge centres closer than 8 (a'b' units): one albedo split by shading variation
-    root = list(range(k))
-    for i in range(k):
-        for j in range(i):
-            if np.hypot(*(centres[i] - centres[j])) < 8.0:
-                root[i] = root[j]
-                break
-    lab = np.asarray(root)[lab]
-    seed = np.full(mask.shape, -1, int)
-    seed[ref] = lab
-    _, (ri, ci) = distance_transform_edt(seed < 0, return_indices=True)
-    region[mask] = seed[ri, ci][mask]
-    return region
 
 
 def analyse_image(frame, space):
