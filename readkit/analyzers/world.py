@@ -1,0 +1,215 @@
+"""Measures of a figure against the world, and of the world itself (ANALYZERS.md, "Checks for items
+and environments"). Pure functions over arrays, shared by the environment analyzers.
+
+- composite: a figure pasted into a background in linear light, its coverage as (premultiplied)
+  alpha: out = α·rgb + (1 − α)·bg, at the figure's own (gameplay) pixel size.
+- boundary_contrast: per outline pixel, the local mean colour of the figure's inner ring and of the
+  surround's outer ring (rings RING_PX wide; local = the (2·RING_PX+1)² window centred on the outline
+  pixel; means of *linear* RGB, what the eye integrates at that size), both converted to the UCS
+  space; ΔE, |ΔJ'| and |ΔC| between them; the share of outline pixels with ΔE ≥ JND is the headline.
+- detail_energy: RMS of the 4-neighbour Laplacian of J' over a region (pixels whose 4 neighbours are
+  in it too), over 8 × the region's mean J': 0 for a flat colour, 1 for a black/white checkerboard at
+  the Nyquist limit (there |∇²J'| = 4·100 at every pixel and the mean J' is 50).
+- orientation_shares: gradient orientations (Scharr on J' smoothed at 1 px) weighted by gradient magnitude, edge direction
+  folded to [0°, 180°) after removing the camera roll; orthogonal = within ORTHOGONAL_DEG of 0° or 90°.
+  A magnitude-weighted uniform field has orthogonal share 4·ORTHOGONAL_DEG / 180 (0.22 at ±10°).
+- warm_cool_position: (a', b') projected on readkit.colour's warm–cool axis, i.e. chroma ×
+  readkit.colour.warmth(hue): 0 for a grey, positive warm, negative cool, in UCS chroma units.
+- hue_spread: chroma-weighted circular spread of hue (readkit.colour.circular_mean_hue), the pixels
+  within a sector of given hues (the team colours, the intended exceptions) left out.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from readkit.colour import chroma, circular_mean_hue, hue_angle, hue_difference, to_perceptual, warmth
+
+RING_PX = 3              # ring width at the analysed size (ANALYZERS.md: 2–4 px)
+JND = 3.0                # ΔE (CAM16-UCS units) a viewer just notices (ANALYZERS.md: ≈ 2–3)
+SURROUND_PX = 8          # the surround whose detail is compared with the figure's: 2..8 px outside
+ORTHOGONAL_DEG = 10.0    # ± window around 0° and 90° counted as orthogonal
+GRADIENT_SIGMA = 1.0     # px: J' is smoothed first, so a 30° edge reads 30°, not its pixel staircase
+CHROMA_FLOOR = 3.0       # UCS chroma below which a pixel has no meaningful hue
+
+
+def _square(px: int) -> np.ndarray:
+    return np.ones((2 * px + 1, 2 * px + 1), np.uint8)
+
+
+def _grow(mask: np.ndarray, px: int) -> np.ndarray:
+    return cv2.dilate(mask.astype(np.uint8), _square(px), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+
+
+def _shrink(mask: np.ndarray, px: int, kernel=None, border=cv2.BORDER_CONSTANT) -> np.ndarray:
+    k = _square(px) if kernel is None else kernel
+    return cv2.erode(mask.astype(np.uint8), k, borderType=border, borderValue=0) > 0
+
+
+def composite(background: np.ndarray, rgb: np.ndarray, alpha: np.ndarray, foot: tuple[float, float],
+              margin: int) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """Paste a figure (straight linear `rgb` (h,w,3), coverage `alpha` (h,w)) into `background`
+    (H,W,3 linear) with the bottom centre of its covered box at `foot` = (x, y) fractions of the
+    background; returns the window of the composite around the figure, `margin` px wider on each side
+    (clipped to the background), the figure's alpha in that window, and the window's (top, left).
+    Out-of-frame parts of the figure are cut off."""
+    bg = np.asarray(background, np.float64)
+    a = np.clip(np.nan_to_num(np.asarray(alpha, np.float64)), 0.0, 1.0)
+    rows, cols = np.flatnonzero(a.any(axis=1)), np.flatnonzero(a.any(axis=0))
+    if rows.size == 0:
+        raise ValueError("the figure covers no pixel")
+    a = a[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    fg = np.nan_to_num(np.asarray(rgb, np.float64))[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    h, w = a.shape
+    H, W = bg.shape[:2]
+    top = int(round(foot[1] * H)) - h
+    left = int(round(foot[0] * W - w / 2))
+    y0, x0 = max(top - margin, 0), max(left - margin, 0)
+    y1, x1 = min(top + h + margin, H), min(left + w + margin, W)
+    if y1 <= y0 or x1 <= x0:
+        raise ValueError(f"the figure at {foot} falls outside the {W}x{H} background")
+    out = bg[y0:y1, x0:x1].copy()
+    win_a = np.zeros(out.shape[:2])
+    fy0, fx0 = max(y0 - top, 0), max(x0 - left, 0)          # figure rows/cols inside the window
+    fy1, fx1 = min(y1 - top, h), min(x1 - left, w)
+    oy, ox = top + fy0 - y0, left + fx0 - x0
+    if fy1 > fy0 and fx1 > fx0:
+        sa = a[fy0:fy1, fx0:fx1]
+        win_a[oy:oy + sa.shape[0], ox:ox + sa.shape[1]] = sa
+        dst = out[oy:oy + sa.shape[0], ox:ox + sa.shape[1]]
+        dst *= (1.0 - sa)[..., None]
+        dst += fg[fy0:fy1, fx0:fx1] * sa[..., None]
+    return out, win_a, (y0, x0)
+
+
+def rings(mask: np.ndarray, px: int = RING_PX) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(outline, inner ring, outer ring) of a bool mask: the mask pixels with a pixel outside among
+    their 8 neighbours; the mask pixels within px (Chebyshev) of the outside; the outside pixels
+    within px of the mask. The frame's edge is not an outline (the mask is taken to run on past it)."""
+    mask = np.asarray(mask, bool)
+    rep = cv2.BORDER_REPLICATE
+    return (mask & ~_shrink(mask, 1, border=rep), mask & ~_shrink(mask, px, border=rep),
+            _grow(mask, px) & ~mask)
+
+
+def _local_means(rgb: np.ndarray, sel: np.ndarray, half: int) -> tuple[np.ndarray, np.ndarray]:
+    """Box sums over (2·half+1)² windows of sel-masked rgb: (mean rgb (H,W,3), count (H,W))."""
+    k = (2 * half + 1, 2 * half + 1)
+    s = sel.astype(np.float64)
+    n = cv2.boxFilter(s, -1, k, normalize=False, borderType=cv2.BORDER_CONSTANT)
+    sums = np.stack([cv2.boxFilter(rgb[..., c] * s, -1, k, normalize=False, borderType=cv2.BORDER_CONSTANT)
+                     for c in range(3)], axis=-1)
+    return sums / np.maximum(n, 1e-12)[..., None], n
+
+
+def boundary_contrast(rgb: np.ndarray, mask: np.ndarray, space: str = "cam16ucs", px: int = RING_PX,
+                      jnd: float = JND) -> dict:
+    """Figure against its local surround (module docstring) on a composite `rgb` (H,W,3 linear) with
+    the figure's `mask`. Returns {"ys", "xs": outline pixels measured, "delta_e", "delta_j" (inner −
+    outer J'), "delta_c" (inner − outer chroma): per outline pixel; "share_above_jnd", "mean_delta_e",
+    "mean_abs_delta_j", "mean_abs_delta_c"; "n": outline pixels measured} — outline pixels whose window
+    holds no surround (the figure touching the frame's edge) are not measured; n = 0 gives NaN summaries."""
+    mask = np.asarray(mask, bool)
+    rgb = np.asarray(rgb, np.float64)
+    outline, inner, outer = rings(mask, px)
+    mi, ni = _local_means(rgb, inner, px)
+    mo, no = _local_means(rgb, outer, px)
+    ys, xs = np.nonzero(outline & (ni > 0) & (no > 0))
+    ji, jo = to_perceptual(mi[ys, xs], space), to_perceptual(mo[ys, xs], space)
+    d = ji - jo
+    de = np.sqrt((d ** 2).sum(axis=-1))
+    dj = d[:, 0]
+    dc = chroma(ji) - chroma(jo)
+    nan = float("nan")
+    return {"ys": ys, "xs": xs, "delta_e": de, "delta_j": dj, "delta_c": dc, "n": int(ys.size),
+            "share_above_jnd": float((de >= jnd).mean()) if ys.size else nan,
+            "mean_delta_e": float(de.mean()) if ys.size else nan,
+            "mean_abs_delta_j": float(np.abs(dj).mean()) if ys.size else nan,
+            "mean_abs_delta_c": float(np.abs(dc).mean()) if ys.size else nan}
+
+
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+def detail_energy(J: np.ndarray, region: np.ndarray, min_pixels: int = 4) -> float:
+    """RMS 4-neighbour Laplacian of lightness J' (0–100) over the region's pixels whose 4 neighbours
+    are in the region too, over 8 × their mean J' (module docstring: 0 flat, 1 checkerboard 0/100 at
+    Nyquist). NaN when fewer than min_pixels qualify or the region is black (mean J' 0)."""
+    J = np.asarray(J, np.float64)
+    inside = _shrink(np.asarray(region, bool), 1, _CROSS)
+    if inside.sum() < min_pixels:
+        return float("nan")
+    lap = cv2.Laplacian(J, cv2.CV_64F, ksize=1, borderType=cv2.BORDER_REFLECT)
+    mean_j = J[inside].mean()
+    if not mean_j > 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(lap[inside] ** 2)) / (8.0 * mean_j))
+
+
+def surround(mask: np.ndarray, px: int = SURROUND_PX) -> np.ndarray:
+    """The surround whose detail is compared with the figure's: outside pixels 2..px (Chebyshev) from
+    the mask (the first pixel is left out: it mixes figure and background)."""
+    mask = np.asarray(mask, bool)
+    return _grow(mask, px) & ~_grow(mask, 1)
+
+
+def edge_orientations(J: np.ndarray, roll_deg: float = 0.0, mask: np.ndarray | None = None):
+    """(edge direction in degrees [0, 180) counter-clockwise from the horizon, gradient magnitude) per
+    pixel, flattened (within `mask` when given), from Scharr derivatives of J' smoothed by a Gaussian
+    of GRADIENT_SIGMA (a derivative of Gaussian: without it a 30° edge reads as its 0°/45° pixel
+    staircase, and the crossings of a grid are blurred into some 45° weight); the camera roll is
+    removed. An edge runs perpendicular to its gradient; row 0 is the top, so the image y axis is
+    flipped to make angles counter-clockwise."""
+    J = cv2.GaussianBlur(np.asarray(J, np.float64), (0, 0), GRADIENT_SIGMA, borderType=cv2.BORDER_REFLECT)
+    gx = cv2.Scharr(J, cv2.CV_64F, 1, 0, borderType=cv2.BORDER_REFLECT)
+    gy = cv2.Scharr(J, cv2.CV_64F, 0, 1, borderType=cv2.BORDER_REFLECT)
+    mag = np.hypot(gx, gy)
+    theta = (np.degrees(np.arctan2(-gy, gx)) + 90.0 - roll_deg) % 180.0
+    if mask is not None:
+        m = np.asarray(mask, bool)
+        return theta[m], mag[m]
+    return theta.ravel(), mag.ravel()
+
+
+def orientation_shares(J: np.ndarray, roll_deg: float = 0.0, window: float = ORTHOGONAL_DEG,
+                       mask: np.ndarray | None = None) -> dict:
+    """{"orthogonal": magnitude-weighted share of edges within ±window of 0° or 90°, "oblique": the
+    rest, "histogram": weight per 10° bin of edge direction [0,10)…[170,180) (sums to 1), "weight":
+    the total gradient magnitude}. NaN shares on a flat image (no gradient)."""
+    theta, mag = edge_orientations(J, roll_deg, mask)
+    total = float(mag.sum())
+    if not total > 0:
+        nan = float("nan")
+        return {"orthogonal": nan, "oblique": nan, "histogram": [nan] * 18, "weight": 0.0}
+    off = np.minimum(theta % 90.0, 90.0 - theta % 90.0)        # distance to the nearest of 0°, 90°
+    ortho = float(mag[off <= window].sum() / total)
+    hist = np.bincount(np.minimum((theta // 10).astype(int), 17), weights=mag, minlength=18) / total
+    return {"orthogonal": ortho, "oblique": 1.0 - ortho, "histogram": [float(x) for x in hist], "weight": total}
+
+
+def warm_cool_position(jab: np.ndarray, space: str = "cam16ucs") -> np.ndarray:
+    """(a', b') projected on the warm–cool axis of readkit.colour.warmth: chroma × warmth(hue), in
+    UCS chroma units (0 for a neutral; hue is undefined there and its weight is 0 anyway)."""
+    jab = np.asarray(jab, np.float64)
+    return chroma(jab) * warmth(hue_angle(jab), space)
+
+
+def hue_spread(jab: np.ndarray, weights: np.ndarray | None = None, exceptions=(), sector_deg: float = 30.0,
+               chroma_floor: float = CHROMA_FLOOR) -> dict:
+    """Chroma-weighted circular mean hue and spread (degrees, readkit.colour.circular_mean_hue) of the
+    pixels (N,3) above the chroma floor, leaving out those within ±sector_deg of any hue in
+    `exceptions`. {"mean", "spread", "n": pixels used, "excepted": chroma-weighted share left out}."""
+    jab = np.asarray(jab, np.float64).reshape(-1, 3)
+    w = np.ones(len(jab)) if weights is None else np.asarray(weights, np.float64).reshape(-1)
+    c = chroma(jab)
+    keep = c >= chroma_floor
+    h = hue_angle(jab)
+    out = np.zeros(len(jab), bool)
+    for e in exceptions:
+        out |= np.abs(hue_difference(h, e)) <= sector_deg
+    cw = c * w
+    total = float(cw[keep].sum())
+    excepted = float(cw[keep & out].sum() / total) if total > 0 else float("nan")
+    sel = keep & ~out
+    mean, spread, n = circular_mean_hue(jab[sel], w[sel], chroma_floor)
+    return {"mean": mean, "spread": spread, "n": int(n), "excepted": excepted}
