@@ -17,6 +17,7 @@ from test_report_html import roster_evidence
 import readkit.audit.render as audit_render
 from assets import EXAMPLE, FLAWED, SCREENSHOTS, nonempty, run_cli
 from readkit.analyzers import all_analyzers
+from readkit.inputs.environments import default_checks
 from readkit.analyzers.evidence import ImageGrid, MaskSheet
 from readkit.audit import run_audit
 from readkit.audit.plan import plan_renders, select_analyzers
@@ -279,7 +280,8 @@ def test_image_manifest_audit(tmp_path, capsys):
     assert code == 0 and rep["source"] == "images" and rep["roster"] == "tf2_screenshots"
     assert rep["settings"]["images"] == {f"{c}::{t}::front": f"{c}_{t}.png"
                                          for c in ("scout", "heavy", "spy") for t in ("red", "blu")}
-    assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)        # every analyzer works on images
+    assert {c["id"] for c in rep["checks"]} == set(default_checks(all_analyzers(), []))   # every analyzer
+    # works on images, but a manifest names no environment, so the checks that read them do not run
     vg = {(c["subject"], c["team"], c["view"]) for c in rep["checks"] if c["id"] == "value_gradient"}
     assert vg == {(c, t, "front") for c in ("scout", "heavy", "spy") for t in ("red", "blu")}
     assert "tf2_screenshots" in stdout

@@ -12,6 +12,7 @@ import trimesh
 from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, class_table, feet_and_chest, mini_roster, srgb_hex, write_roster
 from readkit.analyzers.base import Threshold
 from readkit.analyzers import all_analyzers
+from readkit.inputs.environments import default_checks
 from readkit.inputs.roster import load_roster
 
 MINIMAL = mini_roster(views=("front", "side"), silhouette_sizes=(64, 32), height_px=96, spp=2, thumbnail_px=None,
@@ -33,7 +34,7 @@ def test_minimal_roster_structure(mini):
     assert r.silhouette_sizes == [64, 32]
     assert (r.quality.height_px, r.quality.spp, r.quality.thumbnail_px) == (96, 2, 48)
     assert r.quality.colour_space == "cam16ucs"
-    assert r.checks == list(all_analyzers())
+    assert r.checks == default_checks(all_analyzers(), [])      # no environments: none of their checks
     assert r.team_names == ["red", "blu"]
     assert r.teams["red"].colour == pytest.approx(srgb_hex("#B8383B"), abs=1e-12)
     assert r.teams["blu"].materials["cloth"].albedo == pytest.approx(srgb_hex("#5885A2"), abs=1e-12)

@@ -14,6 +14,9 @@ MODULES = (
     "readkit.analyzers.chest_contrast",
     "readkit.analyzers.shadow_hue",
     "readkit.analyzers.rim",
+    "readkit.analyzers.figure_ground",
+    "readkit.analyzers.team_bases",
+    "readkit.analyzers.analogous_palette",
 )
 
 

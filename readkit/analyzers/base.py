@@ -176,6 +176,9 @@ class Inputs:
     silhouettes: (class, view, size_px) -> bool mask (coverage only).
     thumbnails: (class, team, view) -> Frame at gameplay size, when rendered.
     settings: quality settings that produced them (resolution, spp, colour space ...).
+    environments: name -> readkit.inputs.environments.Environment (loaded: rgb, team, positions,
+    roll; or its error), when the roster names environments and a check reads them.
+    team_colours: team -> its nominal colour (linear RGB) where the roster gives one.
     """
 
     frames: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
@@ -183,6 +186,8 @@ class Inputs:
     thumbnails: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
     teams: list[str] = field(default_factory=lambda: ["red", "blu"])
     settings: dict = field(default_factory=dict)
+    environments: dict = field(default_factory=dict)
+    team_colours: dict = field(default_factory=dict)
 
     @property
     def colour_space(self) -> str:
@@ -294,7 +299,7 @@ def incomplete(check, subject, team, view, unit, reason, threshold=None, **kw) -
     return Measurement(check, subject, team, view, None, unit, threshold, "incomplete", reason=reason, **kw)
 
 
-INPUT_KINDS = ("frames", "thumbnails", "silhouettes")   # what an analyzer can read from Inputs
+INPUT_KINDS = ("frames", "thumbnails", "silhouettes", "environments")   # what an analyzer can read from Inputs
 ASSUMPTIONS = ("upright", "outward_normals")   # what it may assume of a subject (asset diagnostics can refute)
 
 

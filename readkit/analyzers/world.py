@@ -23,6 +23,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from readkit.analyzers.base import Inputs, Measurement, incomplete
 from readkit.colour import chroma, circular_mean_hue, hue_angle, hue_difference, to_perceptual, warmth
 
 RING_PX = 3              # ring width at the analysed size (ANALYZERS.md: 2–4 px)
@@ -213,3 +214,23 @@ def hue_spread(jab: np.ndarray, weights: np.ndarray | None = None, exceptions=()
     sel = keep & ~out
     mean, spread, n = circular_mean_hue(jab[sel], w[sel], chroma_floor)
     return {"mean": mean, "spread": spread, "n": int(n), "excepted": excepted}
+
+
+# ------------------------------------------------------------------------------ findings without a world
+
+def no_environments(check: str, unit: str, inputs: Inputs, threshold) -> list[Measurement] | None:
+    """The findings of an environment check that has nothing to read: one incomplete finding when the
+    roster names no environment, one error finding per environment that could not be read; None when
+    at least one environment is usable (then the error findings come from `environment_errors`)."""
+    if not inputs.environments:
+        return [incomplete(check, "roster", None, None, unit,
+                           "the roster names no environments (key `environments`: a manifest of screenshots "
+                           "or scene files)", threshold)]
+    if not any(e.rgb is not None for e in inputs.environments.values()):
+        return environment_errors(check, unit, inputs)
+    return None
+
+
+def environment_errors(check: str, unit: str, inputs: Inputs) -> list[Measurement]:
+    return [Measurement(check, "roster", e.team, e.name, None, unit, None, "error", reason=e.error)
+            for e in inputs.environments.values() if e.rgb is None]

@@ -18,12 +18,16 @@ class RenderPlan:
     frame_needs: Needs | None        # shaded frames per class × team × view (None: no frames needed)
     thumbnail_needs: Needs | None    # thumbnails per class × team × view at thumbnail_px
     silhouettes: bool                # coverage-only masks per class × view × size
+    environments: bool = False       # the roster's environments read (screenshots) or rendered (scenes)
 
     def to_dict(self) -> dict:
         def needs(n):
             return None if n is None else {"shading": n.shading, "aovs": sorted(n.aovs)}
-        return {"frames": needs(self.frame_needs), "thumbnails": needs(self.thumbnail_needs),
-                "silhouettes": needs(COVERAGE_ONLY) if self.silhouettes else None}
+        out = {"frames": needs(self.frame_needs), "thumbnails": needs(self.thumbnail_needs),
+               "silhouettes": needs(COVERAGE_ONLY) if self.silhouettes else None}
+        if self.environments:        # only then: a plan without them reads as before they existed
+            out["environments"] = True
+        return out
 
 
 def plan_renders(analyzers: dict) -> RenderPlan:
@@ -39,7 +43,8 @@ def plan_renders(analyzers: dict) -> RenderPlan:
         if "thumbnails" in a.reads:
             thumb = n if thumb is None else thumb | n
     return RenderPlan(frame_needs=frame, thumbnail_needs=thumb,
-                      silhouettes=any("silhouettes" in a.reads for a in analyzers.values()))
+                      silhouettes=any("silhouettes" in a.reads for a in analyzers.values()),
+                      environments=any("environments" in a.reads for a in analyzers.values()))
 
 
 def select_analyzers(only, roster_checks) -> dict:

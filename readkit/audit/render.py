@@ -174,7 +174,10 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
 
 
 def audit_inputs(roster, rendered, plan):
-    """The analyzers' Inputs for a rendered roster (the audit's and the coarse accuracy run's)."""
+    """The analyzers' Inputs for a rendered roster (the audit's and the coarse accuracy run's); the
+    roster's environments loaded (once per roster) when the plan reads them."""
+    from readkit.inputs.environments import loaded
+
     return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
                   thumbnails=rendered.thumbnails, teams=roster.team_names,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
@@ -182,4 +185,5 @@ def audit_inputs(roster, rendered, plan):
                             "colour_space": roster.quality.colour_space,
                             "viewing": roster.viewing.to_dict(),
                             "team_colours": {t: (list(team.colour) if team.colour is not None else None)
-                                             for t, team in roster.teams.items()}})
+                                             for t, team in roster.teams.items()}},
+                  environments=loaded(roster.environments) if plan.environments else {})

@@ -24,6 +24,7 @@ from readkit.audit.plan import RenderPlan, plan_renders, select_analyzers
 from readkit.audit.render import Progress, Rendered, audit_inputs, render_roster
 from readkit.audit.result import AuditResult
 from readkit.colour import DEFAULT_VIEWING, rgba8
+from readkit.inputs.environments import default_checks
 from readkit.inputs.diagnostics import Diagnostic, blocked, diagnose_image, diagnose_roster
 from readkit.inputs.image_manifest import NoFigure, load_image_manifest
 from readkit.inputs.roster import load_roster
@@ -170,7 +171,7 @@ def run_image_audit(manifest_path, *, only=None, baseline=None, progress: Progre
     manifest_path = Path(manifest_path)
     base = manifest_path.parent
     name, entries = load_image_manifest(manifest_path)
-    analyzers = select_analyzers(only, list(all_analyzers()))
+    analyzers = select_analyzers(only, default_checks(all_analyzers(), []))   # a manifest names no environment
     base_doc = None
     if baseline is not None:
         base_doc = baseline if isinstance(baseline, dict) else load_report(baseline)

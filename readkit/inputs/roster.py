@@ -36,6 +36,7 @@ import numpy as np
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Grading, Threshold
 from readkit.colour import DEFAULT_VIEWING, SURROUNDS, ViewingConditions
+from readkit.inputs.environments import default_checks, roster_environments
 from reference_shading.meshio import default_sidecar, orient_outward
 from reference_shading.scene import VIEW_YAW, AmbientCube, Light, Material, Scene
 from reference_shading.scene_io import (ambient_from_dict, check_keys, light_from_dict,
@@ -55,7 +56,7 @@ GENERATOR_PREFIX = "readkit.examples."
 _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "viewing", "thresholds",
-             "rig", "roles", "materials", "teams", "classes"}
+             "rig", "roles", "materials", "teams", "classes", "environments"}
 _VIEWING_KEYS = {"white_cd_m2", "background", "surround"}
 _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
@@ -173,8 +174,9 @@ class Roster:
     thresholds: dict[str, dict[str, Threshold]] = field(default_factory=dict)
     quality: Quality = field(default_factory=Quality)
     viewing: ViewingConditions = DEFAULT_VIEWING        # how the colours are seen ([viewing])
-    checks: list[str] = field(default_factory=lambda: list(all_analyzers()))
+    checks: list[str] = field(default_factory=lambda: default_checks(all_analyzers(), []))
     generate: str | None = None
+    environments: list = field(default_factory=list)   # readkit.inputs.environments.Environment
     _geometry: dict = field(default_factory=dict, repr=False, compare=False)
     missing: dict[str, str] = field(default_factory=dict)   # class -> "<file>: classes.<c>.<key>: file not found: ..."
 
@@ -318,7 +320,8 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     _unique(sizes, f"{f}: silhouette_sizes")
 
     registry = all_analyzers()
-    checks = _string_list(doc.get("checks", list(registry)), f"{f}: checks", nonempty=True)
+    environments = _environments(doc, f, base)
+    checks = _string_list(doc.get("checks", default_checks(registry, environments)), f"{f}: checks", nonempty=True)
     for i, c in enumerate(checks):
         parse_choice(c, f"{f}: checks[{i}]", tuple(registry))
     _unique(checks, f"{f}: checks")
@@ -349,7 +352,15 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
         raise ValueError(next(iter(missing.values())))
     return Roster(name=name, path=path, teams=teams, classes=classes, rig=rig, views=views,
                   silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
-                  generate=generate, missing=missing, viewing=viewing)
+                  generate=generate, missing=missing, viewing=viewing,
+                  environments=environments)
+
+
+def _environments(doc: dict, f: str, base: Path) -> list:
+    """The roster's environments (readkit.inputs.environments); their teams are checked against
+    [teams] (read here first, without their materials, so that the default checks can depend on it)."""
+    teams = list(doc["teams"]) if isinstance(doc.get("teams"), dict) else []
+    return roster_environments(doc.get("environments"), f, base, teams)
 
 
 def _quality(d, where) -> Quality:

@@ -60,6 +60,8 @@ def reduced_roster(roster_path, out_dir, *, classes=None, views=None, silhouette
             else:
                 cdoc[key] = orig.as_posix()
     _absolute_textures(doc, src.parent)
+    if isinstance(doc.get("environments"), str):       # the environment manifest, where it is
+        doc["environments"] = (src.parent / doc["environments"]).resolve().as_posix()
     if edit is not None:
         edit(doc)
     path = out_dir / "roster.toml"
