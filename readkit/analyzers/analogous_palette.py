@@ -3,14 +3,19 @@
 
 Per environment (Inputs.environments), the scene's pixels in the roster's colour space (CAM16-UCS by
 default): every pixel of the environment image, and every covered pixel of the characters at
-gameplay size (Inputs.thumbnails; the frames when there are none), the two sets weighted equally
-(the world would otherwise drown the characters), each pixel weighted by its chroma.
+gameplay size (Inputs.thumbnails; the frames when there are none), the characters together weighing
+CHARACTER_WEIGHT and the world the rest (a player's view is mostly world, but the characters are in
+every scene: by on-screen area alone they would not count), each pixel weighted by its chroma.
 
+- Palette colours: pixels of chroma ≥ CHROMA_FLOOR (clearly coloured; the weakly tinted greys of
+  painterly mottling have a hue that is mostly noise, and would scatter any palette).
 - Exceptions: pixels within ±SECTOR_DEG of a team hue (the hue of each team's colour in the roster,
-  Inputs.team_colours) are left out: the team colours are meant to stand apart from the palette.
+  Inputs.team_colours) are left out: the team colours are meant to stand apart from the palette. The
+  sector is wide because a team colour, shaded, does not keep one hue: its shadows go cool and its
+  terminator red (the style's hue shift).
 - Main value: the chroma-weighted circular spread of the remaining hues (world.hue_spread, degrees:
   sqrt(−2 ln R) of the mean resultant length R; two equal hues 60° apart give 30.7°). Pixels below
-  world.CHROMA_FLOOR have no hue and are not counted.
+  CHROMA_FLOOR are not counted.
 - Evidence: the hue wheel of the scene (one bar per 10° of hue, its length the chroma-weighted share,
   its colour the mean colour of those pixels; team sectors outlined by a thin line at the team hue).
 
@@ -30,7 +35,9 @@ from readkit.colour import SPACE_LABEL, chroma, hue_angle, hue_difference, to_pe
 
 ID = "analogous_palette"
 UNIT = "° circular spread of hue"
-SECTOR_DEG = 30.0
+SECTOR_DEG = 45.0
+CHROMA_FLOOR = 10.0
+CHARACTER_WEIGHT = 0.25
 WHEEL_PX = 160
 BINS = 36
 
@@ -58,7 +65,7 @@ def hue_wheel(jab: np.ndarray, rgb: np.ndarray, weights: np.ndarray, team_hues: 
     its length the chroma-weighted share of that hue (the longest bar reaches the rim), its colour
     the weighted mean linear colour of those pixels; a line at each team hue in the team's colour."""
     c = chroma(jab)
-    keep = c >= world.CHROMA_FLOOR
+    keep = c >= CHROMA_FLOOR
     h = hue_angle(jab[keep])
     w = (c * weights)[keep]
     b = np.minimum((h // (360 / BINS)).astype(int), BINS - 1)
@@ -87,13 +94,13 @@ def measure_environment(env, chars: tuple, team_hues: dict, team_rgb: dict, spac
     rgb_c, w_c = chars
     rgb = np.concatenate([rgb_w, rgb_c])
     jab = to_perceptual(rgb, space)
-    share_c = 0.5 if len(rgb_c) else 0.0
+    share_c = CHARACTER_WEIGHT if len(rgb_c) else 0.0
     weights = np.concatenate([np.full(len(rgb_w), (1 - share_c) / len(rgb_w)),
                               w_c / max(w_c.sum(), 1e-12) * share_c])
-    res = world.hue_spread(jab, weights, tuple(team_hues.values()), SECTOR_DEG)
+    res = world.hue_spread(jab, weights, tuple(team_hues.values()), SECTOR_DEG, CHROMA_FLOOR)
     details = clean({"mean_hue": res["mean"], "spread": res["spread"], "pixels_used": res["n"],
                      "team_share_excepted": res["excepted"], "team_hues": team_hues, "sector_deg": SECTOR_DEG,
-                     "characters_weight": share_c, "colour_space": space})
+                     "characters_weight": share_c, "chroma_floor": CHROMA_FLOOR, "colour_space": space})
     wheel = Picture(hue_wheel(jab, rgb, weights, team_hues, team_rgb),
                     f"Hue wheel of {env.name} with the characters ({SPACE_LABEL[space]} hue, counter-clockwise "
                     f"from +a'; bar length = chroma-weighted share; lines = team hues, ±{SECTOR_DEG:g}° left out)")

@@ -52,25 +52,47 @@ class _World:
         self.jab = to_perceptual(env.rgb, space)
 
 
-def _figure_detail(frame, space) -> float:
+def composites(frame, w: _World) -> list:
+    """Per position of environment `w`: (foot, composite window, figure mask, outline samples,
+    surround detail), or (foot, error text) when the figure falls outside the frame there."""
+    out = []
+    for foot in w.env.positions:
+        try:
+            comp, alpha, (y0, x0) = world.composite(w.env.rgb, frame.rgb, frame.alpha, foot, MARGIN_PX)
+        except ValueError as exc:
+            out.append((foot, str(exc)))
+            continue
+        mask = alpha >= 0.5
+        h, wd = mask.shape
+        detail = world.detail_energy(w.jab[y0:y0 + h, x0:x0 + wd, 0], world.surround(mask))
+        out.append((foot, comp, mask, world.boundary_samples(comp, mask), detail))
+    return out
+
+
+def measure_all(frame, worlds: list[_World], space) -> tuple[list, float]:
+    """Every composite of `frame` (composites), measured, and the figure's own detail energy. All
+    the ring colours and the figure's pixels go through one perceptual conversion (its cost is
+    mostly per call)."""
+    runs = [(w, c) for w in worlds for c in composites(frame, w)]
+    samples = [c[3] for _, c in runs if len(c) > 2]
     mask = figure_mask(frame)
+    fig_rgb = np.asarray(frame.rgb, np.float64)[mask]
+    jab = to_perceptual(np.concatenate([fig_rgb] + [np.concatenate([s[2], s[3]]) for s in samples]), space)
     J = np.zeros(mask.shape)
-    if mask.any():
-        J[mask] = to_perceptual(np.asarray(frame.rgb, np.float64)[mask], space)[:, 0]
-    return world.detail_energy(J, mask)
-
-
-def measure_in(frame, w: _World, foot, space) -> dict:
-    """One composite of `frame` into environment `w` at `foot`: contrast summary, detail of the
-    surround, and what the evidence draws."""
-    comp, alpha, (y0, x0) = world.composite(w.env.rgb, frame.rgb, frame.alpha, foot, MARGIN_PX)
-    mask = alpha >= 0.5
-    res = world.boundary_contrast(comp, mask, space)
-    h, wd = mask.shape
-    ring = world.surround(mask)
-    res["detail_surround"] = world.detail_energy(w.jab[y0:y0 + h, x0:x0 + wd, 0], ring)
-    res["composite"], res["mask"] = comp, mask
-    return res
+    J[mask] = jab[:len(fig_rgb), 0]
+    at = len(fig_rgb)
+    out = []
+    for w, c in runs:
+        if len(c) == 2:
+            out.append((w, c[0], {"error": c[1]}))
+            continue
+        foot, comp, m, (ys, xs, _, _), detail = c
+        n = len(ys)
+        res = world.contrast_summary(ys, xs, jab[at:at + n], jab[at + n:at + 2 * n])
+        at += 2 * n
+        res.update(detail_surround=detail, composite=comp, mask=m)
+        out.append((w, foot, res))
+    return out, world.detail_energy(J, mask)
 
 
 def _picture(res: dict, caption: str) -> Picture:
@@ -89,22 +111,20 @@ def measure_frame(key, frame, worlds: list[_World], space, threshold: Threshold)
     cls, team, view = key
     if not figure_mask(frame).any():
         return incomplete(ID, cls, team, view, UNIT, "the figure covers no pixel", threshold), None
+    measured, fig_detail = measure_all(frame, worlds, space)
     runs, worst = {}, None
-    for w in worlds:
-        for i, foot in enumerate(w.env.positions):
-            try:
-                res = measure_in(frame, w, foot, space)
-            except ValueError as exc:           # the figure outside the frame: that position only
-                runs[f"{w.env.name}@{i}"] = {"error": str(exc)}
-                continue
-            runs[f"{w.env.name}@{i}"] = {"environment": w.env.name, "position": list(foot), **_summary(res)}
-            if res["n"] and (worst is None or res["share_above_jnd"] < worst[2]["share_above_jnd"]):
-                worst = (w.env, foot, res)
+    for w, foot, res in measured:
+        name = f"{w.env.name}@{w.env.positions.index(foot)}"
+        if "error" in res:                     # the figure outside the frame: that position only
+            runs[name] = {"error": res["error"]}
+            continue
+        runs[name] = {"environment": w.env.name, "position": list(foot), **_summary(res)}
+        if res["n"] and (worst is None or res["share_above_jnd"] < worst[2]["share_above_jnd"]):
+            worst = (w.env, foot, res)
     if worst is None:
         return incomplete(ID, cls, team, view, UNIT, "no environment position left any outline to measure",
                           threshold, details=clean({"runs": runs})), None
     env, foot, res = worst
-    fig_detail = _figure_detail(frame, space)
     surrounds = [r["detail_surround"] for r in runs.values() if np.isfinite(r.get("detail_surround", np.nan))]
     sur_detail = float(np.mean(surrounds)) if surrounds else float("nan")
     where = f"in {env.name} at x {foot[0]:.2f}, y {foot[1]:.2f}"

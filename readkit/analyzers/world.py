@@ -103,30 +103,44 @@ def _local_means(rgb: np.ndarray, sel: np.ndarray, half: int) -> tuple[np.ndarra
     return sums / np.maximum(n, 1e-12)[..., None], n
 
 
-def boundary_contrast(rgb: np.ndarray, mask: np.ndarray, space: str = "cam16ucs", px: int = RING_PX,
-                      jnd: float = JND) -> dict:
-    """Figure against its local surround (module docstring) on a composite `rgb` (H,W,3 linear) with
-    the figure's `mask`. Returns {"ys", "xs": outline pixels measured, "delta_e", "delta_j" (inner −
-    outer J'), "delta_c" (inner − outer chroma): per outline pixel; "share_above_jnd", "mean_delta_e",
-    "mean_abs_delta_j", "mean_abs_delta_c"; "n": outline pixels measured} — outline pixels whose window
-    holds no surround (the figure touching the frame's edge) are not measured; n = 0 gives NaN summaries."""
+def boundary_samples(rgb: np.ndarray, mask: np.ndarray, px: int = RING_PX):
+    """(ys, xs, inner, outer): the outline pixels measured and, per pixel, the local mean linear RGB
+    of the inner and of the outer ring (module docstring) — outline pixels whose window holds no
+    surround (the figure touching the frame's edge) are not measured."""
     mask = np.asarray(mask, bool)
     rgb = np.asarray(rgb, np.float64)
     outline, inner, outer = rings(mask, px)
     mi, ni = _local_means(rgb, inner, px)
     mo, no = _local_means(rgb, outer, px)
     ys, xs = np.nonzero(outline & (ni > 0) & (no > 0))
-    ji, jo = to_perceptual(mi[ys, xs], space), to_perceptual(mo[ys, xs], space)
-    d = ji - jo
+    return ys, xs, mi[ys, xs], mo[ys, xs]
+
+
+def contrast_summary(ys, xs, jab_inner: np.ndarray, jab_outer: np.ndarray, jnd: float = JND) -> dict:
+    """Per outline pixel ΔE, ΔJ' (inner − outer) and ΔC (inner − outer chroma) from the two rings'
+    perceptual colours, and their summaries (see boundary_contrast)."""
+    d = jab_inner - jab_outer
     de = np.sqrt((d ** 2).sum(axis=-1))
     dj = d[:, 0]
-    dc = chroma(ji) - chroma(jo)
+    dc = chroma(jab_inner) - chroma(jab_outer)
+    n = int(len(ys))
     nan = float("nan")
-    return {"ys": ys, "xs": xs, "delta_e": de, "delta_j": dj, "delta_c": dc, "n": int(ys.size),
-            "share_above_jnd": float((de >= jnd).mean()) if ys.size else nan,
-            "mean_delta_e": float(de.mean()) if ys.size else nan,
-            "mean_abs_delta_j": float(np.abs(dj).mean()) if ys.size else nan,
-            "mean_abs_delta_c": float(np.abs(dc).mean()) if ys.size else nan}
+    return {"ys": ys, "xs": xs, "delta_e": de, "delta_j": dj, "delta_c": dc, "n": n,
+            "share_above_jnd": float((de >= jnd).mean()) if n else nan,
+            "mean_delta_e": float(de.mean()) if n else nan,
+            "mean_abs_delta_j": float(np.abs(dj).mean()) if n else nan,
+            "mean_abs_delta_c": float(np.abs(dc).mean()) if n else nan}
+
+
+def boundary_contrast(rgb: np.ndarray, mask: np.ndarray, space: str = "cam16ucs", px: int = RING_PX,
+                      jnd: float = JND) -> dict:
+    """Figure against its local surround (module docstring) on a composite `rgb` (H,W,3 linear) with
+    the figure's `mask`. Returns {"ys", "xs": outline pixels measured, "delta_e", "delta_j" (inner −
+    outer J'), "delta_c" (inner − outer chroma): per outline pixel; "share_above_jnd", "mean_delta_e",
+    "mean_abs_delta_j", "mean_abs_delta_c"; "n": outline pixels measured} — n = 0 gives NaN summaries."""
+    ys, xs, mi, mo = boundary_samples(rgb, mask, px)
+    jab = to_perceptual(np.concatenate([mi, mo]), space)          # one conversion for both rings
+    return contrast_summary(ys, xs, jab[:len(ys)], jab[len(ys):], jnd)
 
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))

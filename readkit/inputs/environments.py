@@ -9,7 +9,7 @@ A roster names them with one key, a manifest file (relative to the roster):
 The manifest (TOML), its paths relative to itself and refused when they leave its folder:
 
     name = "tf2_bases"
-    generate = "readkit.examples.environment"   # optional: builds missing files (build_environment_files(dir))
+    generate = "readkit.examples.environment"   # optional: build_environment_files(dir) is called first
     [[environments]]
     name = "red_base"                  # unique; findings name it
     team = "red"                       # a team of the roster, or "neutral"
@@ -120,7 +120,7 @@ def load_manifest(path, teams, where: str) -> list[Environment]:
         if e.name in seen:
             raise ValueError(f"{f}: environments[{i}].name: expected distinct names, found {e.name!r} twice")
         seen.add(e.name)
-    if generate is not None and not all(e.path.is_file() for e in out):
+    if generate is not None:         # the builder skips the work while its own stamp matches
         _generate(generate, base, f)
     for e in out:
         key = "image" if e.source == "image" else "scene"
