@@ -32,7 +32,8 @@ CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"},
            "team_separation": {"pyro", "soldier", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
-           "rim_highlight": {"medic"}}
+           "rim_highlight": {"medic"}, "figure_ground": {"scout", "roster"}, "team_bases": {"roster"},
+           "analogous_palette": {"roster"}}
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +163,7 @@ def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
     seen = []
     again = run_audit(small_roster, progress=lambda stage, done, total, label: seen.append((stage, done, total)))
     last = {stage: (done, total) for stage, done, total in seen}
-    assert last["render"] == (36, 36) and last["analyze"] == (6, 6)     # 12 shaded + 12 thumbnails + 12 masks
+    assert last["render"] == (36, 36) and last["analyze"] == (len(CHECK_IDS),) * 2   # 12 shaded + 12 thumbnails + 12 masks
     assert [s for s, _, _ in seen if s == "render"] == ["render"] * 36
     assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
 

@@ -206,3 +206,19 @@ def test_hue_spread_leaves_out_the_team_hues_and_the_greys():
     assert r["excepted"] == pytest.approx(0.5) and r["n"] == 10
     wide = world.hue_spread(_hues(np.arange(0.0, 360.0, 10.0)))
     assert wide["spread"] > 150
+
+
+def test_a_world_that_differs_from_itself_as_much_as_from_the_figure_masks_its_outline():
+    yy, xx = np.mgrid[:60, :60]
+    r = np.hypot(yy - 30, xx - 30)
+    m = r <= 10
+    halo = flat(TEAL, m.shape)                        # the figure's colour beyond a RED halo ...
+    halo[world.rings(m)[2]] = RED                     # (the outer ring, RING_PX wide)
+    res = world.boundary_contrast(halo, m)            # ... the world's own edge is as strong as the figure's
+    d = float(delta_e(to_perceptual(RED), to_perceptual(TEAL)))
+    assert res["mean_delta_e"] == pytest.approx(d, rel=1e-9)
+    assert res["mean_masking"] == pytest.approx(d, rel=1e-9) and res["share_above_jnd"] == 0.0
+    plain = flat(RED, m.shape)                        # the same figure on the flat RED: nothing masks it
+    plain[m] = TEAL
+    res = world.boundary_contrast(plain, m)
+    assert res["mean_masking"] == pytest.approx(0.0, abs=1e-9) and res["share_above_jnd"] == 1.0

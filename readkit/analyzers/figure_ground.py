@@ -7,10 +7,12 @@ of the roster (Inputs.environments) at each of its positions, and measured again
 surround (world.boundary_contrast: rings RING_PX wide inside and outside the silhouette, local means
 per outline pixel, CAM16-UCS by default):
 
-- main value: the share of the outline whose local ΔE is at least JND (3 UCS units), at the *worst*
-  environment and position (the finding names them; the report shows that composite with the
-  outline below the JND marked in magenta);
-- details per environment and position: that share, mean ΔE, mean |ΔJ'|, mean |ΔC|;
+- main value: the share of the outline that stands out — local ΔE at least JND (3 UCS units) above
+  the world's own contrast there (world.boundary_contrast: a busy world masks an edge) — at the
+  *worst* environment and position (the finding names them; the report shows that composite with
+  the outline that does not stand out marked in magenta). On a flat world it is the share of the
+  outline with ΔE ≥ JND (ANALYZERS.md's headline);
+- details per environment and position: that share, mean ΔE, mean |ΔJ'|, mean |ΔC|, mean masking;
 - detail energy (world.detail_energy) of the figure and of its surround (2..8 px outside) at the same
   (gameplay) scale, and their ratio — reported, not graded: the paper asks for a world with little
   fine detail where characters stand, Valve's item guidelines for characters less noisy than
@@ -33,14 +35,14 @@ from readkit.colour import SPACE_LABEL, to_perceptual
 from reference_shading.colour import linear_to_srgb8
 
 ID = "figure_ground"
-UNIT = "share of outline above JND"
+UNIT = "share of outline standing out"
 MARGIN_PX = world.SURROUND_PX + world.RING_PX + 1     # composite window beyond the figure's box
 ZOOM = 3                                              # evidence pictures enlarged (nearest) this many times
-LOW = np.array([255, 0, 255], np.uint8)               # outline below the JND, in the evidence
+LOW = np.array([255, 0, 255], np.uint8)               # outline that does not stand out, in the evidence
 
-METRICS = {"outline_share": Metric(UNIT, Threshold(good=0.7, poor=0.4),
-                                   "share of the silhouette's outline with local ΔE ≥ JND, worst environment "
-                                   "and position")}
+METRICS = {"outline_share": Metric(UNIT, Threshold(good=0.75, poor=0.55),
+                                   "share of the silhouette's outline with local ΔE ≥ JND + the world's own "
+                                   "contrast there, worst environment and position")}
 THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 
@@ -77,7 +79,7 @@ def measure_all(frame, worlds: list[_World], space) -> tuple[list, float]:
     samples = [c[3] for _, c in runs if len(c) > 2]
     mask = figure_mask(frame)
     fig_rgb = np.asarray(frame.rgb, np.float64)[mask]
-    jab = to_perceptual(np.concatenate([fig_rgb] + [np.concatenate([s[2], s[3]]) for s in samples]), space)
+    jab = to_perceptual(np.concatenate([fig_rgb] + [np.concatenate(s[2:]) for s in samples]), space)
     J = np.zeros(mask.shape)
     J[mask] = jab[:len(fig_rgb), 0]
     at = len(fig_rgb)
@@ -86,10 +88,10 @@ def measure_all(frame, worlds: list[_World], space) -> tuple[list, float]:
         if len(c) == 2:
             out.append((w, c[0], {"error": c[1]}))
             continue
-        foot, comp, m, (ys, xs, _, _), detail = c
+        foot, comp, m, (ys, xs, *_), detail = c
         n = len(ys)
-        res = world.contrast_summary(ys, xs, jab[at:at + n], jab[at + n:at + 2 * n])
-        at += 2 * n
+        res = world.contrast_summary(ys, xs, jab[at:at + n], jab[at + n:at + 2 * n], jab[at + 2 * n:at + 3 * n])
+        at += 3 * n
         res.update(detail_surround=detail, composite=comp, mask=m)
         out.append((w, foot, res))
     return out, world.detail_energy(J, mask)
@@ -97,14 +99,14 @@ def measure_all(frame, worlds: list[_World], space) -> tuple[list, float]:
 
 def _picture(res: dict, caption: str) -> Picture:
     img = linear_to_srgb8(res["composite"])
-    low = res["delta_e"] < world.JND
+    low = ~res["stands_out"]
     img[res["ys"][low], res["xs"][low]] = LOW
     return Picture(np.repeat(np.repeat(img, ZOOM, axis=0), ZOOM, axis=1), caption)
 
 
 def _summary(res: dict) -> dict:
     return {k: res[k] for k in ("share_above_jnd", "mean_delta_e", "mean_abs_delta_j", "mean_abs_delta_c",
-                                "detail_surround", "n")}
+                                "mean_masking", "detail_surround", "n")}
 
 
 def measure_frame(key, frame, worlds: list[_World], space, threshold: Threshold) -> tuple[Measurement, dict | None]:
@@ -134,13 +136,17 @@ def measure_frame(key, frame, worlds: list[_World], space, threshold: Threshold)
                "detail_figure": fig_detail, "detail_surround_mean": sur_detail,
                "detail_ratio": fig_detail / sur_detail if sur_detail > 0 else None}
     rows = tuple((r["environment"], f"{r['position'][0]:.2f}, {r['position'][1]:.2f}", f"{r['share_above_jnd']:.2f}",
-                  f"{r['mean_delta_e']:.1f}", f"{r['mean_abs_delta_j']:.1f}", f"{r['mean_abs_delta_c']:.1f}")
+                  f"{r['mean_delta_e']:.1f}", f"{r['mean_abs_delta_j']:.1f}", f"{r['mean_abs_delta_c']:.1f}",
+                  f"{r['mean_masking']:.1f}")
                  for r in runs.values() if "environment" in r and r["n"])
-    evidence = [_picture(res, f"{cls} {team} {view} {where}: outline below ΔE {world.JND:g} in magenta"),
+    evidence = [_picture(res, f"{cls} {team} {view} {where}: outline that does not stand out (ΔE below "
+                              f"{world.JND:g} + the world's own contrast) in magenta"),
                 Table(f"Figure against its surround ({SPACE_LABEL[space]}, rings {world.RING_PX} px)",
-                      ("environment", "position", "share ≥ JND", "mean ΔE", "mean |ΔJ'|", "mean |ΔC|"), rows)]
-    reason = (f"only {value:.0%} of the outline stands out from its surround by ΔE ≥ {world.JND:g} {where} "
-              f"(mean ΔE {res['mean_delta_e']:.1f}, |ΔJ'| {res['mean_abs_delta_j']:.1f}); expected at least "
+                      ("environment", "position", "share standing out", "mean ΔE", "mean |ΔJ'|", "mean |ΔC|",
+                       "mean masking ΔE"), rows)]
+    reason = (f"only {value:.0%} of the outline stands out from its surround {where} (by ΔE ≥ {world.JND:g} "
+              f"+ the world's own contrast there, mean {res['mean_masking']:.1f}; mean ΔE {res['mean_delta_e']:.1f}, "
+              f"|ΔJ'| {res['mean_abs_delta_j']:.1f}); expected at least "
               f"{threshold.good:.0%} — change the character's value or hue where it meets the world, or the "
               "world's behind it (the magenta stretch)")
     m = measure(ID, cls, team, view, value, UNIT, threshold, reason_if_bad=reason,
@@ -196,7 +202,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     (cls, team, view), w = worst
     out.append(measure(ID, "roster", None, None, w["value"], UNIT, th,
                        reason_if_bad=f"worst: {cls} {team} {view} {w['where']} ({w['value']:.0%} of its outline "
-                                     f"above ΔE {world.JND:g})",
+                                     "standing out)",
                        details={"worst": {"class": cls, "team": team, "view": view, "environment": w["environment"]}},
                        evidence=[_lineup(figures, worlds)]))
     return out
@@ -212,7 +218,8 @@ ANALYZER = Analyzer(
                  "places where characters stand, and compares the colour just inside the silhouette with the "
                  "colour just outside it, all along the outline (CAM16-UCS ΔE unless the roster says "
                  "otherwise). The value is the share of the outline that differs by at least a just-noticeable "
-                 "ΔE of 3, at the worst environment and position; the picture marks the stretch that does not. "
+                 "ΔE of 3 more than the world differs from itself there (a busy world hides an edge that a flat "
+                 "one shows), at the worst environment and position; the picture marks the stretch that does not. "
                  "The character's fine detail against the surround's is reported beside it."),
     needs=Needs(shading=True, aovs=frozenset({"coverage"})),
     metrics=METRICS,

@@ -6,7 +6,11 @@ and environments"). Pure functions over arrays, shared by the environment analyz
 - boundary_contrast: per outline pixel, the local mean colour of the figure's inner ring and of the
   surround's outer ring (rings RING_PX wide; local = the (2·RING_PX+1)² window centred on the outline
   pixel; means of *linear* RGB, what the eye integrates at that size), both converted to the UCS
-  space; ΔE, |ΔJ'| and |ΔC| between them; the share of outline pixels with ΔE ≥ JND is the headline.
+  space; ΔE, |ΔJ'| and |ΔC| between them. A busy world masks an edge (contrast masking: an edge is
+  seen against the contrasts around it, not against a flat field — Legge & Foley 1980): the world's
+  own contrast there is ΔE between the outer ring and the far ring beyond it (RING_PX..2·RING_PX
+  out), and an outline pixel stands out when its ΔE ≥ JND + that. The headline is the share of
+  outline pixels that stand out; on a flat world (no masking) it is the share with ΔE ≥ JND.
 - detail_energy: RMS of the 4-neighbour Laplacian of J' over a region (pixels whose 4 neighbours are
   in it too), over 8 × the region's mean J': 0 for a flat colour, 1 for a black/white checkerboard at
   the Nyquist limit (there |∇²J'| = 4·100 at every pixel and the mean J' is 50).
@@ -104,43 +108,55 @@ def _local_means(rgb: np.ndarray, sel: np.ndarray, half: int) -> tuple[np.ndarra
 
 
 def boundary_samples(rgb: np.ndarray, mask: np.ndarray, px: int = RING_PX):
-    """(ys, xs, inner, outer): the outline pixels measured and, per pixel, the local mean linear RGB
-    of the inner and of the outer ring (module docstring) — outline pixels whose window holds no
-    surround (the figure touching the frame's edge) are not measured."""
+    """(ys, xs, inner, outer, far): the outline pixels measured and, per pixel, the local mean linear
+    RGB of the inner ring, of the outer ring and of the far ring (the next px pixels out, in a window
+    twice as wide) — outline pixels whose window holds no surround (the figure touching the frame's
+    edge) are not measured."""
     mask = np.asarray(mask, bool)
     rgb = np.asarray(rgb, np.float64)
     outline, inner, outer = rings(mask, px)
+    far = _grow(mask, 2 * px) & ~_grow(mask, px)
     mi, ni = _local_means(rgb, inner, px)
     mo, no = _local_means(rgb, outer, px)
+    mf, nf = _local_means(rgb, far, 2 * px)
     ys, xs = np.nonzero(outline & (ni > 0) & (no > 0))
-    return ys, xs, mi[ys, xs], mo[ys, xs]
+    far_mean = np.where((nf[ys, xs] > 0)[:, None], mf[ys, xs], mo[ys, xs])   # no far ring: no masking
+    return ys, xs, mi[ys, xs], mo[ys, xs], far_mean
 
 
-def contrast_summary(ys, xs, jab_inner: np.ndarray, jab_outer: np.ndarray, jnd: float = JND) -> dict:
-    """Per outline pixel ΔE, ΔJ' (inner − outer) and ΔC (inner − outer chroma) from the two rings'
-    perceptual colours, and their summaries (see boundary_contrast)."""
+def contrast_summary(ys, xs, jab_inner: np.ndarray, jab_outer: np.ndarray, jab_far: np.ndarray | None = None,
+                     jnd: float = JND) -> dict:
+    """Per outline pixel ΔE, ΔJ' (inner − outer) and ΔC (inner − outer chroma) from the rings'
+    perceptual colours; the world's own contrast there, ΔE(outer, far) (0 without jab_far); the
+    pixel stands out when ΔE ≥ JND + that masking contrast (see boundary_contrast); and the summaries."""
     d = jab_inner - jab_outer
     de = np.sqrt((d ** 2).sum(axis=-1))
     dj = d[:, 0]
     dc = chroma(jab_inner) - chroma(jab_outer)
+    mask_de = np.zeros(len(de)) if jab_far is None else np.sqrt(((jab_outer - jab_far) ** 2).sum(axis=-1))
     n = int(len(ys))
     nan = float("nan")
-    return {"ys": ys, "xs": xs, "delta_e": de, "delta_j": dj, "delta_c": dc, "n": n,
-            "share_above_jnd": float((de >= jnd).mean()) if n else nan,
+    return {"ys": ys, "xs": xs, "delta_e": de, "delta_j": dj, "delta_c": dc, "masking": mask_de, "n": n,
+            "stands_out": de >= jnd + mask_de,
+            "share_above_jnd": float((de >= jnd + mask_de).mean()) if n else nan,
             "mean_delta_e": float(de.mean()) if n else nan,
             "mean_abs_delta_j": float(np.abs(dj).mean()) if n else nan,
-            "mean_abs_delta_c": float(np.abs(dc).mean()) if n else nan}
+            "mean_abs_delta_c": float(np.abs(dc).mean()) if n else nan,
+            "mean_masking": float(mask_de.mean()) if n else nan}
 
 
 def boundary_contrast(rgb: np.ndarray, mask: np.ndarray, space: str = "cam16ucs", px: int = RING_PX,
                       jnd: float = JND) -> dict:
     """Figure against its local surround (module docstring) on a composite `rgb` (H,W,3 linear) with
     the figure's `mask`. Returns {"ys", "xs": outline pixels measured, "delta_e", "delta_j" (inner −
-    outer J'), "delta_c" (inner − outer chroma): per outline pixel; "share_above_jnd", "mean_delta_e",
-    "mean_abs_delta_j", "mean_abs_delta_c"; "n": outline pixels measured} — n = 0 gives NaN summaries."""
-    ys, xs, mi, mo = boundary_samples(rgb, mask, px)
-    jab = to_perceptual(np.concatenate([mi, mo]), space)          # one conversion for both rings
-    return contrast_summary(ys, xs, jab[:len(ys)], jab[len(ys):], jnd)
+    outer J'), "delta_c" (inner − outer chroma), "masking" (the world's own ΔE there), "stands_out":
+    per outline pixel; "share_above_jnd" (the share that stands out), "mean_delta_e",
+    "mean_abs_delta_j", "mean_abs_delta_c", "mean_masking"; "n": outline pixels measured} — n = 0
+    gives NaN summaries."""
+    ys, xs, mi, mo, mf = boundary_samples(rgb, mask, px)
+    n = len(ys)
+    jab = to_perceptual(np.concatenate([mi, mo, mf]), space)          # one conversion for the three rings
+    return contrast_summary(ys, xs, jab[:n], jab[n:2 * n], jab[2 * n:], jnd)
 
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))

@@ -90,11 +90,11 @@ def busy(seed: int, base_srgb, size: int = TEXTURE_PX, stickers: bool = True) ->
     base = np.asarray(base_srgb, np.float32)
     img = np.broadcast_to(base, (size, size, 3)).copy()
     img *= (1.0 + 0.35 * rng.uniform(-1, 1, (size, size)).astype(np.float32))[..., None]
-    for _ in range(90):
+    for _ in range(160):                         # panels a few pixels wide on screen: a character's ring scale
         x, y = rng.integers(0, size, 2)
-        w, h = rng.integers(2, 10, 2)
+        w, h = rng.integers(6, 22, 2)
         cv2.rectangle(img, (int(x), int(y)), (int(x + w), int(y + h)),
-                      (base * float(rng.uniform(0.4, 1.6))).tolist(), -1)
+                      (base * float(rng.uniform(0.35, 1.7))).tolist(), -1)
     for _ in range(60):
         p = rng.integers(0, size, 2)
         q = p + rng.integers(-12, 12, 2)
@@ -136,8 +136,8 @@ TEXTURES = {   # name -> builder; the scene files name them as _build/<name>.png
     "steel_warm": lambda: painterly(13, _srgb("#7A4830"), mottle=0.05, strokes=15, stroke_angle=0, lines=3,
                                     line_axis=0, line_dark=0.15),
     "glass_warm": lambda: painterly(14, _srgb("#6A4028"), mottle=0.1, strokes=10, stroke_angle=45),
-    "grey_busy": lambda: busy(15, _srgb("#7A7C7E")),
-    "grey_busy_dark": lambda: busy(16, _srgb("#5E6062"), stickers=False),
+    "grey_busy": lambda: busy(15, _srgb("#5E646C")),
+    "grey_busy_dark": lambda: busy(16, _srgb("#4C5258"), stickers=False),
 }
 
 
