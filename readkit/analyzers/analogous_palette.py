@@ -15,7 +15,10 @@ every scene: by on-screen area alone they would not count), each pixel weighted 
   terminator red (the style's hue shift).
 - Main value: the chroma-weighted circular spread of the remaining hues (world.hue_spread, degrees:
   sqrt(−2 ln R) of the mean resultant length R; two equal hues 60° apart give 30.7°). Pixels below
-  CHROMA_FLOOR are not counted.
+  CHROMA_FLOOR are not counted. When the remaining hues carry less than MIN_OWN_SHARE of the scene's
+  chroma-weighted colour, the scene has no palette of its own besides the team colours (a base
+  painted in its team's hue): the value is 0°, the finding says so (the spread of a few stray pixels
+  would be noise).
 - Evidence: the hue wheel of the scene (one bar per 10° of hue, its length the chroma-weighted share,
   its colour the mean colour of those pixels; team sectors outlined by a thin line at the team hue).
 
@@ -38,6 +41,7 @@ UNIT = "° circular spread of hue"
 SECTOR_DEG = 45.0
 CHROMA_FLOOR = 10.0
 CHARACTER_WEIGHT = 0.25
+MIN_OWN_SHARE = 0.05
 WHEEL_PX = 160
 BINS = 36
 
@@ -111,6 +115,12 @@ def measure_environment(env, chars: tuple, team_hues: dict, team_rgb: dict, spac
     if res["n"] == 0:
         return incomplete(ID, "roster", env.team, env.name, UNIT, f"{env.name}: no chromatic pixel outside the "
                           "team hues: no palette to measure", threshold, details=details, evidence=[wheel, table])
+    own = 1.0 - res["excepted"]
+    if own < MIN_OWN_SHARE:
+        details["note"] = (f"only {own:.1%} of the scene's colour lies outside the team hues: no palette of its "
+                           f"own to spread (spread of those pixels {res['spread']:.0f}°, not graded)")
+        return measure(ID, "roster", env.team, env.name, 0.0, UNIT, threshold, details=details,
+                       evidence=[wheel, table])
     reason = (f"{env.name} with the characters spreads its hues over {res['spread']:.0f}° (circular spread) outside "
               f"the team hues; expected at most {threshold.good:g}° for an analogous palette — pull the stray hues "
               "on the wheel toward the scene's main hue or out to grey")

@@ -6,7 +6,7 @@ by the reference shader into the screenshots examples/environment/ audits.
 - BLU's base: a concrete-and-steel block with a flat roof, a grid of square windows and a second
   low block with steel bands, in cool paint (blue-grey concrete, steel, paving) — cool, industrial,
   orthogonal.
-- Flawed: the same block painted warm (`blu_warm`: team_bases' warmth must fail), and a grey, busy
+- Flawed: the same block painted warm (`blu_warm`: the team-base warmth must fail), and a grey, busy
   world (`grey_busy`: grey concrete covered in fine high-contrast clutter and stickers of every hue,
   in which a grey-BLU class vanishes and whose hues scatter round the wheel).
 

@@ -320,11 +320,12 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     _unique(sizes, f"{f}: silhouette_sizes")
 
     registry = all_analyzers()
-    environments = _environments(doc, f, base)
-    checks = _string_list(doc.get("checks", default_checks(registry, environments)), f"{f}: checks", nonempty=True)
-    for i, c in enumerate(checks):
-        parse_choice(c, f"{f}: checks[{i}]", tuple(registry))
-    _unique(checks, f"{f}: checks")
+    checks = None
+    if "checks" in doc:
+        checks = _string_list(doc["checks"], f"{f}: checks", nonempty=True)
+        for i, c in enumerate(checks):
+            parse_choice(c, f"{f}: checks[{i}]", tuple(registry))
+        _unique(checks, f"{f}: checks")
 
     quality = _quality(doc.get("quality", {}), f"{f}: quality")
     viewing = viewing_conditions(doc.get("viewing", {}), f"{f}: viewing")
@@ -347,6 +348,9 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     classes = {cname: _class_spec(cname, cdoc, f, base, teams, default_roles, parse_material)
                for cname, cdoc in classes_doc.items()}
 
+    environments = roster_environments(doc.get("environments"), f, base, list(teams))
+    if checks is None:               # without environments, the checks that read them are left out
+        checks = default_checks(registry, environments)
     missing = _missing_files(classes, generate, f)
     if missing and check_meshes:
         raise ValueError(next(iter(missing.values())))
@@ -354,13 +358,6 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
                   silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
                   generate=generate, missing=missing, viewing=viewing,
                   environments=environments)
-
-
-def _environments(doc: dict, f: str, base: Path) -> list:
-    """The roster's environments (readkit.inputs.environments); their teams are checked against
-    [teams] (read here first, without their materials, so that the default checks can depend on it)."""
-    teams = list(doc["teams"]) if isinstance(doc.get("teams"), dict) else []
-    return roster_environments(doc.get("environments"), f, base, teams)
 
 
 def _quality(d, where) -> Quality:
