@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import struct
 import zlib
 from pathlib import Path
@@ -159,6 +160,17 @@ albedo = "#202020"
 
 
 ROSTER = mini_roster()       # 32 px, 1 spp, one view, one silhouette size: cheap to audit end to end
+
+
+def copy_example_roster(src: Path, folder: Path) -> Path:
+    """folder/roster.toml, a copy of an example roster, with folder/../environment linked to
+    examples/environment (the example rosters name their environments there)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copy(src, folder / "roster.toml")
+    link = folder.parent / "environment"
+    if not link.exists():
+        link.symlink_to(EXAMPLES / "environment", target_is_directory=True)
+    return folder / "roster.toml"
 
 
 def write_roster(folder: Path, text: str = ROSTER) -> Path:

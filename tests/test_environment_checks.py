@@ -164,7 +164,7 @@ def test_the_team_hues_are_the_intended_exceptions():
             "blu": tuple(srgb_to_linear(np.array([0.35, 0.52, 0.64])))}
     world = hue_field([35, 45, 200, 210, 355])          # earths, plus blues and a red near the team hues
     found = run_analyzer(PALETTE, Inputs(environments={"w": env("w", world)}, teams=["red", "blu"]))
-    with_teams = run_analyzer(PALETTE, Inputs(environments={"w": env("w", world)}, team_colours=team,
+    with_teams = run_analyzer(PALETTE, Inputs(environments={"w": env("w", world)}, settings={"team_colours": team},
                                               teams=["red", "blu"]))
     assert found[0].value > with_teams[0].value + 20
     assert with_teams[0].details["team_share_excepted"] > 0.3

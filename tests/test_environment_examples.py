@@ -54,6 +54,6 @@ def test_only_the_grey_busy_world_scatters_the_palette(worlds):
     skin = np.broadcast_to(hex_to_linear("#E0AC8A"), (32, 12, 3)).copy()   # a stand-in character: the
     figure = {("stand_in", "red", "front"): Frame(rgb=skin, alpha=np.ones((32, 12)))}   # examples' skin
     found = run_analyzer(PALETTE, Inputs(environments={**good, **flawed}, thumbnails=figure, teams=TEAMS,
-                                         team_colours=TEAM_COLOURS))
+                                         settings={"team_colours": TEAM_COLOURS}))
     assert statuses(found) == {("red", "red_base"): "pass", ("blu", "blu_base"): "pass",
                                ("blu", "blu_warm"): "pass", ("neutral", "grey_busy"): "fail"}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, class_table, feet_and_chest, mini_roster, srgb_hex, write_roster
+from assets import EXAMPLE, FLAWED, ROOT, TEAMS, box_glb, class_table, copy_example_roster, feet_and_chest, mini_roster, srgb_hex, write_roster
 from readkit.analyzers.base import Threshold
 from readkit.analyzers import all_analyzers
 from readkit.inputs.environments import default_checks
@@ -67,12 +67,11 @@ poor = 1
 
 
 def test_example_roster_structure(tmp_path):
-    shutil.copy(EXAMPLE, tmp_path / "roster.toml")
-    r = load_roster(tmp_path / "roster.toml")        # generates the nine meshes into tmp/_build
+    r = load_roster(copy_example_roster(EXAMPLE, tmp_path / "r"))   # generates the nine meshes into r/_build
     assert r.name == "tf2_example"
     assert r.class_names == ["scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic",
                              "sniper", "spy"]
-    assert all((tmp_path / "_build" / f"{c}.glb").is_file() for c in r.class_names)
+    assert all((tmp_path / "r" / "_build" / f"{c}.glb").is_file() for c in r.class_names)
     assert r.views == ["front", "three_quarter", "side", "back"]
     assert r.silhouette_sizes == [256, 64, 32]
     assert [l.name for l in r.rig.lights] == ["key", "fill", "kicker"]
@@ -91,8 +90,7 @@ def test_example_roster_structure(tmp_path):
 
 
 def test_flawed_roster_loads_with_its_flaws(tmp_path):
-    shutil.copy(FLAWED, tmp_path / "roster.toml")
-    r = load_roster(tmp_path / "roster.toml")
+    r = load_roster(copy_example_roster(FLAWED, tmp_path / "r"))
     assert r.classes["spy"].mesh == r.classes["sniper"].mesh
     assert r.classes["demoman"].materials["red"]["shirt"].model == "lambert"
     assert r.classes["demoman"].ambient.colours.max() == 0.0
@@ -380,7 +378,7 @@ def test_generated_meshes_from_an_older_builder_are_rebuilt(tmp_path):
     matches (a changed builder), not only when a file is missing; files it did not stamp are left alone."""
     from readkit.examples import tf2_characters
 
-    (tmp_path / "roster.toml").write_text(EXAMPLE.read_text())
+    tmp_path = copy_example_roster(EXAMPLE, tmp_path / "r").parent
     build = tmp_path / "_build"
     tf2_characters.build_roster_meshes(build)
     fresh = (build / "scout.glb").read_bytes()

@@ -10,7 +10,7 @@ every scene: by on-screen area alone they would not count), each pixel weighted 
 - Palette colours: pixels of chroma ≥ CHROMA_FLOOR (clearly coloured; the weakly tinted greys of
   painterly mottling have a hue that is mostly noise, and would scatter any palette).
 - Exceptions: pixels within ±SECTOR_DEG of a team hue (the hue of each team's colour in the roster,
-  Inputs.team_colours) are left out: the team colours are meant to stand apart from the palette. The
+  Inputs.settings["team_colours"]) are left out: the team colours are meant to stand apart from the palette. The
   sector is wide because a team colour, shaded, does not keep one hue: its shadows go cool and its
   terminator red (the style's hue shift).
 - Main value: the chroma-weighted circular spread of the remaining hues (world.hue_spread, degrees:
@@ -128,12 +128,6 @@ def measure_environment(env, chars: tuple, team_hues: dict, team_rgb: dict, spac
                    details=details, evidence=[wheel, table])
 
 
-def team_hues(inputs: Inputs, space: str) -> tuple[dict, dict]:
-    """team -> hue (degrees) and linear colour of the roster's team colours (those it gives)."""
-    cols = {t: np.asarray(c, np.float64) for t, c in inputs.team_colours.items() if t in inputs.teams}
-    return {t: float(hue_angle(to_perceptual(c, space))) for t, c in cols.items()}, cols
-
-
 def run(inputs: Inputs, thresholds) -> list[Measurement]:
     grading = Grading.of(thresholds, THRESHOLDS)
     th = grading["hue_spread"]
@@ -141,7 +135,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     if empty is not None:
         return empty
     space = inputs.colour_space
-    hues, cols = team_hues(inputs, space)
+    hues, cols = world.declared_team_colours(inputs, space)
     chars = character_pixels(inputs.thumbnails or inputs.frames)
     out = [measure_environment(e, chars, hues, cols, space, th)
            for e in inputs.environments.values() if e.rgb is not None]

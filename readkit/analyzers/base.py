@@ -178,7 +178,6 @@ class Inputs:
     settings: quality settings that produced them (resolution, spp, colour space ...).
     environments: name -> readkit.inputs.environments.Environment (loaded: rgb, team, positions,
     roll; or its error), when the roster names environments and a check reads them.
-    team_colours: team -> its nominal colour (linear RGB) where the roster gives one.
     """
 
     frames: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
@@ -187,7 +186,6 @@ class Inputs:
     teams: list[str] = field(default_factory=lambda: ["red", "blu"])
     settings: dict = field(default_factory=dict)
     environments: dict = field(default_factory=dict)
-    team_colours: dict = field(default_factory=dict)
 
     @property
     def colour_space(self) -> str:

@@ -1,7 +1,8 @@
 """team_bases: the two team bases carry the team distinction (the TF2 paper's environment half:
 RED warm colours, natural materials, angular geometry; BLU cool colours, industrial materials,
-orthogonal forms). Read from the environments tagged with a team (Inputs.environments; the warm
-team is Inputs.teams[0], the cool one Inputs.teams[1]; neutral ones are not read here).
+orthogonal forms). Read from the environments tagged with a team (Inputs.environments; neutral ones
+are not read here). Which team is the warm one: the team check's rule (team.warm_first) on the
+teams' declared colours, else the order the roster gives them.
 
 Per environment, over all its pixels, in the roster's colour space (CAM16-UCS by default):
 - warmth: mean position on the warm–cool axis, world.warm_cool_position (chroma × readkit.colour.
@@ -28,6 +29,7 @@ from readkit.analyzers import world
 from readkit.analyzers.base import Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete, measure
 from readkit.analyzers.bands import clean
 from readkit.analyzers.evidence import ImageGrid, Picture, PlotSeries, Table
+from readkit.analyzers.team import warm_first
 from readkit.colour import SPACE_LABEL, chroma, to_perceptual
 
 ID = "team_bases"
@@ -100,7 +102,8 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     if len(teams) < 2:
         return out + [incomplete(ID, "roster", None, None, WARMTH_UNIT,
                                  f"needs two teams to compare bases, Inputs.teams is {teams!r}", grading["warmth"])]
-    warm, cool = teams[:2]
+    space = inputs.colour_space
+    (warm, cool), order = warm_first(teams[:2], world.declared_team_colours(inputs, space)[0], {}, space)
     pair = f"{warm}|{cool}"
     envs = {n: e for n, e in inputs.environments.items() if e.rgb is not None and e.team in (warm, cool)}
     bases = {t: [n for n, e in envs.items() if e.team == t] for t in (warm, cool)}
@@ -110,10 +113,10 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                f"{', '.join(f'{n} ({e.team})' for n, e in inputs.environments.items())})")
         return out + [incomplete(ID, "roster", pair, None, WARMTH_UNIT, why, grading["warmth"]),
                       incomplete(ID, "roster", f"{pair}:orthogonal", None, ORTHO_UNIT, why, grading["orthogonal"])]
-    space = inputs.colour_space
     stats = {n: base_statistics(e.rgb, e.roll, space) for n, e in envs.items()}
     evidence = _evidence(envs, stats, space)
-    details = clean({"bases": {t: names for t, names in bases.items()}, "colour_space": space,
+    details = clean({"bases": {t: names for t, names in bases.items()}, "warm_team_from": order,
+                     "colour_space": space,
                      "environments": {n: {k: v for k, v in s.items() if not k.startswith("_")}
                                       for n, s in stats.items()}})
     w_warm, w_cool = _team_mean(stats, bases[warm], "warmth"), _team_mean(stats, bases[cool], "warmth")

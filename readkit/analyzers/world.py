@@ -246,6 +246,14 @@ def hue_spread(jab: np.ndarray, weights: np.ndarray | None = None, exceptions=()
     return {"mean": mean, "spread": spread, "n": int(n), "excepted": excepted}
 
 
+def declared_team_colours(inputs: Inputs, space) -> tuple[dict, dict]:
+    """team -> hue (degrees, in `space`) and linear colour of the teams' declared colours (Inputs.
+    settings "team_colours", the roster's teams.<t>.colour), for the teams that declare one."""
+    cols = {t: np.asarray(c, np.float64) for t, c in (inputs.settings.get("team_colours") or {}).items()
+            if t in inputs.teams and c is not None}
+    return {t: float(hue_angle(to_perceptual(c, space))) for t, c in cols.items()}, cols
+
+
 # ------------------------------------------------------------------------------ findings without a world
 
 def no_environments(check: str, unit: str, inputs: Inputs, threshold) -> list[Measurement] | None:
