@@ -49,9 +49,10 @@ def small_result(small_roster):
 @pytest.fixture(scope="module")
 def flawed_result(tmp_path_factory):
     # 128 px at 4 spp: coarser, the engineer's flat chest is within its own accuracy of the fail point
-    # (a warning, not a verdict) in every view
+    # (a warning, not a verdict) in every view; thumbnails stay at the roster's gameplay size (48 px):
+    # figure_ground measures the characters there
     path = reduced_roster(FLAWED, tmp_path_factory.mktemp("flawed"), views=["front", "back"],
-                          silhouette_sizes=[64, 32], height_px=128, spp=4, thumbnail_px=32)
+                          silhouette_sizes=[64, 32], height_px=128, spp=4)
     return path, run_audit(path, accuracy=False)
 
 

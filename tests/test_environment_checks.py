@@ -236,3 +236,12 @@ def test_a_scene_file_environment_is_rendered_over_its_sky(tmp_path):
     assert np.allclose(img[0, 0], sky)                 # a corner misses the sphere
     assert not np.allclose(img[12, 12], sky)
     nonempty(np.flatnonzero(np.abs(img - sky).sum(axis=-1) > 0.05), "pixels of the sphere")
+
+
+def test_a_world_painted_in_a_team_hue_has_no_palette_of_its_own_to_spread():
+    team = {"blu": tuple(srgb_to_linear(np.array([0.35, 0.52, 0.64])))}
+    world = hue_field([200, 205, 210])                 # all within ±45° of BLU's hue
+    world[0, :3] = srgb_to_linear(np.array([[0.9, 0.2, 0.9], [0.2, 0.9, 0.2], [0.9, 0.9, 0.1]]))   # 3 strays
+    (m,) = run_analyzer(PALETTE, Inputs(environments={"w": env("w", world)}, teams=["red", "blu"],
+                                        settings={"team_colours": team}))
+    assert m.status == "pass" and m.value == 0.0 and "no palette of its own" in m.details["note"]

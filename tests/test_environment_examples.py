@@ -1,6 +1,6 @@
 """The example environments (examples/environment/): RED's and BLU's bases pass team_bases and keep
 an analogous palette; BLU's base painted warm fails the warmth comparison only; the grey busy world
-fails the palette. (figure_ground's planted flaw — the grey BLU soldier lost in the grey busy world —
+fails the palette. (figure_ground's planted flaw — the grey BLU scout lost in the grey busy world —
 needs the flawed roster's characters: tests/test_audit.py.)"""
 from __future__ import annotations
 

@@ -7,8 +7,9 @@ by the reference shader into the screenshots examples/environment/ audits.
   low block with steel bands, in cool paint (blue-grey concrete, steel, paving) — cool, industrial,
   orthogonal.
 - Flawed: the same block painted warm (`blu_warm`: the team-base warmth must fail), and a grey, busy
-  world (`grey_busy`: grey concrete covered in fine high-contrast clutter and stickers of every hue,
-  in which a grey-BLU class vanishes and whose hues scatter round the wheel).
+  world (`grey_busy`: cool-grey concrete covered in panels of warm and cool greys a few pixels wide
+  on screen — a character's ring scale — and stickers of every hue, in which a grey-BLU class
+  vanishes and whose hues scatter round the wheel).
 
 Textures are painterly and low in detail (a few soft brush strokes and broad mottling on a flat
 base, blurred), except grey_busy's, which is busy on purpose. Everything is deterministic (fixed
@@ -93,8 +94,9 @@ def busy(seed: int, base_srgb, size: int = TEXTURE_PX, stickers: bool = True) ->
     for _ in range(160):                         # panels a few pixels wide on screen: a character's ring scale
         x, y = rng.integers(0, size, 2)
         w, h = rng.integers(6, 22, 2)
+        tint = 1.0 + rng.uniform(-0.18, 0.18, 3)     # warm and cool greys, as shading tints a grey figure
         cv2.rectangle(img, (int(x), int(y)), (int(x + w), int(y + h)),
-                      (base * float(rng.uniform(0.35, 1.7))).tolist(), -1)
+                      (base * tint * float(rng.uniform(0.35, 1.7))).tolist(), -1)
     for _ in range(60):
         p = rng.integers(0, size, 2)
         q = p + rng.integers(-12, 12, 2)

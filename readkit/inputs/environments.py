@@ -27,7 +27,6 @@ audit time is that environment's `error` (its findings say so), the rest is audi
 """
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,7 +41,6 @@ DEFAULT_SKY = "#9CB4D0"
 READS = "environments"           # the Analyzer.reads kind of the checks that need environments
 _MANIFEST_KEYS = {"name", "generate", "environments"}
 _ENTRY_KEYS = {"name", "team", "image", "scene", "sky", "positions", "roll"}
-GENERATOR_PREFIX = "readkit.examples."
 
 
 @dataclass
@@ -108,9 +106,8 @@ def load_manifest(path, teams, where: str) -> list[Environment]:
     f = str(path)
     base = path.parent.resolve()
     generate = doc.get("generate")
-    if generate is not None:
-        if not isinstance(generate, str) or not generate.startswith(GENERATOR_PREFIX):
-            raise ValueError(f"{f}: generate: expected a module under {GENERATOR_PREFIX}, found {generate!r}")
+    if generate is not None and not isinstance(generate, str):
+        raise ValueError(f"{f}: generate: expected a module name, found {generate!r}")
     entries = doc.get("environments")
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
         raise ValueError(f"{f}: environments: expected [[environments]] tables, found {entries!r}")
@@ -130,14 +127,9 @@ def load_manifest(path, teams, where: str) -> list[Environment]:
 
 
 def _generate(module_name: str, base: Path, f: str) -> None:
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ValueError(f"{f}: generate: cannot import {module_name!r} ({exc})") from None
-    builder = getattr(module, "build_environment_files", None)
-    if not callable(builder):
-        raise ValueError(f"{f}: generate: module {module_name!r} has no build_environment_files(dir)")
-    builder(base)
+    from readkit.examples import builder
+
+    builder(module_name, "build_environment_files", f)(base)
 
 
 def _entry(d: dict, at: str, base: Path, teams: list[str]) -> Environment:

@@ -613,14 +613,10 @@ def _missing_files(classes: dict[str, ClassSpec], generate: str | None, f: str) 
     meshes made by an older builder), then class -> the one-line error for its first file still
     missing (mesh, then sidecar, then team meshes), in roster order."""
     if generate:
-        try:
-            module = importlib.import_module(generate)
-        except ImportError as exc:
-            raise ValueError(f"{f}: generate: cannot import {generate!r} ({exc})") from None
-        builder = getattr(module, "build_roster_meshes", None)
-        if not callable(builder):
-            raise ValueError(f"{f}: generate: module {generate!r} has no build_roster_meshes(dir)")
-        stamp = getattr(module, "STAMP_NAME", None)
+        from readkit.examples import builder as example_builder
+
+        builder = example_builder(generate, "build_roster_meshes", f)
+        stamp = getattr(importlib.import_module(generate), "STAMP_NAME", None)
         for out_dir in sorted({c.mesh.parent for c in classes.values()
                                if not c.mesh.is_file() or (stamp and (c.mesh.parent / stamp).is_file())}):
             builder(out_dir)
