@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from assets import EXAMPLE, ROSTER, SCENE, nonempty, run_cli, write_roster
+from assets import EXAMPLE, ROSTER, SCENE, nonempty, png_bytes, run_cli, write_roster
 from readkit.analyzers import all_analyzers
 from readkit.audit import run_audit
 from readkit.report.json_report import validate_report
@@ -42,6 +42,11 @@ def test_characters_two_and_three_pixels_tall(tmp_path, height):
     text = text.replace("silhouette_sizes = [32]", f"silhouette_sizes = [{height}]")
     text = text.replace("[classes.box]", '[classes.box2]\nmesh = "box.glb"\nlabels = "node"\nmaterial = "cloth"\n'
                                          "scale = 1.5\n[classes.box]")
+    text = 'environments = "worlds.toml"\n' + text                 # so that every check runs
+    (tmp_path / "worlds.toml").write_text('[[environments]]\nname = "w"\nteam = "red"\nimage = "w.png"\n'
+                                          '[[environments]]\nname = "v"\nteam = "blu"\nimage = "w.png"\n',
+                                          encoding="utf-8")
+    (tmp_path / "w.png").write_bytes(png_bytes(40, 24, 8, 2, np.full((24, 40, 3), 90)))
     rep = run_audit(write_roster(tmp_path, text), accuracy=False).report
     assert_findings_clean(rep)
     assert {c["id"] for c in rep["checks"]} == set(CHECK_IDS)
