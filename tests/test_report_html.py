@@ -6,6 +6,7 @@ import base64
 import html
 import io
 import re
+from pathlib import Path
 
 import markupsafe
 import numpy as np
@@ -90,6 +91,18 @@ def overall(checks) -> str:
     return "error" if "error" in st else "fail" if "fail" in st else "warn" if st & {"warn", "incomplete"} else "pass"
 
 
+def sample_environments() -> dict:
+    """Two small worlds for the environment checks: a warm one of slanted planks, a cool one of squares."""
+    from readkit.inputs.environments import Environment
+
+    yy, xx = np.mgrid[:60, :100]
+    warm = np.where(((xx + yy) // 6 % 2 == 0)[..., None], (0.45, 0.2, 0.08), (0.3, 0.12, 0.05))
+    cool = np.where(((xx // 8 + yy // 8) % 2 == 0)[..., None], (0.12, 0.18, 0.3), (0.2, 0.26, 0.38))
+    return {name: Environment(name=name, team=team, source="image", path=Path(f"{name}.png"), where=name,
+                              positions=((0.3, 0.95), (0.7, 0.95)), rgb=rgb)
+            for name, team, rgb in (("barn", "red", warm), ("block", "blu", cool))}
+
+
 def sample_result(classes=("scout", "heavy", "sniper"), views=("front",), height=48) -> AuditResult:
     """An AuditResult from the real analyzers over small synthetic frames (one class with flat feet)."""
     frames, thumbs, sils, renders = {}, {}, {}, {}
@@ -102,7 +115,8 @@ def sample_result(classes=("scout", "heavy", "sniper"), views=("front",), height
                 frames[(cls, team, view)] = f
                 renders[(cls, team, view)] = srgb8(f)
                 thumbs[(cls, team, view)] = character_frame(k, team, height // 2)
-    inputs = Inputs(frames=frames, silhouettes=sils, thumbnails=thumbs, settings={"colour_space": "oklab"})
+    inputs = Inputs(frames=frames, silhouettes=sils, thumbnails=thumbs, settings={"colour_space": "oklab"},
+                    environments=sample_environments())
     analyzers = all_analyzers()
     ms = [m for a in analyzers.values() for m in a.run(inputs, a.thresholds)]
     checks = [check_dict(m) for m in ms]

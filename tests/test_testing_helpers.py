@@ -143,6 +143,7 @@ def test_reduced_roster_keeps_a_warp_ramp_image_readable(tmp_path):
     ramp[0, :, 2] = np.arange(8) * 30
     Image.fromarray(ramp).save(src / "ramp.png")
     text = EXAMPLE.read_text().replace('"_build/', f'"{(EXAMPLE.parent / "_build").as_posix()}/')
+    text = text.replace('"../environment/', f'"{(EXAMPLE.parent.parent / "environment").as_posix()}/')
     stops = next(line for line in text.splitlines() if line.startswith("warp = [["))
     (src / "roster.toml").write_text(text.replace(stops, 'warp = "ramp.png"', 1))
     path = reduced_roster(src / "roster.toml", tmp_path / "small", classes=["scout"], views=["front"])

@@ -112,13 +112,14 @@ def measure_environment(env, chars: tuple, team_hues: dict, team_rgb: dict, spac
                   (("circular spread of hue", f"{res['spread']:.1f}°"), ("mean hue", f"{res['mean']:.0f}°"),
                    ("share in the team sectors (left out)", f"{res['excepted']:.0%}"),
                    ("characters' weight", f"{share_c:.0%}")))
-    if res["n"] == 0:
-        return incomplete(ID, "roster", env.team, env.name, UNIT, f"{env.name}: no chromatic pixel outside the "
-                          "team hues: no palette to measure", threshold, details=details, evidence=[wheel, table])
+    if not np.isfinite(res["excepted"]):
+        return incomplete(ID, "roster", env.team, env.name, UNIT, f"{env.name}: no pixel of chroma ≥ {CHROMA_FLOOR:g}: "
+                          "a grey scene has no palette to measure", threshold, details=details, evidence=[wheel, table])
     own = 1.0 - res["excepted"]
     if own < MIN_OWN_SHARE:
+        spread = f"{res['spread']:.0f}°" if np.isfinite(res["spread"]) else "undefined"
         details["note"] = (f"only {own:.1%} of the scene's colour lies outside the team hues: no palette of its "
-                           f"own to spread (spread of those pixels {res['spread']:.0f}°, not graded)")
+                           f"own to spread (spread of those pixels {spread}, not graded)")
         return measure(ID, "roster", env.team, env.name, 0.0, UNIT, threshold, details=details,
                        evidence=[wheel, table])
     reason = (f"{env.name} with the characters spreads its hues over {res['spread']:.0f}° (circular spread) outside "
