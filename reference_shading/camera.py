@@ -89,7 +89,7 @@ def _validate(camera: Camera) -> None:
         raise ValueError(f"camera: projection must be 'perspective' or 'orthographic', got {camera.projection!r}")
 
 
-def primary_rays(camera: Camera, dtype=np.float32, origin=None) -> tuple[np.ndarray, np.ndarray]:
+def primary_rays(camera: Camera, dtype=np.float32, origin=None, rows=None, cols=None) -> tuple[np.ndarray, np.ndarray]:
     """Primary rays for every pixel and sample: (origins (H*W*S,3), dirs (H*W*S,3)) in `dtype`.
 
     Pixel (row, col) with sample offset (ox, oy) maps to image-plane coordinates
@@ -103,13 +103,21 @@ def primary_rays(camera: Camera, dtype=np.float32, origin=None) -> tuple[np.ndar
 
     Every ray is a sum of a per-(row, sample) and a per-(column, sample) vector, so the (H*W*S,3)
     arrays are written by one broadcast add of two small tables (no per-ray float64 pass).
+
+    rows, cols ((start, stop) pixel ranges, optional): the rays of that rectangle of the image only
+    (a tile), in the same row-major order, bit for bit the rays the whole image has there.
     """
     _validate(camera)
     W, H, S = int(camera.width), int(camera.height), int(camera.spp)
+    r0, r1 = (0, H) if rows is None else (int(rows[0]), int(rows[1]))
+    c0, c1 = (0, W) if cols is None else (int(cols[0]), int(cols[1]))
+    if not (0 <= r0 < r1 <= H and 0 <= c0 < c1 <= W):
+        raise ValueError(f"camera: tile rows {r0}..{r1}, cols {c0}..{c1} outside the {W}x{H} image")
     forward, right, up = look_at_basis(camera)
     off = sample_offsets(S)
-    sx = (2.0 * (np.arange(W, dtype=np.float64)[:, None] + off[None, :, 0]) / W - 1.0) * (W / H)   # (W,S)
-    sy = 1.0 - 2.0 * (np.arange(H, dtype=np.float64)[:, None] + off[None, :, 1]) / H            # (H,S)
+    sx = (2.0 * (np.arange(c0, c1, dtype=np.float64)[:, None] + off[None, :, 0]) / W - 1.0) * (W / H)   # (w,S)
+    sy = 1.0 - 2.0 * (np.arange(r0, r1, dtype=np.float64)[:, None] + off[None, :, 1]) / H            # (h,S)
+    H, W = r1 - r0, c1 - c0                 # the tile's size from here on
     n = H * W * S
     base = np.asarray(camera.position, dtype=np.float64)
     if origin is not None:

@@ -54,7 +54,7 @@ def make_plan(scene, needs: Needs = Needs()) -> Plan:
     from .shading import get_model
 
     plan = Plan(passes=["primary"], aovs=sorted(set(needs.aovs) | {"coverage"}))
-    used = _used_materials(scene)
+    used = used_materials(scene)
     plan.gbuffer = _gbuffer_keys(used, needs, plan.notes)
     if not needs.shading:
         plan.notes.append("coverage only: no shading, no shadow rays")
@@ -106,7 +106,7 @@ def _light_name(scene, i: int) -> str:
     return scene.lights[i].name or str(i)
 
 
-def _used_materials(scene):
+def used_materials(scene):
     """Materials that some face uses, in material-index order."""
     used = np.unique(scene.geometry.face_material) if len(scene.geometry.face_material) else []
     return [scene.materials[i] for i in used if 0 <= i < len(scene.materials)]

@@ -18,7 +18,7 @@ import numpy as np
 from . import parallel
 from .camera import look_at_basis, primary_rays
 from .lights import light_samples, lights_at
-from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan
+from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan, used_materials
 from .result import Render
 from .scene import Material, Scene
 from .shading import get_model
@@ -41,12 +41,20 @@ class _Clock:
 
 
 def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | None = None,
-           threads: int | None = None) -> Render:
+           threads: int | None = None, tile_samples: int | None = None) -> Render:
     """Render `scene`, running only what `needs` and the scene's materials and lights call for.
 
     Pass a `visibility` built once for scene.geometry to reuse its committed Embree scene across
     views. Returns a Render with linear RGB (None when needs.shading is False), coverage, the AOVs
-    asked for, the Plan that ran and per-stage timings in seconds.
+    asked for, the Plan that ran and per-stage timings in seconds (summed over the tiles).
+
+    The image is rendered in tiles of at most `tile_samples` samples (default TILE_SAMPLES; see
+    tiles()): each tile runs rays -> visibility -> shadows -> shade -> resolve on its own samples, so
+    the per-sample memory is bounded by the tile, not by the image. Every sample and every pixel
+    is independent of the others (the G-buffer, the shadow rays, the models' per-sample shading,
+    the per-pixel means), so the image is the same bits as one tile of the whole frame; the one
+    exception, a model whose result depends on the set of samples shaded together
+    (model.per_sample(material) False: X-Toon's default z_min), renders as a single tile.
     """
     clock = _Clock()
     validate_scene(scene)
@@ -56,38 +64,90 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
 
     cam = scene.camera
     h, w, spp = cam.height, cam.width, cam.spp          # validate_scene: spp an integer >= 1
-    origins, dirs = primary_rays(cam, origin=vis.offset)   # float32, re-centred like the Embree scene
+    whole = needs.shading and not all(_per_sample(m) for m in used_materials(scene))
+    budget = h * w * spp if whole else (tile_samples or TILE_SAMPLES)
+    out = _Frame(h, w)
+    for rows, cols in tiles(h, w, spp, budget):
+        _render_tile(scene, plan, vis, needs, rows, cols, out, clock)
+    aovs = out.aovs
+    aovs["coverage"] = out.coverage
+    if "mask" in needs.aovs:
+        aovs["mask"] = aovs["coverage"] >= 0.5
+    aovs = {"coverage": aovs["coverage"], **{k: aovs[k] for k in needs.aovs if k in aovs}}
+    clock.lap("resolve")
+    return Render(linear=out.linear if needs.shading else None, coverage=aovs["coverage"], aovs=aovs,
+                  part_names=list(scene.geometry.part_names), plan=plan, timings=clock.timings)
+
+
+TILE_SAMPLES = 1 << 18   # samples per tile: a tile's per-sample arrays (~200 bytes a sample: G-buffer,
+                         # shading inputs, light inputs, shaded colour) stay ~50 MB, far under the
+                         # 512 MB bound, and the per-tile fixed cost (~300 numpy calls) stays small
+
+
+def tiles(h: int, w: int, spp: int, budget: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """((row0, row1), (col0, col1)) pixel rectangles covering the h x w image in row-major order,
+    each of at most `budget` samples (spp a pixel) where a pixel fits: bands of whole rows, or,
+    where one row holds more, runs of one row's pixels (at least one pixel each)."""
+    row = w * spp
+    if row <= budget:
+        step = max(1, budget // row)
+        return [((r, min(h, r + step)), (0, w)) for r in range(0, h, step)]
+    step = max(1, budget // spp)
+    return [((r, r + 1), (c, min(w, c + step))) for r in range(h) for c in range(0, w, step)]
+
+
+class _Frame:
+    """The image being rendered: full-size outputs, written tile by tile."""
+
+    def __init__(self, h: int, w: int):
+        self.h, self.w = h, w
+        self.coverage = np.zeros((h, w), np.float32)
+        self.linear = None
+        self.aovs: dict[str, np.ndarray] = {}
+
+    def put(self, name: str, rows, cols, tile: np.ndarray, fill=0) -> None:
+        """Write a tile's resolved (th, tw, ...) array into the output `name` (made on first use)."""
+        target = self.linear if name == "linear" else self.aovs.get(name)
+        if target is None:
+            target = np.full((self.h, self.w) + tile.shape[2:], fill, tile.dtype)
+            if name == "linear":
+                self.linear = target
+            else:
+                self.aovs[name] = target
+        target[rows[0]:rows[1], cols[0]:cols[1]] = tile
+
+
+def _render_tile(scene: Scene, plan: Plan, vis: Visibility, needs: Needs, rows, cols, out: _Frame, clock) -> None:
+    """One tile: its camera rays, G-buffer, shading inputs and shadow rays, shading, and its pixels."""
+    cam = scene.camera
+    th, tw, spp = rows[1] - rows[0], cols[1] - cols[0], cam.spp
+    origins, dirs = primary_rays(cam, origin=vis.offset, rows=rows, cols=cols)   # float32, re-centred like Embree
     clock.lap("rays")
 
     gb = vis.gbuffer(origins, dirs, want=set(plan.gbuffer), local=True, compact=True)
-    pix = gb["index"] // spp                   # pixel of every covered sample, non-decreasing
-    hits_per_pixel = np.bincount(pix, minlength=h * w)
-    coverage = (hits_per_pixel / spp).astype(np.float32)
+    pix = gb["index"] // spp                   # tile pixel of every covered sample, non-decreasing
+    hits_per_pixel = np.bincount(pix, minlength=th * tw)
+    out.coverage[rows[0]:rows[1], cols[0]:cols[1]] = (hits_per_pixel / spp).astype(np.float32).reshape(th, tw)
     runs = _pixel_runs(pix)
     clock.lap("visibility")
 
-    aovs: dict[str, np.ndarray] = {"coverage": coverage.reshape(h, w)}
-    linear = None
     samples = {}
     if needs.shading or LIGHT_AOVS & set(needs.aovs):
         samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock)
+    del origins
     if needs.shading:
-        linear = _resolve(samples["rgb"], runs, h, w)
+        out.put("linear", rows, cols, _resolve(samples["rgb"], runs, th, tw))
     for name in needs.aovs:
-        if name in ("coverage",):
+        if name in ("coverage", "mask"):
             continue
-        if name == "mask":
-            aovs["mask"] = aovs["coverage"] >= 0.5
-        elif name in DISCRETE_AOVS:
-            aovs[name] = _first_sample(gb[name], runs, h, w)
+        if name in DISCRETE_AOVS:
+            out.put(name, rows, cols, _first_sample(gb[name], runs, th, tw), fill=-1)
         elif name in CONTINUOUS_GBUFFER_AOVS:
             value = _view_depth(cam, gb["position"]) if name == "depth" else gb[name]
-            aovs[name] = _resolve(value, runs, h, w)
+            out.put(name, rows, cols, _resolve(value, runs, th, tw))
         elif name in samples:
-            aovs[name] = _resolve(samples[name], runs, h, w)
+            out.put(name, rows, cols, _resolve(samples[name], runs, th, tw))
     clock.lap("resolve")
-    return Render(linear=linear, coverage=aovs["coverage"], aovs=aovs, part_names=list(scene.geometry.part_names),
-                  plan=plan, timings=clock.timings)
 
 
 def validate_scene(scene: Scene) -> None:
