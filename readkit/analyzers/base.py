@@ -175,6 +175,8 @@ class Inputs:
     silhouettes: (class, view, size_px) -> bool mask (coverage only).
     thumbnails: (class, team, view) -> Frame at gameplay size, when rendered.
     settings: quality settings that produced them (resolution, spp, colour space ...).
+    evidence: False when only the findings' values are read (the coarse accuracy run): an analyzer
+    may then skip evidence that is costly to build and measures nothing.
     """
 
     frames: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
@@ -182,6 +184,7 @@ class Inputs:
     thumbnails: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
     teams: list[str] = field(default_factory=lambda: ["red", "blu"])
     settings: dict = field(default_factory=dict)
+    evidence: bool = True
 
     @property
     def colour_space(self) -> str:

@@ -420,10 +420,12 @@ def _roster(means: dict, classes, views, teams, space, th) -> Measurement:
 def run(inputs: Inputs, thresholds) -> list[Measurement]:
     """Team separation per class × view and across the roster (module docstring); each class is graded
     with its own thresholds where it has them. The roster finding also carries the colour-blind,
-    grayscale and thumbnail previews of every frame (readkit.analyzers.team_previews)."""
+    grayscale and thumbnail previews of every frame (readkit.analyzers.team_previews), unless
+    inputs.evidence is False."""
     out = _findings(inputs, Grading.of(thresholds, THRESHOLDS))
-    roster = next(m for m in out if m.subject == "roster")
-    roster.evidence.extend(preview_evidence(inputs.frames, inputs.thumbnails))
+    if inputs.evidence:
+        roster = next(m for m in out if m.subject == "roster")
+        roster.evidence.extend(preview_evidence(inputs.frames, inputs.thumbnails))
     return out
 
 

@@ -128,7 +128,7 @@ def coarse_checks(roster, analyzers: dict, progress=None) -> list[dict]:
         def relabel(stage, done, total, label=""):
             progress("accuracy", done, total, f"coarse {label}")
     rendered = render_roster(coarse, plan, relabel)
-    inputs = audit_inputs(coarse, rendered, plan)
+    inputs = audit_inputs(coarse, rendered, plan, evidence=False)     # its evidence would be discarded
     checks = []
     for analyzer in analyzers.values():
         checks.extend(finding_dict(m) for m in run_analyzer(analyzer, inputs, coarse))

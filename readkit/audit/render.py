@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import weakref
 from typing import Callable
 
 import numpy as np
@@ -67,28 +68,54 @@ def _count(r: Rendered, kind: str, render, seconds: float) -> None:
         r.timings[f"render.stage.{stage}"] = r.timings.get(f"render.stage.{stage}", 0.0) + float(s)
 
 
-class _VisibilityCache:
-    """One Visibility per distinct face_material of a class's geometry (the teams usually share one),
-    closed when the class is done."""
+class _Setup:
+    """What every render of one class geometry shares, built once per geometry and reused by every
+    render of an audit, the coarse accuracy run's included: one Visibility (Embree scene, per-face
+    records) per distinct face_material (the teams usually share one) and thread count. Kept beside
+    the roster's loaded geometry (keyed by it, weakly: it goes when the roster does)."""
 
-    def __init__(self, threads):
-        self.threads = threads
+    def __init__(self):
         self._items: list = []
 
-    def get(self, geom):
+    def visibility(self, geom, threads):
         from reference_shading.visibility import Visibility
 
-        for fm, v in self._items:
-            if np.array_equal(fm, geom.face_material):
+        for fm, t, v in self._items:
+            if t == threads and np.array_equal(fm, geom.face_material):
                 return v
-        v = Visibility(geom, threads=self.threads)
-        self._items.append((np.asarray(geom.face_material).copy(), v))
+        v = Visibility(geom, threads=threads)
+        self._items.append((np.asarray(geom.face_material).copy(), threads, v))
         return v
 
-    def close(self) -> None:
-        for _, v in self._items:
-            v.close()
-        self._items.clear()
+
+_SETUPS: dict[int, tuple] = {}      # id(source geometry) -> (weakref to it, _Setup)
+
+
+def geometry_setup(source) -> _Setup:
+    """The _Setup of a loaded geometry (Roster.geometry's object, shared by the coarse roster)."""
+    entry = _SETUPS.get(id(source))
+    if entry is None or entry[0]() is not source:
+        key = id(source)
+        entry = _SETUPS[key] = (weakref.ref(source, lambda _ref, key=key, setups=_SETUPS: setups.pop(key, None)), _Setup())
+    return entry[1]
+
+
+def class_scenes(roster, cls: str, views, teams):
+    """scene_at(team, view, height_px, spp): roster.scene(cls, team, view, height_px, spp), with what
+    does not depend on the image size (materials per part, lights, ambient, the mesh bounds)
+    computed once per team and view, and only the orbit camera made per call (tested equal)."""
+    from reference_shading.camera import orbit_camera
+
+    base = {(t, v): roster.scene(cls, t, v) for t in teams for v in views}
+    bounds = {t: base[(t, views[0])].geometry.bounds for t in teams}
+
+    def scene_at(team, view, height_px, spp):
+        scene = base[(team, view)]
+        camera = orbit_camera(bounds[team], view=view, projection=scene.camera.projection,
+                              height_px=int(height_px), spp=int(spp))
+        return dataclasses.replace(scene, camera=camera)
+
+    return scene_at
 
 
 def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> dict:
@@ -98,48 +125,47 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
 
     q = roster.quality
     teams = roster.team_names
+    views = list(roster.views)
     threads = q.threads or None
     t0 = time.perf_counter()
     roles = roster.part_roles(cls)
-    geoms = {t: roster.materials_for(cls, t)[0] for t in teams}
+    scene_at = class_scenes(roster, cls, views, teams)
+    geoms = {t: scene_at(t, views[0], 1, 1).geometry for t in teams}
+    setups = {t: geometry_setup(roster.geometry(cls, t)) for t in teams}
     out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
     staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}}
-    cache = _VisibilityCache(threads)
-    try:
-        for team in teams:
-            vis = cache.get(geoms[team])
-            for view in roster.views:
-                for kind, needs, height, count_kind in (
-                        ("frames", plan.frame_needs, q.height_px, "shaded"),
-                        ("thumbnails", plan.thumbnail_needs, q.thumbnail_px, "thumbnail")):
-                    if needs is None:
-                        continue
-                    t1 = time.perf_counter()
-                    scene = roster.scene(cls, team, view, height_px=height, spp=q.spp)
-                    rnd = render(scene, needs, visibility=vis, threads=threads)
-                    frame = frame_from_render(rnd, roles, key_light_index(scene.lights))
-                    staged[kind][(cls, team, view)] = frame
-                    _count(out, count_kind, rnd, time.perf_counter() - t1)
-                    tick(f"{cls} {team} {view} {height}px")
-        if plan.silhouettes:
-            vis = cache.get(geoms[teams[0]])        # coverage does not depend on the team's materials
-            for view in roster.views:
-                for size in sorted(roster.silhouette_sizes, reverse=True):
-                    t1 = time.perf_counter()
-                    scene = roster.scene(cls, teams[0], view, height_px=size, spp=q.spp)
-                    rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
-                    staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
-                    _count(out, "silhouette", rnd, time.perf_counter() - t1)
-                    tick(f"{cls} {view} silhouette {size}px")
-    finally:
-        cache.close()
+    for team in teams:
+        vis = setups[team].visibility(geoms[team], threads)
+        for view in views:
+            for kind, needs, height, count_kind in (
+                    ("frames", plan.frame_needs, q.height_px, "shaded"),
+                    ("thumbnails", plan.thumbnail_needs, q.thumbnail_px, "thumbnail")):
+                if needs is None:
+                    continue
+                t1 = time.perf_counter()
+                scene = scene_at(team, view, height, q.spp)
+                rnd = render(scene, needs, visibility=vis, threads=threads)
+                frame = frame_from_render(rnd, roles, key_light_index(scene.lights))
+                staged[kind][(cls, team, view)] = frame
+                _count(out, count_kind, rnd, time.perf_counter() - t1)
+                tick(f"{cls} {team} {view} {height}px")
+    if plan.silhouettes:
+        vis = setups[teams[0]].visibility(geoms[teams[0]], threads)   # coverage does not depend on the team's materials
+        for view in views:
+            for size in sorted(roster.silhouette_sizes, reverse=True):
+                t1 = time.perf_counter()
+                scene = scene_at(teams[0], view, size, q.spp)
+                rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
+                staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+                _count(out, "silhouette", rnd, time.perf_counter() - t1)
+                tick(f"{cls} {view} silhouette {size}px")
     staged["renders"] = {k: rgba8(f.rgb, f.alpha) for k, f in staged["frames"].items()}
     return staged
 
 
 def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) -> Rendered:
     """Render what `plan` asks for, class by class, one Visibility per class geometry reused across
-    teams, views and sizes. A class that fails goes to `broken` with the reason (one line, paths
+    teams, views, sizes and audits of the same loaded roster (geometry_setup). A class that fails goes to `broken` with the reason (one line, paths
     relative to the roster) and the others carry on."""
     teams, views = roster.team_names, list(roster.views)
     per_class = (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
@@ -173,10 +199,11 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
     return out
 
 
-def audit_inputs(roster, rendered, plan):
-    """The analyzers' Inputs for a rendered roster (the audit's and the coarse accuracy run's)."""
+def audit_inputs(roster, rendered, plan, evidence: bool = True):
+    """The analyzers' Inputs for a rendered roster (the audit's and, with evidence=False, the coarse
+    accuracy run's, which reads only the values)."""
     return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
-                  thumbnails=rendered.thumbnails, teams=roster.team_names,
+                  thumbnails=rendered.thumbnails, teams=roster.team_names, evidence=evidence,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),
                             "colour_space": roster.quality.colour_space})
