@@ -64,7 +64,7 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
     flat = xyz.reshape(-1, 3)
     if flat.shape[0] == 0:
         return np.zeros(shape)
-    import colour  # imported lazily: colour-science costs ~1 s to import
+    from readkit.colour_science import colour  # imported lazily, without its plotting package (readkit.colour_science)
 
     with np.errstate(all="ignore"), colour.domain_range_scale("reference"):
         if space == "cam16ucs":
@@ -180,7 +180,7 @@ def simulate_cvd(rgb, kind: str, severity: float = 1.0) -> np.ndarray:
 
 @lru_cache(maxsize=64)
 def _cvd_matrix(kind: str, severity: float) -> np.ndarray:
-    import colour
+    from readkit.colour_science import colour
 
     m = np.array(colour.matrix_cvd_Machado2009(_MACHADO[kind], severity), dtype=np.float64)
     m.setflags(write=False)

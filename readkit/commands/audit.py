@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 from readkit.audit import run_audit
-from readkit.report.html_report import render_html
 from readkit.files import check_writable_dir, write_atomic_group
 from readkit.report.json_report import dumps_report
 from readkit.report.terminal import Progress, verdict_table
@@ -31,6 +30,9 @@ def add_arguments(p) -> None:
                    help="exit 1 on any failing check (default) or only on failures new against --baseline")
     p.add_argument("--no-accuracy", action="store_false", dest="accuracy",
                    help="skip the coarse second run that gives every finding its accuracy figure (faster)")
+    p.add_argument("--no-html", action="store_false", dest="html",
+                   help="write report.json only, without building index.html (--json implies it); "
+                        "an index.html left in DIR by an earlier run is removed")
 
 
 def placeholder_html(report: dict) -> str:
@@ -42,6 +44,13 @@ def placeholder_html(report: dict) -> str:
             f"<h1>{html.escape(str(report.get('roster', '')))}: {html.escape(report['status'])}</h1>"
             "<p>The full HTML report is not available in this build; report.json has every finding.</p>"
             f"<ul>{rows}</ul></body></html>\n")
+
+
+def render_html(result) -> str:
+    """readkit.report.html_report.render_html, imported only when a page is built (jinja2, matplotlib)."""
+    from readkit.report import html_report
+
+    return html_report.render_html(result)
 
 
 def page_html(result) -> str:
@@ -70,10 +79,14 @@ def run(args) -> int:
         report = result.report
         out = args.out if args.out is not None else REPORTS / _safe_dir_name(report["roster"])
         text = dumps_report(report)
-        progress("write", 1, 2, "index.html")
-        page = page_html(result)           # both documents exist before either file is replaced
-        progress("write", 2, 2, str(out))
-        write_atomic_group({out / "report.json": text, out / "index.html": page})
+        documents = {out / "report.json": text}
+        if args.html and not args.json:
+            progress("write", 1, 2, "index.html")
+            documents[out / "index.html"] = page_html(result)   # both exist before either file is replaced
+        progress("write", len(documents), len(documents), str(out))
+        write_atomic_group(documents)
+        if len(documents) == 1:
+            (out / "index.html").unlink(missing_ok=True)      # a page of another run would contradict report.json
     finally:
         progress.close()
     if args.json:
