@@ -1,9 +1,13 @@
 """The whole example-roster audit against the floor set by the rays it casts.
 
-Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/audit.py [ROSTER.toml]   (the variable is also set below)
+Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/audit.py [ROSTER.toml] [--threads N]   (the variable is also set below)
 
 What is measured, in one run of `readkit audit examples/tf2_roster/roster.toml` at its default
-settings (readkit.audit.run_audit, then report.json and index.html written to a temporary folder,
+settings but on one thread (the roster's quality.threads replaced by --threads, default 1: the
+audit and its ray floor then use the same single core, and a busy second core moves both alike;
+with the roster's own 2 threads the floor's replay, also split over 2 threads, lost more to a
+busy machine than the audit did, and the ratio improved as the machine got busier),
+(readkit.audit.run_audit, then report.json and index.html written to a temporary folder,
 as the command does):
 
 - ray floor: every primary-ray batch (Visibility.gbuffer / intersect) and every shadow-ray batch
@@ -43,6 +47,22 @@ from readkit.audit import run_audit  # noqa: E402
 from reference_shading.visibility import Visibility  # noqa: E402
 
 ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
+THREADS = {"n": 1}                      # --threads: the audit's (and so the floor's) thread count
+
+
+def _on_threads(load):
+    """load_roster with quality.threads replaced by THREADS["n"]."""
+    import dataclasses
+
+    def wrapped(*args, **kwargs):
+        roster = load(*args, **kwargs)
+        return dataclasses.replace(roster, quality=dataclasses.replace(roster.quality, threads=THREADS["n"]))
+    return wrapped
+
+
+import readkit.audit.run  # noqa: E402
+
+readkit.audit.run.load_roster = _on_threads(readkit.audit.run.load_roster)
 
 PHASES = ("audit", "accuracy")          # the main run, and the coarse run of readkit.audit.accuracy inside it
 state = {"phase": "audit"}
@@ -177,6 +197,8 @@ def main(roster=ROSTER) -> None:
     from reference_shading.memory import keep_freed_memory
 
     keep_freed_memory()                             # as the readkit command does at start-up
+    print(f"audit benchmark: {THREADS['n']} thread(s) for the audit and the floor; "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at start")
 
     run_audit(roster, only="value_gradient")        # warm-up: meshes generated/loaded, imports, caches
     for f in floor.values():
@@ -237,7 +259,15 @@ def main(roster=ROSTER) -> None:
     print()
     print(f"ratio audit_vs_ray_floor {total / ray_floor:.2f}")
     print(f"ratio colour_vs_total {colour_all / total:.3f}")
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at end")
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else ROSTER)
+    import argparse
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("roster", nargs="?", type=Path, default=ROSTER)
+    ap.add_argument("--threads", type=int, default=1, help="threads of the audit and of its ray floor (default 1)")
+    cli = ap.parse_args()
+    THREADS["n"] = cli.threads
+    main(cli.roster)

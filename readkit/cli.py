@@ -21,9 +21,10 @@ COMMANDS = {
 
 
 def main(argv=None) -> int:
-    from reference_shading.memory import keep_freed_memory
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
 
     keep_freed_memory()        # reuse freed numpy temporaries instead of page-faulting fresh ones
+    numpy_huge_pages(False)    # no madvise(MADV_HUGEPAGE) stalls; NUMPY_MADVISE_HUGEPAGE overrides (benchmarks/README.md)
     parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

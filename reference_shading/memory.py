@@ -37,3 +37,23 @@ def keep_freed_memory(keep_bytes: int = 1 << 30, mmap_above: int = 1 << 28) -> b
     mallopt.restype = ctypes.c_int
     _done = bool(mallopt(_M_MMAP_THRESHOLD, int(mmap_above)) and mallopt(_M_TRIM_THRESHOLD, int(keep_bytes)))
     return _done
+
+
+def numpy_huge_pages(enabled: bool) -> bool | None:
+    """Whether numpy advises the kernel to back its large arrays (>= 4 MB) with huge pages
+    (madvise(MADV_HUGEPAGE); numpy's default is on where the kernel supports it). Like
+    keep_freed_memory it is process-wide, for the command and the benchmarks only. The
+    NUMPY_MADVISE_HUGEPAGE environment variable, when set, is the user's choice and wins (numpy
+    read it at import). Returns the previous setting, or None when nothing was changed."""
+    import os
+
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return None
+    try:
+        from numpy._core.multiarray import _set_madvise_hugepage
+    except ImportError:                 # numpy < 2
+        try:
+            from numpy.core.multiarray import _set_madvise_hugepage
+        except ImportError:
+            return None
+    return bool(_set_madvise_hugepage(bool(enabled)))

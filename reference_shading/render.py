@@ -67,8 +67,9 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
     whole = needs.shading and not all(_per_sample(m) for m in used_materials(scene))
     budget = h * w * spp if whole else (tile_samples or TILE_SAMPLES)
     out = _Frame(h, w)
+    group_keys: dict = {}                      # material id -> its _shading_groups key, made once a render
     for rows, cols in tiles(h, w, spp, budget):
-        _render_tile(scene, plan, vis, needs, rows, cols, out, clock)
+        _render_tile(scene, plan, vis, needs, rows, cols, out, clock, group_keys)
     aovs = out.aovs
     aovs["coverage"] = out.coverage
     if "mask" in needs.aovs:
@@ -117,7 +118,8 @@ class _Frame:
         target[rows[0]:rows[1], cols[0]:cols[1]] = tile
 
 
-def _render_tile(scene: Scene, plan: Plan, vis: Visibility, needs: Needs, rows, cols, out: _Frame, clock) -> None:
+def _render_tile(scene: Scene, plan: Plan, vis: Visibility, needs: Needs, rows, cols, out: _Frame, clock,
+                 group_keys: dict) -> None:
     """One tile: its camera rays, G-buffer, shading inputs and shadow rays, shading, and its pixels."""
     cam = scene.camera
     th, tw, spp = rows[1] - rows[0], cols[1] - cols[0], cam.spp
@@ -133,7 +135,7 @@ def _render_tile(scene: Scene, plan: Plan, vis: Visibility, needs: Needs, rows, 
 
     samples = {}
     if needs.shading or LIGHT_AOVS & set(needs.aovs):
-        samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock)
+        samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock, group_keys)
     del origins
     if needs.shading:
         out.put("linear", rows, cols, _resolve(samples["rgb"], runs, th, tw))
@@ -169,7 +171,8 @@ def _view_depth(cam, p):
     return dot(p - np.asarray(cam.position), np.asarray(forward, dtype=p.dtype)[None, :])
 
 
-def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock) -> dict:
+def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock,
+                   group_keys: dict | None = None) -> dict:
     """Per covered sample (the compact G-buffer `gb`): rgb (when shading) and the light-dependent
     AOVs asked for. Positions, light directions and shadow rays in float64; shading in float32."""
     n_s = len(gb["index"])
@@ -213,7 +216,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     rgb = empty_columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
-    for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan):
+    for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan, keys=group_keys):
         model = get_model(material.model)
         if len(ids) == len(materials):
             rows = None
@@ -265,22 +268,28 @@ def _value_key(v):
     return ("value", repr(v))
 
 
-def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[Material, frozenset, list[int], dict]]:
+def _shading_groups(materials: list[Material], used, plan: Plan,
+                    keys: dict | None = None) -> list[tuple[Material, frozenset, list[int], dict]]:
     """(material, terms, material ids, varying) per set of used materials with the same shading
     parameters and the same planned terms, so that one model call with the first material of the
     set shades all of them: every field equal but _PER_SAMPLE_FIELDS (which reach the model per
     sample through the Surface) and the model's PER_SAMPLE_PARAMS (Material fields it also takes
     per sample); varying maps each of the latter that differs within the set to {material id: value}.
     A material whose model is not per_sample (X-Toon's default depth range) stays alone. Fewer calls:
-    the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000."""
+    the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000. keys: a dict
+    kept across the tiles of a render, so that each material's key (which reads its textures'
+    bytes) is made once a render, not once a tile."""
+    keys = {} if keys is None else keys
     groups: dict = {}
     for m_index in used:
         m = materials[m_index]
         terms = frozenset(plan.terms.get(m.name, ()))
-        alone = not _per_sample(m)                  # its result depends on its own sample set
-        free = _PER_SAMPLE_FIELDS | set(getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()))
-        key = (terms, int(m_index) if alone else None) + tuple(
-            (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
+        key = keys.get(int(m_index))
+        if key is None:
+            alone = not _per_sample(m)                  # its result depends on its own sample set
+            free = _PER_SAMPLE_FIELDS | set(getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()))
+            key = keys[int(m_index)] = (terms, int(m_index) if alone else None) + tuple(
+                (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
         groups.setdefault(key, (m, terms, []))[2].append(int(m_index))
     out = []
     for m, terms, ids in groups.values():

@@ -298,7 +298,7 @@ def test_materials_differing_only_per_sample_share_one_model_call(sphere_geometr
     monkeypatch.setattr(tf2, "shade", lambda surface, *a, **k: seen.append(len(surface)) or real(surface, *a, **k))
     grouped = render(scene).linear
     assert len(seen) == calls
-    monkeypatch.setattr(render_module, "_shading_groups", lambda materials, used, plan: [
+    monkeypatch.setattr(render_module, "_shading_groups", lambda materials, used, plan, **_: [
         (materials[i], frozenset(plan.terms.get(materials[i].name, ())), [int(i)], {}) for i in used])
     seen.clear()
     apart = render(scene).linear

@@ -119,3 +119,20 @@ def test_a_2048_frame_stays_under_512_mb_above_the_scene(figure):
     assert result.coverage.mean() > 0.1
     # the outputs alone (linear RGB, coverage, albedo, ndotl x 2, part, normal, mask) are ~0.2 GB
     assert (peak - before) / 2 ** 20 < 512
+
+
+def test_numpy_huge_page_advice_is_set_and_reported_and_the_environment_wins(monkeypatch):
+    from reference_shading.memory import numpy_huge_pages
+
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    before = numpy_huge_pages(False)
+    try:
+        assert isinstance(before, bool)
+        assert numpy_huge_pages(True) is False          # the previous setting comes back
+        assert numpy_huge_pages(True) is True
+        monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")
+        assert numpy_huge_pages(False) is None          # the user's variable: nothing changed
+        monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE")
+        assert numpy_huge_pages(before) is True
+    finally:
+        numpy_huge_pages(before)

@@ -1,0 +1,186 @@
+"""A full TF2 frame against raw embreex casting exactly its rays; its scaling and its peak memory.
+
+Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/frame.py [--repeats N] [--class NAME]   (the variable is set below too)
+
+Subject: one class of examples/tf2_roster (the largest mesh by default), its RED team, the
+three-quarter view, square images, through Roster.scene as the audit builds it: TF2 engine shading
+with the roster's key light (shadow rays) and fill light, the audit's frame AOVs (ndotl, albedo,
+normal, ndotv, part). One thread on both sides: Visibility(threads=1), and the raw casts on one thread.
+
+- frame: reference_shading.render.render of the scene (camera rays, G-buffer, shadow rays, shading,
+  AOVs, resolve), the Visibility built once before (as the audit does).
+- raw embreex: every Embree call the frame made, recorded once (a proxy in front of the
+  Visibility's embreex scene copies each call's float32 rays and arguments) and replayed on the same
+  embreex scene with the same arguments: closest hit with hit data for the primary rays
+  (`run(o, d, output=1)`), the occlusion query with tmax for the shadow rays. Only the replay is
+  timed, not the copies.
+- ABBA: each repetition runs frame, raw, raw, frame; `ratio frame_vs_embreex_rays` is the sum of the
+  frame times over the sum of the raw times, per size and spp.
+- `ratio frame_time_exponent_pixels`: the least-squares slope of log(frame time) against
+  log(pixels) over 256², 512², 1024² at 16 spp (fastest of the repetitions each; 1.0 = linear).
+- `peak_mb frame_1024_16spp`: the highest memory use during one 1024² x 16 spp frame above what the
+  process held before it (scene loaded, Visibility built): numpy's allocations by tracemalloc, and
+  the resident set (VmHWM after resetting it through /proc/self/clear_refs, minus VmRSS before).
+- huge pages: the 1024² x 16 spp frame with numpy's madvise(MADV_HUGEPAGE) on and off
+  (numpy._core.multiarray._set_madvise_hugepage, what NUMPY_MADVISE_HUGEPAGE sets at import), ABBA.
+
+The 1-minute load average is printed at start and end: the VM is shared, and its other work moves
+both sides of each ratio (less so the ratio: frame and raw take turns within seconds).
+"""
+import os
+
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import time  # noqa: E402
+import tracemalloc  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "roster.toml"
+FRAME_NEEDS_AOVS = frozenset({"ndotl", "albedo", "normal", "ndotv", "part"})
+
+
+class _Recorder:
+    """Stands in front of an embreex scene: forwards every run() and keeps a copy of its arguments."""
+
+    def __init__(self, scene):
+        self.scene, self.calls = scene, []
+
+    def run(self, o, d, **kw):
+        self.calls.append((o.copy(), d.copy(), {k: (v.copy() if isinstance(v, np.ndarray) else v)
+                                                for k, v in kw.items()}))
+        return self.scene.run(o, d, **kw)
+
+
+def _scene(roster, cls, size, spp):
+    from reference_shading.camera import orbit_camera
+
+    base = roster.scene(cls, roster.team_names[0], "three_quarter")
+    cam = orbit_camera(base.geometry.bounds, view="three_quarter", projection="orthographic",
+                       height_px=size, width_px=size, spp=spp)
+    return dataclasses.replace(base, camera=cam)
+
+
+def _load_avg() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _rss_kb(field: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    return 0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=2, help="ABBA repetitions per case (default 2)")
+    ap.add_argument("--class", dest="cls", default=None, help="roster class (default: the largest mesh)")
+    args = ap.parse_args()
+
+    from numpy._core import multiarray
+
+    from readkit.inputs.roster import load_roster
+    from reference_shading.memory import keep_freed_memory
+    from reference_shading.plan import Needs
+    from reference_shading.render import render
+    from reference_shading.visibility import Visibility
+
+    keep_freed_memory()                                   # as the readkit command does
+    print(f"frame benchmark: 1 thread, OPENBLAS_NUM_THREADS=1, {args.repeats} ABBA repetitions; "
+          f"load average {_load_avg()} at start")
+    roster = load_roster(ROSTER)
+    cls = args.cls or max(roster.class_names, key=lambda c: len(roster.geometry(c).faces))
+    needs = Needs(aovs=FRAME_NEEDS_AOVS)
+    vis = Visibility(_scene(roster, cls, 8, 1).geometry, threads=1)
+    print(f"subject: {cls} ({len(vis.geometry.faces):,} triangles), three-quarter view, TF2 engine, "
+          f"lights {[(l.name, l.shadows) for l in _scene(roster, cls, 8, 1).lights]}, AOVs {sorted(FRAME_NEEDS_AOVS)}")
+    hugepage = os.environ.get("NUMPY_MADVISE_HUGEPAGE", "(numpy default)")
+    print(f"huge pages for the ratios: {hugepage}")
+
+    def frame(scene):
+        t = time.perf_counter()
+        render(scene, needs, visibility=vis)
+        return time.perf_counter() - t
+
+    def recorded(scene):
+        real = vis._scene
+        vis._scene = rec = _Recorder(real)
+        try:
+            render(scene, needs, visibility=vis)
+        finally:
+            vis._scene = real
+        return rec.calls
+
+    def raw(calls):
+        t = time.perf_counter()
+        for o, d, kw in calls:
+            vis._scene.run(o, d, **kw)
+        return time.perf_counter() - t
+
+    print()
+    print(f"{'size':>6} {'spp':>4} {'rays':>12} {'shadow':>11} | {'frame s':>8} {'raw s':>8} | ratio")
+    times16 = {}
+    for size in (256, 512, 1024):
+        for spp in (1, 16):
+            if size == 256 and spp == 1:
+                continue
+            scene = _scene(roster, cls, size, spp)
+            frame(scene)                                  # warm-up (per-face tables, caches)
+            calls = recorded(scene)
+            n_primary = sum(len(o) for o, _, kw in calls if "dists" not in kw)
+            n_shadow = sum(len(o) for o, _, kw in calls if "dists" in kw)
+            f_t, r_t = [], []
+            for _ in range(args.repeats):
+                f_t.append(frame(scene))
+                r_t.append(raw(calls))
+                r_t.append(raw(calls))
+                f_t.append(frame(scene))
+            del calls
+            if spp == 16:
+                times16[size] = min(f_t)
+            if size >= 512:
+                print(f"{size:>5}² {spp:>4} {n_primary:>12,} {n_shadow:>11,} | {sum(f_t) / len(f_t):8.3f} "
+                      f"{sum(r_t) / len(r_t):8.3f} | ratio frame_vs_embreex_rays_{size}_{spp}spp {sum(f_t) / sum(r_t):.2f}")
+    sizes = sorted(times16)
+    slope = np.polyfit(np.log([s * s for s in sizes]), np.log([times16[s] for s in sizes]), 1)[0]
+    print("frame seconds at 16 spp (fastest): " + ", ".join(f"{s}² {times16[s]:.3f}" for s in sizes))
+
+    scene = _scene(roster, cls, 1024, 16)
+    on_off = {True: [], False: []}
+    for _ in range(args.repeats):
+        for hp in (True, False, False, True):
+            multiarray._set_madvise_hugepage(hp)
+            on_off[hp].append(frame(scene))
+    multiarray._set_madvise_hugepage(os.environ.get("NUMPY_MADVISE_HUGEPAGE", "1") != "0")
+    print(f"huge pages, 1024² x 16 spp frame: madvise on {np.mean(on_off[True]):.3f} s, "
+          f"off {np.mean(on_off[False]):.3f} s (means of {len(on_off[True])}; on/off "
+          f"{np.mean(on_off[True]) / np.mean(on_off[False]):.2f})")
+
+    rss_before = _rss_kb("VmRSS")
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")                                  # reset the peak RSS (VmHWM) to the current RSS
+        hwm_ok = True
+    except OSError:
+        hwm_ok = False
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    render(scene, needs, visibility=vis)
+    peak = (tracemalloc.get_traced_memory()[1] - base) / 2 ** 20
+    tracemalloc.stop()
+    rss = (_rss_kb("VmHWM") - rss_before) / 1024 if hwm_ok else float("nan")
+    print(f"peak above the loaded scene, 1024² x 16 spp: numpy (tracemalloc) {peak:.0f} MB, "
+          f"resident set {rss:.0f} MB")
+    print()
+    print(f"ratio frame_time_exponent_pixels {slope:.3f}")
+    print(f"peak_mb frame_1024_16spp {peak:.0f}")
+    print(f"load average {_load_avg()} at end")
+
+
+if __name__ == "__main__":
+    main()
