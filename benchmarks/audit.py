@@ -194,9 +194,10 @@ def main(roster=ROSTER) -> None:
     from readkit.commands.audit import page_html
     from readkit.files import write_atomic
     from readkit.report.json_report import dumps_report
-    from reference_shading.memory import keep_freed_memory
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
 
     keep_freed_memory()                             # as the readkit command does at start-up
+    numpy_huge_pages(False)
     print(f"audit benchmark: {THREADS['n']} thread(s) for the audit and the floor; "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at start")
 

@@ -85,12 +85,13 @@ def main() -> None:
     from numpy._core import multiarray
 
     from readkit.inputs.roster import load_roster
-    from reference_shading.memory import keep_freed_memory
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
     from reference_shading.plan import Needs
     from reference_shading.render import render
     from reference_shading.visibility import Visibility
 
     keep_freed_memory()                                   # as the readkit command does
+    numpy_huge_pages(False)
     print(f"frame benchmark: 1 thread, OPENBLAS_NUM_THREADS=1, {args.repeats} ABBA repetitions; "
           f"load average {_load_avg()} at start")
     roster = load_roster(ROSTER)
@@ -99,8 +100,9 @@ def main() -> None:
     vis = Visibility(_scene(roster, cls, 8, 1).geometry, threads=1)
     print(f"subject: {cls} ({len(vis.geometry.faces):,} triangles), three-quarter view, TF2 engine, "
           f"lights {[(l.name, l.shadows) for l in _scene(roster, cls, 8, 1).lights]}, AOVs {sorted(FRAME_NEEDS_AOVS)}")
-    hugepage = os.environ.get("NUMPY_MADVISE_HUGEPAGE", "(numpy default)")
-    print(f"huge pages for the ratios: {hugepage}")
+    hugepage = os.environ.get("NUMPY_MADVISE_HUGEPAGE")
+    print("numpy huge-page advice for the ratios: " + ("off, as the readkit command sets it" if hugepage is None
+                                                       else f"NUMPY_MADVISE_HUGEPAGE={hugepage}"))
 
     def frame(scene):
         t = time.perf_counter()
@@ -152,11 +154,12 @@ def main() -> None:
 
     scene = _scene(roster, cls, 1024, 16)
     on_off = {True: [], False: []}
+    initial = bool(multiarray._set_madvise_hugepage(False))
     for _ in range(args.repeats):
         for hp in (True, False, False, True):
             multiarray._set_madvise_hugepage(hp)
             on_off[hp].append(frame(scene))
-    multiarray._set_madvise_hugepage(os.environ.get("NUMPY_MADVISE_HUGEPAGE", "1") != "0")
+    multiarray._set_madvise_hugepage(initial)
     print(f"huge pages, 1024² x 16 spp frame: madvise on {np.mean(on_off[True]):.3f} s, "
           f"off {np.mean(on_off[False]):.3f} s (means of {len(on_off[True])}; on/off "
           f"{np.mean(on_off[True]) / np.mean(on_off[False]):.2f})")
