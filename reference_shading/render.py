@@ -383,13 +383,19 @@ def _pixel_runs(pix):
 
 
 def _resolve(values, runs, h, w):
-    """Mean over each pixel's covered samples (0 where none), shaped (h, w[, c]), float32."""
+    """Mean over each pixel's covered samples (0 where none), shaped (h, w[, c]), float32: the
+    float64 sum of the samples in order, over their count. Channel by channel (reduceat over a
+    2-D array along axis 0 runs an inner loop of c elements); where every covered pixel has one
+    sample (1 spp, or coverage of one sample each) the sum is the value itself, so it is copied."""
     starts, pixels, counts = runs
     values = np.asarray(values)
     out = np.zeros((h * w,) + values.shape[1:], np.float32)
     if len(starts):
-        sums = np.add.reduceat(values, starts, axis=0, dtype=np.float64)
-        out[pixels] = sums / (counts if values.ndim == 1 else counts[:, None])
+        single = len(starts) == len(values)
+        for j in range(values.shape[1] if values.ndim == 2 else 1):
+            col = values[:, j] if values.ndim == 2 else values
+            dst = out[:, j] if values.ndim == 2 else out
+            dst[pixels] = col if single else np.add.reduceat(col, starts, dtype=np.float64) / counts
     return out.reshape((h, w) + values.shape[1:])
 
 

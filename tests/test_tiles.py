@@ -136,3 +136,28 @@ def test_numpy_huge_page_advice_is_set_and_reported_and_the_environment_wins(mon
         assert numpy_huge_pages(before) is True
     finally:
         numpy_huge_pages(before)
+
+
+@settings(max_examples=100, deadline=None)
+@given(counts=st.lists(st.integers(0, 5), min_size=1, max_size=30), channels=st.sampled_from([0, 1, 3]),
+       dtype=st.sampled_from([np.float32, np.float64]), seed=st.integers(0, 2 ** 16))
+def test_resolve_is_the_sequential_float64_mean_of_each_pixels_samples(counts, channels, dtype, seed):
+    """Pixel k's value is (((s0 + s1) + s2) ...) / count in float64 over its samples in order,
+    stored as float32; 0 where it has none. Written out per pixel here with Python floats."""
+    from reference_shading.render import _pixel_runs, _resolve
+
+    pix = np.repeat(np.arange(len(counts)), counts)
+    rng = np.random.default_rng(seed)
+    values = rng.normal(size=(len(pix),) + ((channels,) if channels else ())).astype(dtype)
+    values = np.asfortranarray(values)
+    got = _resolve(values, _pixel_runs(pix), 1, len(counts))[0]
+    want = np.zeros((len(counts), channels or 1), np.float32)
+    for k, c in enumerate(counts):
+        rows = values[pix == k].reshape(c, channels or 1)
+        for j in range(channels or 1):
+            if c:
+                acc = 0.0
+                for x in rows[:, j]:
+                    acc += float(x)
+                want[k, j] = acc / c
+    assert np.array_equal(got, want if channels else want[:, 0])
