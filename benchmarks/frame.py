@@ -18,9 +18,10 @@ normal, ndotv, part). One thread on both sides: Visibility(threads=1), and the r
   frame times over the sum of the raw times, per size and spp.
 - `ratio frame_time_exponent_pixels`: the least-squares slope of log(frame time) against
   log(pixels) over 256², 512², 1024² at 16 spp (fastest of the repetitions each; 1.0 = linear).
-- `peak_mb frame_1024_16spp`: the highest memory use during one 1024² x 16 spp frame above what the
-  process held before it (scene loaded, Visibility built): numpy's allocations by tracemalloc, and
-  the resident set (VmHWM after resetting it through /proc/self/clear_refs, minus VmRSS before).
+- `peak_mb frame_1024_16spp`: the highest memory use during one 1024² x 16 spp frame above what a
+  fresh process held before it (roster loaded, Visibility built): numpy's allocations by
+  tracemalloc, and the resident set (VmHWM after resetting it through /proc/self/clear_refs, minus
+  VmRSS before; in the benchmark's own process the heap already holds what earlier frames freed).
 - huge pages: the 1024² x 16 spp frame with numpy's madvise(MADV_HUGEPAGE) on and off
   (numpy._core.multiarray._set_madvise_hugepage, what NUMPY_MADVISE_HUGEPAGE sets at import), ABBA.
 
@@ -76,11 +77,41 @@ def _rss_kb(field: str) -> int:
     return 0
 
 
+def _peak(cls) -> None:
+    """Print the numpy (tracemalloc) and resident-set peaks, in MB, of one 1024² x 16 spp frame above
+    the process after loading the roster and building the Visibility (a fresh process: nothing freed
+    by earlier frames is lying in the heap for this one to reuse)."""
+    from readkit.inputs.roster import load_roster
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.plan import Needs
+    from reference_shading.render import render
+    from reference_shading.visibility import Visibility
+
+    keep_freed_memory()
+    numpy_huge_pages(False)
+    roster = load_roster(ROSTER)
+    scene = _scene(roster, cls, 1024, 16)
+    vis = Visibility(scene.geometry, threads=1)
+    rss_before = _rss_kb("VmRSS")
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")                                      # reset the peak RSS (VmHWM) to the current RSS
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    render(scene, Needs(aovs=FRAME_NEEDS_AOVS), visibility=vis)
+    peak = (tracemalloc.get_traced_memory()[1] - base) / 2 ** 20
+    tracemalloc.stop()
+    print(f"{peak:.1f} {(_rss_kb('VmHWM') - rss_before) / 1024:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=2, help="ABBA repetitions per case (default 2)")
     ap.add_argument("--class", dest="cls", default=None, help="roster class (default: the largest mesh)")
+    ap.add_argument("--peak", action="store_true", help="only the peak memory of one 1024² x 16 spp frame "
+                    "(prints numpy MB and resident MB; run in a fresh process by the benchmark)")
     args = ap.parse_args()
+    if args.peak:
+        return _peak(args.cls)
 
     from numpy._core import multiarray
 
@@ -164,21 +195,15 @@ def main() -> None:
           f"off {np.mean(on_off[False]):.3f} s (means of {len(on_off[True])}; on/off "
           f"{np.mean(on_off[True]) / np.mean(on_off[False]):.2f})")
 
-    rss_before = _rss_kb("VmRSS")
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")                                  # reset the peak RSS (VmHWM) to the current RSS
-        hwm_ok = True
-    except OSError:
-        hwm_ok = False
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
-    render(scene, needs, visibility=vis)
-    peak = (tracemalloc.get_traced_memory()[1] - base) / 2 ** 20
-    tracemalloc.stop()
-    rss = (_rss_kb("VmHWM") - rss_before) / 1024 if hwm_ok else float("nan")
-    print(f"peak above the loaded scene, 1024² x 16 spp: numpy (tracemalloc) {peak:.0f} MB, "
-          f"resident set {rss:.0f} MB")
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, __file__, "--peak", "--class", cls], capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(done.stderr)
+    peak, rss = (float(x) for x in done.stdout.split())
+    print(f"peak above the loaded scene, 1024² x 16 spp, one frame in a fresh process: numpy (tracemalloc) "
+          f"{peak:.0f} MB, resident set {rss:.0f} MB")
     print()
     print(f"ratio frame_time_exponent_pixels {slope:.3f}")
     print(f"peak_mb frame_1024_16spp {peak:.0f}")
