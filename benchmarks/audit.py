@@ -182,6 +182,7 @@ def add_accuracy(*args, **kwargs):
 
 
 readkit.audit.accuracy.add_accuracy = add_accuracy
+readkit.audit.run.add_accuracy = add_accuracy          # run_audit's own reference (imported above)
 
 for name, module in list(sys.modules.items()):
     if (name == "readkit" or name.startswith("readkit.")) and getattr(module, "to_perceptual", None) is _to_perceptual:
