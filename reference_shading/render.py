@@ -176,6 +176,11 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     """Per covered sample (the compact G-buffer `gb`): rgb (when shading) and the light-dependent
     AOVs asked for. Positions, light directions and shadow rays in float64; shading in float32."""
     n_s = len(gb["index"])
+    # float64 stays for the positions (and what is made from them: depth, the perspective view
+    # vector, point-light vectors and attenuation, shadow-ray origins): they are world-space points
+    # interpolated from the float64 vertices, and a mesh far from the origin keeps its float32
+    # precision only through the float64 re-centring the shadow rays get (SHADING.md section 5).
+    # Everything the models read is float32. In a tile these arrays are a few MB, not a frame's GB.
     p = gb["position"]                           # float64 (M,3)
     ng = gb["geometric_normal"]                  # float32, unit, facing the eye
     n = gb["normal"]                             # float32, unit (Visibility falls back to ng)
