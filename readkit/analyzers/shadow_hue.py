@@ -45,7 +45,6 @@ Accuracy: change of the value at half resolution (2x2 box mean of image and AOVs
 """
 from __future__ import annotations
 
-import warnings
 from functools import lru_cache
 
 import numpy as np
@@ -53,7 +52,7 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
-from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, finite_rows, half_resolution,
+from readkit.analyzers.bands import (albedo_regions, clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
 from readkit.analyzers.evidence import PlotSeries
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
@@ -66,8 +65,8 @@ MIN_BIN = 3
 NOT_BLACK_FLOOR = 0.15
 TERMINATOR = 0.25
 QUANTILE = 0.2
-MARGIN = 0.6          # a'b' units: smaller residual shifts do not count as cool / warm / red
-FLAT_SPREAD = 2.0     # J': lit and shadow sides closer than this carry no shading to judge
+MARGIN = 0.55         # a'b' units: smaller residual shifts do not count as cool / warm / red (0.6 ×0.907)
+FLAT_SPREAD = 1.8     # J': lit and shadow sides closer than this carry no shading to judge (2 ×0.907)
 NO_SHADING = (f"no shading to judge: the lit and shadow sides differ by less than {FLAT_SPREAD:g} J' (flat colour "
               "art or an unlit render), so there is no shadow colour to measure")
 
@@ -229,47 +228,6 @@ def analyse_render(frame, space):
                       "lit": "n·l >= 0.5" if np.all(n[lit] >= 0.5) else "n·l >= 0.25 (fallback)"}}, None
 
 
-def albedo_regions(jab, mask, labels=None) -> np.ndarray:
-    """(H,W) int region id of similar albedo per mask pixel (-1 outside); see the module doc."""
-    from scipy.cluster.vq import kmeans2
-    from scipy.ndimage import distance_transform_edt
-
-    region = np.full(mask.shape, -1, int)
-    if labels is not None:
-        region[mask] = np.asarray(labels)[mask]
-        return region
-    J, C = jab[..., 0], chroma(jab)
-    ref = mask & (C >= 2.0)
-    if ref.sum() >= 2:
-        ref &= J >= np.median(J[ref])
-    if ref.sum() < 6:
-        region[mask] = 0
-        return region
-    ab = jab[ref][:, 1:]
-    if np.hypot(*np.ptp(ab, axis=0)) < 8.0:
-        # every centre would lie within 8 of every other and be merged below: one region (and no
-        # k-means on identical points, which divides by zero in its ++ initialisation)
-        region[mask] = 0
-        return region
-    k = int(min(3, ref.sum() // 2))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")          # "one of the clusters is empty": merged below anyway
-        centres, lab = kmeans2(ab, k, seed=0, minit="++", iter=20)
-    # merge centres closer than 8 (a'b' units): one albedo split by shading variation
-    root = list(range(k))
-    for i in range(k):
-        for j in range(i):
-            if np.hypot(*(centres[i] - centres[j])) < 8.0:
-                root[i] = root[j]
-                break
-    lab = np.asarray(root)[lab]
-    seed = np.full(mask.shape, -1, int)
-    seed[ref] = lab
-    _, (ri, ci) = distance_transform_edt(seed < 0, return_indices=True)
-    region[mask] = seed[ri, ci][mask]
-    return region
-
-
 def analyse_image(frame, space):
     """The image estimate of the module doc; (result, None) or (None, reason)."""
     mask = figure_mask(frame)
@@ -381,8 +339,9 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     return m
 
 
-# a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0
-METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=3.0, poor=0.6),
+# a'b' units: the analytic TF2 cool-shadow warp gives ~10-20, Gooch ~35, Lambert under white light 0;
+# 3.0 / 0.6 under the old viewing conditions, ×0.907 under the stated ones (readkit.colour.ViewingConditions)
+METRICS = {"cool_shift": Metric("Δa'b' toward blue", Threshold(good=2.7, poor=0.55),
                           "shift of the shadow pool toward blue beyond plain darkening")}
 THRESHOLDS = defaults_of(METRICS)
 run = each_frame(measure_frame, "cool_shift", THRESHOLDS)

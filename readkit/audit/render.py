@@ -206,4 +206,7 @@ def audit_inputs(roster, rendered, plan, evidence: bool = True):
                   thumbnails=rendered.thumbnails, teams=roster.team_names, evidence=evidence,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),
-                            "colour_space": roster.quality.colour_space})
+                            "colour_space": roster.quality.colour_space,
+                            "viewing": roster.viewing.to_dict(),
+                            "team_colours": {t: (list(team.colour) if team.colour is not None else None)
+                                             for t, team in roster.teams.items()}})
