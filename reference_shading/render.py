@@ -18,7 +18,7 @@ import numpy as np
 from . import parallel
 from .camera import look_at_basis, primary_rays
 from .lights import light_samples, lights_at
-from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan
+from .plan import CONTINUOUS_GBUFFER_AOVS, DISCRETE_AOVS, LIGHT_AOVS, Needs, Plan, make_plan, used_materials
 from .result import Render
 from .scene import Material, Scene
 from .shading import get_model
@@ -41,12 +41,20 @@ class _Clock:
 
 
 def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | None = None,
-           threads: int | None = None) -> Render:
+           threads: int | None = None, tile_samples: int | None = None) -> Render:
     """Render `scene`, running only what `needs` and the scene's materials and lights call for.
 
     Pass a `visibility` built once for scene.geometry to reuse its committed Embree scene across
     views. Returns a Render with linear RGB (None when needs.shading is False), coverage, the AOVs
-    asked for, the Plan that ran and per-stage timings in seconds.
+    asked for, the Plan that ran and per-stage timings in seconds (summed over the tiles).
+
+    The image is rendered in tiles of at most `tile_samples` samples (default TILE_SAMPLES; see
+    tiles()): each tile runs rays -> visibility -> shadows -> shade -> resolve on its own samples, so
+    the per-sample memory is bounded by the tile, not by the image. Every sample and every pixel
+    is independent of the others (the G-buffer, the shadow rays, the models' per-sample shading,
+    the per-pixel means), so the image is the same bits as one tile of the whole frame; the one
+    exception, a model whose result depends on the set of samples shaded together
+    (model.per_sample(material) False: X-Toon's default z_min), renders as a single tile.
     """
     clock = _Clock()
     validate_scene(scene)
@@ -56,38 +64,92 @@ def render(scene: Scene, needs: Needs = Needs(), *, visibility: Visibility | Non
 
     cam = scene.camera
     h, w, spp = cam.height, cam.width, cam.spp          # validate_scene: spp an integer >= 1
-    origins, dirs = primary_rays(cam, origin=vis.offset)   # float32, re-centred like the Embree scene
+    whole = needs.shading and not all(_per_sample(m) for m in used_materials(scene))
+    budget = h * w * spp if whole else (tile_samples or TILE_SAMPLES)
+    out = _Frame(h, w)
+    group_keys: dict = {}                      # material id -> its _shading_groups key, made once a render
+    for rows, cols in tiles(h, w, spp, budget):
+        _render_tile(scene, plan, vis, needs, rows, cols, out, clock, group_keys)
+    aovs = out.aovs
+    aovs["coverage"] = out.coverage
+    if "mask" in needs.aovs:
+        aovs["mask"] = aovs["coverage"] >= 0.5
+    aovs = {"coverage": aovs["coverage"], **{k: aovs[k] for k in needs.aovs if k in aovs}}
+    clock.lap("resolve")
+    return Render(linear=out.linear if needs.shading else None, coverage=aovs["coverage"], aovs=aovs,
+                  part_names=list(scene.geometry.part_names), plan=plan, timings=clock.timings)
+
+
+TILE_SAMPLES = 1 << 18   # samples per tile: a tile's per-sample arrays (~200 bytes a sample: G-buffer,
+                         # shading inputs, light inputs, shaded colour) stay ~50 MB, far under the
+                         # 512 MB bound, and the per-tile fixed cost (~300 numpy calls) stays small
+
+
+def tiles(h: int, w: int, spp: int, budget: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """((row0, row1), (col0, col1)) pixel rectangles covering the h x w image in row-major order,
+    each of at most `budget` samples (spp a pixel) where a pixel fits: bands of whole rows, or,
+    where one row holds more, runs of one row's pixels (at least one pixel each)."""
+    row = w * spp
+    if row <= budget:
+        step = max(1, budget // row)
+        return [((r, min(h, r + step)), (0, w)) for r in range(0, h, step)]
+    step = max(1, budget // spp)
+    return [((r, r + 1), (c, min(w, c + step))) for r in range(h) for c in range(0, w, step)]
+
+
+class _Frame:
+    """The image being rendered: full-size outputs, written tile by tile."""
+
+    def __init__(self, h: int, w: int):
+        self.h, self.w = h, w
+        self.coverage = np.zeros((h, w), np.float32)
+        self.linear = None
+        self.aovs: dict[str, np.ndarray] = {}
+
+    def put(self, name: str, rows, cols, tile: np.ndarray, fill=0) -> None:
+        """Write a tile's resolved (th, tw, ...) array into the output `name` (made on first use)."""
+        target = self.linear if name == "linear" else self.aovs.get(name)
+        if target is None:
+            target = np.full((self.h, self.w) + tile.shape[2:], fill, tile.dtype)
+            if name == "linear":
+                self.linear = target
+            else:
+                self.aovs[name] = target
+        target[rows[0]:rows[1], cols[0]:cols[1]] = tile
+
+
+def _render_tile(scene: Scene, plan: Plan, vis: Visibility, needs: Needs, rows, cols, out: _Frame, clock,
+                 group_keys: dict) -> None:
+    """One tile: its camera rays, G-buffer, shading inputs and shadow rays, shading, and its pixels."""
+    cam = scene.camera
+    th, tw, spp = rows[1] - rows[0], cols[1] - cols[0], cam.spp
+    origins, dirs = primary_rays(cam, origin=vis.offset, rows=rows, cols=cols)   # float32, re-centred like Embree
     clock.lap("rays")
 
     gb = vis.gbuffer(origins, dirs, want=set(plan.gbuffer), local=True, compact=True)
-    pix = gb["index"] // spp                   # pixel of every covered sample, non-decreasing
-    hits_per_pixel = np.bincount(pix, minlength=h * w)
-    coverage = (hits_per_pixel / spp).astype(np.float32)
+    pix = gb["index"] // spp                   # tile pixel of every covered sample, non-decreasing
+    hits_per_pixel = np.bincount(pix, minlength=th * tw)
+    out.coverage[rows[0]:rows[1], cols[0]:cols[1]] = (hits_per_pixel / spp).astype(np.float32).reshape(th, tw)
     runs = _pixel_runs(pix)
     clock.lap("visibility")
 
-    aovs: dict[str, np.ndarray] = {"coverage": coverage.reshape(h, w)}
-    linear = None
     samples = {}
     if needs.shading or LIGHT_AOVS & set(needs.aovs):
-        samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock)
+        samples = _shade_samples(scene, plan, vis, gb, dirs, needs, clock, group_keys)
+    del origins
     if needs.shading:
-        linear = _resolve(samples["rgb"], runs, h, w)
+        out.put("linear", rows, cols, _resolve(samples["rgb"], runs, th, tw))
     for name in needs.aovs:
-        if name in ("coverage",):
+        if name in ("coverage", "mask"):
             continue
-        if name == "mask":
-            aovs["mask"] = aovs["coverage"] >= 0.5
-        elif name in DISCRETE_AOVS:
-            aovs[name] = _first_sample(gb[name], runs, h, w)
+        if name in DISCRETE_AOVS:
+            out.put(name, rows, cols, _first_sample(gb[name], runs, th, tw), fill=-1)
         elif name in CONTINUOUS_GBUFFER_AOVS:
             value = _view_depth(cam, gb["position"]) if name == "depth" else gb[name]
-            aovs[name] = _resolve(value, runs, h, w)
+            out.put(name, rows, cols, _resolve(value, runs, th, tw))
         elif name in samples:
-            aovs[name] = _resolve(samples[name], runs, h, w)
+            out.put(name, rows, cols, _resolve(samples[name], runs, th, tw))
     clock.lap("resolve")
-    return Render(linear=linear, coverage=aovs["coverage"], aovs=aovs, part_names=list(scene.geometry.part_names),
-                  plan=plan, timings=clock.timings)
 
 
 def validate_scene(scene: Scene) -> None:
@@ -109,10 +171,16 @@ def _view_depth(cam, p):
     return dot(p - np.asarray(cam.position), np.asarray(forward, dtype=p.dtype)[None, :])
 
 
-def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock) -> dict:
+def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, needs: Needs, clock,
+                   group_keys: dict | None = None) -> dict:
     """Per covered sample (the compact G-buffer `gb`): rgb (when shading) and the light-dependent
     AOVs asked for. Positions, light directions and shadow rays in float64; shading in float32."""
     n_s = len(gb["index"])
+    # float64 stays for the positions (and what is made from them: depth, the perspective view
+    # vector, point-light vectors and attenuation, shadow-ray origins): they are world-space points
+    # interpolated from the float64 vertices, and a mesh far from the origin keeps its float32
+    # precision only through the float64 re-centring the shadow rays get (SHADING.md section 5).
+    # Everything the models read is float32. In a tile these arrays are a few MB, not a frame's GB.
     p = gb["position"]                           # float64 (M,3)
     ng = gb["geometric_normal"]                  # float32, unit, facing the eye
     n = gb["normal"]                             # float32, unit (Visibility falls back to ng)
@@ -153,7 +221,7 @@ def _shade_samples(scene: Scene, plan: Plan, vis: Visibility, gb: dict, dirs, ne
     rgb = empty_columns(n_s, 3)
     up = np.asarray(scene.up, np.float64)
     ambient = np.asarray(scene.ambient.colours, np.float64)
-    for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan):
+    for material, terms, ids, varying in _shading_groups(scene.materials, materials, plan, keys=group_keys):
         model = get_model(material.model)
         if len(ids) == len(materials):
             rows = None
@@ -205,22 +273,28 @@ def _value_key(v):
     return ("value", repr(v))
 
 
-def _shading_groups(materials: list[Material], used, plan: Plan) -> list[tuple[Material, frozenset, list[int], dict]]:
+def _shading_groups(materials: list[Material], used, plan: Plan,
+                    keys: dict | None = None) -> list[tuple[Material, frozenset, list[int], dict]]:
     """(material, terms, material ids, varying) per set of used materials with the same shading
     parameters and the same planned terms, so that one model call with the first material of the
     set shades all of them: every field equal but _PER_SAMPLE_FIELDS (which reach the model per
     sample through the Surface) and the model's PER_SAMPLE_PARAMS (Material fields it also takes
     per sample); varying maps each of the latter that differs within the set to {material id: value}.
     A material whose model is not per_sample (X-Toon's default depth range) stays alone. Fewer calls:
-    the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000."""
+    the ~300 numpy calls of a TF2 pass cost the same for 400 samples as for 4,000. keys: a dict
+    kept across the tiles of a render, so that each material's key (which reads its textures'
+    bytes) is made once a render, not once a tile."""
+    keys = {} if keys is None else keys
     groups: dict = {}
     for m_index in used:
         m = materials[m_index]
         terms = frozenset(plan.terms.get(m.name, ()))
-        alone = not _per_sample(m)                  # its result depends on its own sample set
-        free = _PER_SAMPLE_FIELDS | set(getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()))
-        key = (terms, int(m_index) if alone else None) + tuple(
-            (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
+        key = keys.get(int(m_index))
+        if key is None:
+            alone = not _per_sample(m)                  # its result depends on its own sample set
+            free = _PER_SAMPLE_FIELDS | set(getattr(get_model(m.model), "PER_SAMPLE_PARAMS", ()))
+            key = keys[int(m_index)] = (terms, int(m_index) if alone else None) + tuple(
+                (f.name, _value_key(getattr(m, f.name))) for f in dataclasses.fields(m) if f.name not in free)
         groups.setdefault(key, (m, terms, []))[2].append(int(m_index))
     out = []
     for m, terms, ids in groups.values():
@@ -314,13 +388,19 @@ def _pixel_runs(pix):
 
 
 def _resolve(values, runs, h, w):
-    """Mean over each pixel's covered samples (0 where none), shaped (h, w[, c]), float32."""
+    """Mean over each pixel's covered samples (0 where none), shaped (h, w[, c]), float32: the
+    float64 sum of the samples in order, over their count. Channel by channel (reduceat over a
+    2-D array along axis 0 runs an inner loop of c elements); where every covered pixel has one
+    sample (1 spp, or coverage of one sample each) the sum is the value itself, so it is copied."""
     starts, pixels, counts = runs
     values = np.asarray(values)
     out = np.zeros((h * w,) + values.shape[1:], np.float32)
     if len(starts):
-        sums = np.add.reduceat(values, starts, axis=0, dtype=np.float64)
-        out[pixels] = sums / (counts if values.ndim == 1 else counts[:, None])
+        single = len(starts) == len(values)
+        for j in range(values.shape[1] if values.ndim == 2 else 1):
+            col = values[:, j] if values.ndim == 2 else values
+            dst = out[:, j] if values.ndim == 2 else out
+            dst[pixels] = col if single else np.add.reduceat(col, starts, dtype=np.float64) / counts
     return out.reshape((h, w) + values.shape[1:])
 
 

@@ -178,6 +178,8 @@ class Inputs:
     settings: quality settings that produced them (resolution, spp, colour space ...).
     environments: name -> readkit.inputs.environments.Environment (loaded: rgb, team, positions,
     roll; or its error), when the roster names environments and a check reads them.
+    evidence: False when only the findings' values are read (the coarse accuracy run): an analyzer
+    may then skip evidence that is costly to build and measures nothing.
     """
 
     frames: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
@@ -186,6 +188,7 @@ class Inputs:
     teams: list[str] = field(default_factory=lambda: ["red", "blu"])
     settings: dict = field(default_factory=dict)
     environments: dict = field(default_factory=dict)
+    evidence: bool = True
 
     @property
     def colour_space(self) -> str:
