@@ -10,7 +10,7 @@ from skimage.draw import disk, polygon, rectangle
 from assets import HARD_FRAMES, assert_finding_contract, nonempty, sphere_frame
 from readkit.analyzers.base import Frame, Inputs
 from readkit.analyzers.evidence import MaskSheet, Matrix, PictureRow
-from readkit.analyzers.silhouette import ANALYZER, silhouette_distance
+from readkit.analyzers.silhouette import ANALYZER, aligned_iou_distance, silhouette_distance
 
 
 def _figure(kind: int, height: int) -> np.ndarray:
@@ -93,7 +93,7 @@ def test_scaled_shifted_mirrored_copy_is_near_zero():
     assert 0.0 <= d < 0.05
 
 
-def test_bar_vs_ring_is_near_one():
+def test_aligned_iou_bar_vs_ring_is_near_one():
     ring = np.zeros((64, 64), bool)
     rr, cc = disk((32, 32), 30)
     ring[rr, cc] = True
@@ -103,18 +103,19 @@ def test_bar_vs_ring_is_near_one():
     bar[2:62, 30:34] = True
     # normalised: the ring is 64x64 with a hole of radius ~47/2 around its centre; the bar (64 x 4)
     # sits in the hole except for its ends crossing the ring: overlap ~ 2 * 8 * 4 px of ~1300 + 256.
-    d = silhouette_distance(bar, ring)
+    d = aligned_iou_distance(bar, ring)
     assert 0.9 < d <= 1.0
+    assert silhouette_distance(bar, ring) > silhouette_distance(bar, bar[:, ::-1])
 
 
-def test_half_overlapping_rectangles_known_iou():
+def test_aligned_iou_half_overlapping_rectangles_known_iou():
     # 1x1 square vs a 2:1 wide rectangle of the same height: after normalising both to 64 tall,
     # the square (64x64) lies centred inside the rectangle (64x128): IoU = 64*64 / (64*128) = 0.5.
     sq = np.zeros((20, 20), bool)
     sq[5:15, 5:15] = True
     wide = np.zeros((30, 60), bool)
     wide[3:13, 10:30] = True
-    assert silhouette_distance(sq, wide) == pytest.approx(0.5, abs=1e-12)
+    assert aligned_iou_distance(sq, wide) == pytest.approx(0.5, abs=1e-12)
 
 
 def test_symmetric_exactly():

@@ -1,11 +1,13 @@
 """Silhouette distinctiveness across classes: "run or attack?" read from the outline alone.
 
-ANALYZERS.md §2. The distance between two coverage masks is an IoU distance after cropping to the
-bounding box, normalising to a common height, aligning the centroids, and taking the better of the
-two mirror images. It is cheap (precompute the normalised masks once: a pair then costs a few
-bit-count operations), stable down to 16–32 px, and deliberately not rotation-invariant (characters
-stand upright). Hu moments and Fourier descriptors were rejected: they drop thin detached parts
-such as weapons (ANALYZERS.md "what works").
+ANALYZERS.md §2. The distance between two coverage masks is :mod:`readkit.analyzers.shape_distance`
+(inner-distance shape contexts, Ling & Jacobs 2007, plus an upright-orientation term): tolerant of
+articulation (a raised arm, an aimed weapon), of mirroring and of small rotations, not of turning
+a figure upside down; each mask is described once and a pair then costs a few small matrix
+products. The distance used before (1 − IoU after cropping, height normalisation and centroid
+alignment, mirror-min) stays as :func:`aligned_iou_distance`: it ranks articulated shapes no better
+than plain IoU (benchmarks/shapes.py), but its aligned overlay is still the clearest picture of a
+pair, so the evidence shows it.
 
 The public, stable function is :func:`silhouette_distance`; other tools call it.
 
@@ -23,6 +25,8 @@ Identification protocol (documented in every roster finding):
 """
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,12 +35,15 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
 from readkit.analyzers.evidence import MaskSheet, Matrix, Picture, PictureRow, PlotSeries
+from readkit.analyzers.shape_distance import (CONTOUR_PX, ShapeDescriptor, as_bool_mask, crop, descriptor_distance,
+                                             shape_descriptor)
 
 CHECK = "silhouette_distinctiveness"
-UNIT_DISTANCE = "1 − IoU (aligned, mirror-min)"
+UNIT_DISTANCE = "inner-distance shape context distance (0–1, mirror-min)"
 UNIT_ACCURACY = "fraction identified"
 
-NORMALISED_HEIGHT = 64     # px: common height of the normalised masks
+NORMALISED_HEIGHT = 64     # px: common height of the normalised masks (aligned IoU and the overlay)
+DESCRIPTOR_CACHE_SIZE = 4096   # masks whose descriptors silhouette_distance keeps (by content)
 MAX_ASPECT = 4.0           # a very wide mask is fitted in NORMALISED_HEIGHT x MAX_ASPECT*NORMALISED_HEIGHT
 
 
@@ -60,15 +67,6 @@ class NormalisedSilhouette:
     cx_flipped: float
 
 
-def _as_bool_mask(mask) -> np.ndarray:
-    m = np.asarray(mask)
-    if m.ndim != 2:
-        raise ValueError(f"silhouette_distance: mask must be 2-D (H, W), got shape {m.shape}")
-    if m.dtype != bool:
-        m = np.nan_to_num(m.astype(np.float64), nan=0.0) >= 0.5
-    return m
-
-
 def normalise_silhouette(mask, height: int = NORMALISED_HEIGHT) -> NormalisedSilhouette:
     """Crop `mask` to its bounding box and resize it to `height` px tall, keeping the aspect ratio.
 
@@ -79,18 +77,13 @@ def normalise_silhouette(mask, height: int = NORMALISED_HEIGHT) -> NormalisedSil
     """
     import cv2
 
-    m = _as_bool_mask(mask)
-    rows = np.flatnonzero(m.any(axis=1))
-    if rows.size == 0:
-        raise ValueError("silhouette_distance: empty mask")
-    cols = np.flatnonzero(m.any(axis=0))
-    crop = m[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
-    h, w = crop.shape
+    cropped = crop(as_bool_mask(mask))
+    h, w = cropped.shape
     scale = height / h
     if w * scale > MAX_ASPECT * height:
         scale = MAX_ASPECT * height / w
     out_h, out_w = max(1, int(round(h * scale))), max(1, int(round(w * scale)))
-    cover = cv2.resize(crop.astype(np.float32), (out_w, out_h), interpolation=cv2.INTER_AREA)
+    cover = cv2.resize(cropped.astype(np.float32), (out_w, out_h), interpolation=cv2.INTER_AREA)
     cover = np.asarray(cover, dtype=np.float32).reshape(out_h, out_w)
     norm = cover >= 0.5
     if not norm.any():                      # a thin diagonal line: keep its best-covered pixels
@@ -131,18 +124,45 @@ def normalised_distance(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> f
     return float(min(d0, d1, d2))
 
 
+def aligned_iou_distance(a, b) -> float:
+    """The distance used before (ANALYZERS.md §2): 1 − |A∩B| / |A∪B| of the two masks cropped,
+    resized to NORMALISED_HEIGHT px tall, overlaid with their centroids aligned, minimised over a
+    horizontal mirror flip. In [0, 1], symmetric; raises ValueError on an empty mask. Kept for the
+    evidence overlay and as the baseline of benchmarks/shapes.py."""
+    return normalised_distance(normalise_silhouette(a), normalise_silhouette(b))
+
+
+_descriptors: OrderedDict = OrderedDict()
+
+
+def describe(mask) -> ShapeDescriptor:
+    """shape_descriptor(mask), cached by the mask's content (shape and bits; LRU of
+    DESCRIPTOR_CACHE_SIZE), so repeated calls with the same masks skip the contour work."""
+    m = as_bool_mask(mask)
+    key = hashlib.blake2b(np.packbits(m).tobytes() + np.asarray(m.shape, np.int64).tobytes(),
+                          digest_size=16).digest()
+    d = _descriptors.get(key)
+    if d is None:
+        d = shape_descriptor(m)
+        _descriptors[key] = d
+        if len(_descriptors) > DESCRIPTOR_CACHE_SIZE:
+            _descriptors.popitem(last=False)
+    else:
+        _descriptors.move_to_end(key)
+    return d
+
+
 def silhouette_distance(a, b) -> float:
     """Distance in [0, 1] between two silhouettes (0 = same shape, 1 = nothing in common).
 
-    a, b: 2-D boolean masks of any sizes (numeric masks count as True where >= 0.5). Each is
-    cropped to its bounding box and resized to NORMALISED_HEIGHT px tall keeping its aspect ratio;
-    the two are overlaid with their centroids aligned (to the nearest pixel) and the distance is
-    1 − |A∩B| / |A∪B|, minimised over a horizontal mirror flip. Invariant to translation and scale
-    (up to resampling), mirror-tolerant, not rotation-invariant; d(a, b) == d(b, a) exactly.
-    Raises ValueError("silhouette_distance: empty mask") when either mask has no True pixel.
-    Reference: ANALYZERS.md §2 ("what works"). This signature is a stable public API.
+    a, b: 2-D boolean masks of any sizes (numeric masks count as True where >= 0.5). The distance of
+    readkit.analyzers.shape_distance (inner-distance shape contexts + upright orientation): invariant
+    to translation and scale (up to resampling), tolerant of mirroring, articulation and small
+    rotations, not of turning a figure upside down; d(a, b) == d(b, a) exactly, d(a, a) == 0.
+    Descriptors are cached by mask content. Raises ValueError("silhouette_distance: empty mask")
+    when either mask has no True pixel. This signature is a stable public API.
     """
-    return normalised_distance(normalise_silhouette(a), normalise_silhouette(b))
+    return descriptor_distance(describe(a), describe(b))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -213,13 +233,14 @@ def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
 
 def _pair_pictures(masks, norm, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
     """Side-by-side masks of a pair at the largest size both have (readable) and at the smallest
-    (where it was decided), and their aligned normalised overlay at the smallest size."""
+    (where it was decided), and their centroid-aligned overlay (normalised as for the aligned IoU)
+    at the smallest size."""
     small = sizes[0]
     big = max((s for s in sizes if (a, view, s) in norm and (b, view, s) in norm), default=small)
     return (Picture(_pair_image(masks[(a, view, big)], masks[(b, view, big)]), f"{title}, {view} view, {big} px"),
             Picture(_pair_image(masks[(a, view, small)], masks[(b, view, small)]),
                     f"{title}, {view} view, {small} px (where the distance was measured)"),
-            Picture(_overlay(norm[(a, view, small)], norm[(b, view, small)]),
+            Picture(_overlay(normalise_silhouette(masks[(a, view, small)]), normalise_silhouette(masks[(b, view, small)])),
                     f"aligned at {small} px: {a} red, {b} blue, shared magenta"))
 
 
@@ -247,10 +268,10 @@ def _matrices(classes, conf, dmat, small, margin: Threshold) -> list[Matrix]:
 
 
 def estimate_accuracy(mask_a, mask_b, value: float) -> float:
-    """Change of the distance when the masks are normalised at half height (32 instead of 64 px)."""
-    half = NORMALISED_HEIGHT // 2
+    """Change of the distance when the contours are traced at half resolution (CONTOUR_PX / 2)."""
+    half = CONTOUR_PX // 2
     try:
-        d = normalised_distance(normalise_silhouette(mask_a, half), normalise_silhouette(mask_b, half))
+        d = descriptor_distance(shape_descriptor(mask_a, half), shape_descriptor(mask_b, half))
     except ValueError:
         return float("nan")
     return float(abs(d - value))
@@ -274,7 +295,7 @@ def _identify(norm, classes, views, sizes, query_size, protocol):
                            if v2 != v and (c2, v2, big) in norm]
             best = {}
             for c2, g in gallery:
-                d = normalised_distance(q, g)
+                d = descriptor_distance(q, g)
                 best[c2] = min(best.get(c2, 2.0), d)
             if c not in best or len(best) < 2:
                 continue
@@ -308,7 +329,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     unusable: dict = {}
     for key, m in masks.items():
         try:
-            norm[key] = normalise_silhouette(m)
+            norm[key] = describe(m)
         except ValueError as exc:
             unusable[key] = str(exc)
     classes = _ordered(k[0] for k in masks)
@@ -335,7 +356,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     def dist(k1, k2):
         key = (k1, k2) if (k1, k2) <= (k2, k1) else (k2, k1)
         if key not in pair_cache:
-            pair_cache[key] = normalised_distance(norm[k1], norm[k2])
+            pair_cache[key] = descriptor_distance(norm[k1], norm[k2])
         return pair_cache[key]
 
     # pair distances at the smallest size: min over the views both classes have
@@ -376,13 +397,13 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         d, v, c2 = best
         acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
         details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
-                   "normalised_height_px": NORMALISED_HEIGHT, "source": source}
+                   "contour_px": CONTOUR_PX, "source": source}
         evidence = list(_pair_pictures(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)"))
         reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
                   f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
                            accuracy=acc if np.isfinite(acc) else None,
-                           accuracy_method="change of the distance at half normalisation height (32 px)",
+                           accuracy_method=f"change of the distance with contours traced at half resolution ({CONTOUR_PX // 2} px)",
                            details=details, evidence=evidence))
 
     # roster: identification accuracy per size, confusion, most confusable pair
@@ -453,9 +474,11 @@ ANALYZER = Analyzer(
     explanation=(
         "Players tell classes apart by outline before anything else: body proportions, hats, weapons. "
         "This check compares the filled coverage masks of every class in every view and at every size "
-        "down to gameplay size. Two outlines are compared after cropping, scaling to the same height "
-        "and aligning their centres (a mirrored pose counts as the same); the distance is the share of "
-        "the combined shape they do not have in common (0 = identical, 1 = nothing in common). Each "
+        "down to gameplay size. Two outlines are compared the way people tell shapes apart: by how far "
+        "each point of the outline is from the others when walking inside the shape, and in which "
+        "direction, so that a bent arm or a raised weapon changes little while a different hat, "
+        "weapon or build changes a lot (a mirrored figure counts as the same, an upside-down one does "
+        "not). 0 = identical, around 0.1 = a clearly different figure (see the README). Each "
         "class must stay far enough from its nearest neighbour, and every silhouette must still be "
         "picked out as its own class at the smallest size. The most confusable pair is shown side by side."),
     needs=Needs(shading=False, aovs=frozenset({"coverage"})),

@@ -1,0 +1,331 @@
+"""A silhouette distance that tolerates articulation: inner-distance shape contexts, upright
+orientation and region overlap.
+
+What it computes, per mask and once (:func:`shape_descriptor`):
+
+1. **Inner-distance shape contexts** (Ling & Jacobs, "Shape classification using the
+   inner-distance", IEEE TPAMI 29(2), 2007, after Belongie, Malik & Puzicha, "Shape matching and
+   object recognition using shape contexts", TPAMI 24(4), 2002). The mask is cropped, scaled so its
+   longer side is CONTOUR_PX, and its outer contours are resampled to N_POINTS points equally spaced
+   in arc length (starting at the middle of the top row, so that a mirror image or a rescaled copy
+   is sampled at the same points). The *inner distance* between two contour points is the length
+   of the shortest path between them inside the shape, computed as in the paper: a visibility
+   graph over the sample points (an edge where the segment lies inside the mask grown by 1 px) and
+   shortest paths on it (scipy.sparse.csgraph). Each point gets a histogram, over the other points,
+   of (log inner distance ÷ the shape's mean inner distance: N_DIST_BINS bins; *inner angle*, the
+   direction in which the shortest path leaves the point, against the contour tangent there:
+   N_ANGLE_BINS bins), bilinearly soft-binned. Inner distances and inner angles do not change when
+   a part bends at a joint (an arm raised, a weapon aimed), which is why IDSC ranks articulated
+   shapes far better than region overlap or plain shape context (MPEG-7 bullseye 85.4 % vs 76.5 %).
+2. **Upright orientation** (a direction-aware "shape distribution", Osada et al., "Shape
+   distributions", ACM TOG 21(4), 2002): the same (log inner distance, first-hop direction) pairs
+   pooled over the whole contour into one histogram, the direction measured in the *image frame*
+   (up is up). Term 1 is rotation-invariant by construction; this one is not: characters stand
+   upright, so a figure turned upside down must not match, while a small rotation only moves mass
+   within a soft bin of 360° / N_ANGLE_BINS.
+3. **Region overlap** (the distance used before, ANALYZERS.md §2, softened): the mask scaled so its
+   longer side is REGION_PX, centred on its centroid and blurred by REGION_SIGMA px; 1 − Tanimoto
+   (soft IoU) of two such canvases. Contour samples are few (N_POINTS over the whole outline), so on
+   their own they under-weigh small parts and get noisy at 32 px; the region term keeps bulk,
+   proportions, holes and detached parts (a hat brim, a rifle) in the distance.
+
+Pair distance (:func:`descriptor_distance`, a few small matrix products on cached descriptors):
+
+    d = w_c · d_context + ORIENTATION_WEIGHT · d_orientation + REGION_WEIGHT · d_region,
+        w_c = 1 − ORIENTATION_WEIGHT − REGION_WEIGHT, minimised over mirroring b,
+
+with the Hellinger distance √(1 − Σ_k √(h(k) g(k))) ∈ [0, 1] between histograms (a metric on
+distributions; 1 when they share no bin). d_context matches each contour point of one shape to its
+nearest context on the other, averaged both ways: a symmetric, order-free relaxation of the IDSC
+dynamic-programming correspondence (parts may move along the contour; no starting point or order
+has to be searched; measured on Tari-1000 it ranked better than an order-keeping banded match).
+Mirroring b costs nothing extra: the contour's order is irrelevant and a mirror sends an angle θ to
+π − θ, a permutation of the angle bins. The result is in [0, 1], 0 for identical masks, exactly
+symmetric (the pair is put in a canonical order first), invariant to position and scale up to
+resampling, mirror-tolerant.
+
+No parameter is fitted per class or learnt from data: the distance bins follow Belongie et al. (5
+log-spaced bins, r / mean r from 1/8 to 2); N_ANGLE_BINS = 8 and N_POINTS = 48 are the smallest
+counts that keep the histograms populated at the speed asked; the weights make the contexts the
+main term (0.6) with uprightness and region overlap as minor terms (0.2 each, round numbers; a
+larger region share costs articulation tolerance, a smaller one small-size robustness — both were
+checked on Tari-1000 subsets and on drawn figures, see benchmarks/README.md).
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+CONTOUR_PX = 64            # longer side of the mask on which contours are traced (px)
+N_POINTS = 48              # contour samples (IDSC uses 100 with a DP match; 48 keeps a mask ~ms)
+N_DIST_BINS = 5            # log inner-distance bins (Belongie et al.)
+N_ANGLE_BINS = 8           # angle bins (45° each, soft)
+LOG_R_RANGE = (float(np.log(0.125)), float(np.log(2.0)))   # r / mean r from 1/8 to 2 (Belongie et al.)
+ORIENTATION_WEIGHT = 0.2   # share of the upright-orientation term in the distance
+REGION_WEIGHT = 0.2        # share of the region-overlap term
+REGION_PX = 32             # longer side of the shape on the region canvas (px)
+REGION_SIGMA = 1.0         # Gaussian blur of the region canvas (px at REGION_PX)
+MIN_COMPONENT_POINTS = 3   # a separate part gets samples in proportion to its perimeter, at least this
+
+_PAIRS = np.triu_indices(N_POINTS, 1)
+# a mirror x -> -x sends an angle θ to π − θ: bin k (centred on (k + ½)·2π/N) -> bin N/2 − 1 − k
+_MIRROR_BINS = (N_ANGLE_BINS // 2 - 1 - np.arange(N_ANGLE_BINS)) % N_ANGLE_BINS
+
+
+@dataclass(frozen=True)
+class ShapeDescriptor:
+    """What the distance needs from one mask (and its mirror image), computed once per mask.
+
+    context: float32 (N_POINTS, K), K = N_DIST_BINS · N_ANGLE_BINS, the √ of each contour point's
+    normalised histogram (unit L2 rows); context_both: float32 (K, 2·N_POINTS), the columns of
+    context and of its mirror image (the layout a pair's one matrix product wants). orientation:
+    float32 (K,), √ of the pooled upright histogram; orientation_both: (2, K), it and its mirror.
+    region_both: float32 (2, (2·REGION_PX)²), the blurred centred canvas and its mirror image;
+    region_sq: its squared norm. key: 16 bytes identifying the descriptor (orders a pair).
+    """
+
+    context: np.ndarray
+    context_both: np.ndarray
+    orientation: np.ndarray
+    orientation_both: np.ndarray
+    region_both: np.ndarray
+    region_sq: float
+    key: bytes
+
+
+def as_bool_mask(mask) -> np.ndarray:
+    """2-D bool view of a mask (numeric masks count as True where >= 0.5, NaN as False)."""
+    m = np.asarray(mask)
+    if m.ndim != 2:
+        raise ValueError(f"silhouette_distance: mask must be 2-D (H, W), got shape {m.shape}")
+    if m.dtype != bool:
+        m = np.nan_to_num(m.astype(np.float64), nan=0.0) >= 0.5
+    return m
+
+
+def crop(mask: np.ndarray) -> np.ndarray:
+    """The mask cropped to its bounding box; ValueError("silhouette_distance: empty mask") if empty."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        raise ValueError("silhouette_distance: empty mask")
+    cols = np.flatnonzero(mask.any(axis=0))
+    return mask[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+
+
+def _coverage(cropped: np.ndarray, longer: int) -> np.ndarray:
+    """Float coverage of the cropped mask resized so its longer side is `longer` px (area average
+    down, bilinear up)."""
+    import cv2
+
+    h, w = cropped.shape
+    s = longer / max(h, w)
+    size = (max(1, int(round(w * s))), max(1, int(round(h * s))))
+    return np.asarray(cv2.resize(cropped.astype(np.float32), size,
+                                 interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR),
+                      np.float32).reshape(size[1], size[0])
+
+
+def region_canvas(cropped: np.ndarray) -> np.ndarray:
+    """The coverage at REGION_PX (longer side), centred on its centroid in a (2·REGION_PX)² canvas
+    and blurred by REGION_SIGMA px: float32 (2·REGION_PX, 2·REGION_PX)."""
+    import cv2
+
+    cover = _coverage(cropped, REGION_PX)
+    h, w = cover.shape
+    tot = max(float(cover.sum()), 1e-12)
+    cy = float(cover.sum(axis=1) @ np.arange(h)) / tot
+    cx = float(cover.sum(axis=0) @ np.arange(w)) / tot
+    canvas = np.zeros((2 * REGION_PX, 2 * REGION_PX), np.float32)
+    y0, x0 = int(round(REGION_PX - cy)), int(round(REGION_PX - cx))     # |c − centre| < REGION_PX: fits
+    canvas[y0:y0 + h, x0:x0 + w] = cover
+    return cv2.GaussianBlur(canvas, (0, 0), REGION_SIGMA)
+
+
+def traced_mask(cropped: np.ndarray, longer: int = CONTOUR_PX) -> np.ndarray:
+    """The cropped mask with its longer side `longer` px (coverage >= 0.5, or >= half the best
+    coverage when a thin shape would vanish), padded by 1 px."""
+    cover = _coverage(cropped, longer)
+    m = cover >= 0.5
+    if not m.any():
+        m = cover >= 0.5 * float(cover.max())
+    return np.pad(m, 1)
+
+
+def _grown(m: np.ndarray) -> np.ndarray:
+    """The mask grown by one pixel (3 x 3): the visibility test's tolerance, so that a segment
+    between two samples of a straight or convex edge, which runs along the boundary pixels, is not
+    cut by their rounding (that would turn a direct hop into a walk along the contour)."""
+    import cv2
+
+    return cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+
+
+def contour_samples(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """N_POINTS (x, y) samples equally spaced in arc length along the outer contours of `m`.
+
+    Each separate part gets samples in proportion to its perimeter (parts that would get fewer than
+    MIN_COMPONENT_POINTS are dropped; the largest part always stays). Returns (points, prev, next):
+    the indices of each sample's neighbours along its own contour (for the tangent and the ring).
+    """
+    import cv2
+
+    contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    loops = []
+    for c in contours:
+        c = c.reshape(-1, 2).astype(np.float64)
+        closed = np.vstack([c, c[:1]])
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+        loops.append((s[-1], closed, s))
+    loops.sort(key=lambda t: -t[0])
+    total = sum(t[0] for t in loops)
+    counts = [int(round(N_POINTS * t[0] / total)) if total > 0 else 0 for t in loops]
+    keep = [k for k, c in enumerate(counts) if c >= MIN_COMPONENT_POINTS] or [0]
+    counts = [counts[k] for k in keep]
+    counts[0] += N_POINTS - sum(counts)          # rounding remainder to the largest part
+    pts, prev, nxt = [], [], []
+    start = 0
+    for k, cnt in zip(keep, counts):
+        length, closed, s = loops[k]
+        if length > 0:
+            t = (_top_centre(closed[:-1], s[:-1], length) + np.arange(cnt) * (length / cnt)) % length
+        else:                                    # a single pixel: every sample on it
+            t = np.zeros(cnt)
+        pts.append(np.column_stack([np.interp(t, s, closed[:, 0]), np.interp(t, s, closed[:, 1])]))
+        ring = np.arange(cnt)
+        prev.append(start + (ring - 1) % cnt)
+        nxt.append(start + (ring + 1) % cnt)
+        start += cnt
+    return np.vstack(pts), np.concatenate(prev), np.concatenate(nxt)
+
+
+def _top_centre(c: np.ndarray, s: np.ndarray, length: float) -> float:
+    """Arc position where sampling starts: the middle of the shorter arc between the leftmost and
+    the rightmost pixel of the contour's top row. A mirror image or a rescaled copy starts at the
+    same place, so their samples fall on the same points (arbitrary starts add resampling noise of
+    the size of the differences between similar figures)."""
+    top = np.flatnonzero(c[:, 1] == c[:, 1].min())
+    sa, sb = s[top[np.argmin(c[top, 0])]], s[top[np.argmax(c[top, 0])]]
+    lo, hi = min(sa, sb), max(sa, sb)
+    return 0.5 * (lo + hi) if hi - lo <= length / 2 else (0.5 * (lo + hi + length)) % length
+
+
+def _segments_inside(p: np.ndarray, m: np.ndarray, iu: np.ndarray, ju: np.ndarray, samples: int) -> np.ndarray:
+    """For each segment p[iu] -> p[ju]: do `samples` points equally spaced inside it all lie in m?"""
+    t = (np.arange(1, samples + 1, dtype=np.float32) / (samples + 1))[None, :]
+    a, b = p[iu].astype(np.float32), p[ju].astype(np.float32)
+    xs = (a[:, :1] + t * (b[:, :1] - a[:, :1]) + 0.5).astype(np.intp)
+    ys = (a[:, 1:] + t * (b[:, 1:] - a[:, 1:]) + 0.5).astype(np.intp)
+    return m.ravel()[ys * m.shape[1] + xs].all(axis=1)
+
+
+def inner_geometry(p: np.ndarray, nxt: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inner distances (N, N) between the samples and the first hop (N, N) of each shortest path.
+
+    Ling & Jacobs §3: a visibility graph whose edges are the segments lying inside `m` (8 samples
+    per segment first — most segments that leave the shape are rejected there —, then the
+    survivors sampled at most 2 px apart), plus each sample's contour neighbour; Dijkstra on it.
+    hop[i, j] is the vertex after i on the path i -> j. Pairs with no path (separate parts) fall
+    back to the straight line: the Euclidean distance and a direct hop.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    n = len(p)
+    euclid = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
+    iu, ju = _PAIRS
+    cand = np.flatnonzero(_segments_inside(p, m, iu, ju, 8))
+    inside = np.zeros(iu.size, bool)
+    if cand.size:
+        samples = int(np.ceil(euclid[iu[cand], ju[cand]].max() / 2.0))
+        inside[cand] = _segments_inside(p, m, iu[cand], ju[cand], samples)
+    ring = np.arange(n)
+    adj = np.zeros((n, n), bool)
+    adj[iu[inside], ju[inside]] = True
+    adj[ring, nxt] = True                   # (a COO matrix would add up an edge given twice)
+    np.fill_diagonal(adj, False)
+    graph = csr_matrix(np.where(adj, euclid + 1e-9, 0.0))
+    dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
+    hop = pred.T.copy()                     # pred[j, i]: the vertex before i on j -> i, i.e. after i on i -> j
+    bad = ~np.isfinite(dist) | (hop < 0)
+    dist = np.where(np.isfinite(dist), dist, euclid)
+    hop[bad] = np.broadcast_to(ring[None, :], (n, n))[bad]
+    return dist, hop
+
+
+def _soft_histograms(row: np.ndarray, r: np.ndarray, theta: np.ndarray, rows: int) -> np.ndarray:
+    """√ of per-row (log r, angle) histograms, bilinear soft binning, each row summing to 1 before
+    the root: float32 (rows, N_DIST_BINS · N_ANGLE_BINS)."""
+    lo, hi = LOG_R_RANGE
+    fr = np.clip((np.log(np.maximum(r, 1e-12)) - lo) * ((N_DIST_BINS - 1) / (hi - lo)), 0, N_DIST_BINS - 1)
+    fa = np.mod(theta, 2 * np.pi) * (N_ANGLE_BINS / (2 * np.pi)) - 0.5   # bin k centred on (k + ½)·2π/N
+    r0 = np.minimum(fr.astype(np.intp), N_DIST_BINS - 2)
+    a0 = np.floor(fa).astype(np.intp)
+    wr, wa = fr - r0, fa - a0
+    k = N_DIST_BINS * N_ANGLE_BINS
+    base = row * k + r0 * N_ANGLE_BINS
+    a_lo, a_hi = a0 % N_ANGLE_BINS, (a0 + 1) % N_ANGLE_BINS
+    idx = np.concatenate([base + a_lo, base + a_hi, base + N_ANGLE_BINS + a_lo, base + N_ANGLE_BINS + a_hi])
+    wts = np.concatenate([(1 - wr) * (1 - wa), (1 - wr) * wa, wr * (1 - wa), wr * wa])
+    hist = np.bincount(idx, weights=wts, minlength=rows * k).reshape(rows, k)
+    hist /= np.maximum(hist.sum(axis=1, keepdims=True), 1e-12)
+    return np.sqrt(hist).astype(np.float32)
+
+
+def _histograms(p, prev, nxt, dist, hop) -> tuple[np.ndarray, np.ndarray]:
+    """Per-point inner-distance contexts (inner angle against the tangent) and the pooled upright
+    histogram (the same pairs, direction in the image frame)."""
+    n = len(p)
+    off = ~np.eye(n, dtype=bool)
+    i = np.broadcast_to(np.arange(n)[:, None], (n, n))[off]
+    r = dist[off] / max(float(dist[off].mean()), 1e-12)
+    v = p[hop[off]] - p[i]
+    up = np.arctan2(-v[:, 1], v[:, 0])                       # image rows grow downwards: up is +y
+    tan = p[nxt] - p[prev]
+    inner = up - np.arctan2(-tan[:, 1], tan[:, 0])[i]
+    return _soft_histograms(i, r, inner, n), _soft_histograms(np.zeros_like(i), r, up, 1)[0]
+
+
+def _mirror_bins(h: np.ndarray) -> np.ndarray:
+    """Histograms of the mirror image: angle bins permuted (θ -> π − θ)."""
+    shape = h.shape
+    return np.ascontiguousarray(h.reshape(-1, N_DIST_BINS, N_ANGLE_BINS)[:, :, _MIRROR_BINS].reshape(shape))
+
+
+def shape_descriptor(mask, contour_px: int = CONTOUR_PX) -> ShapeDescriptor:
+    """The cached form of one mask (any size; bool, or numeric True where >= 0.5), its contours
+    traced at `contour_px` px along the longer side.
+
+    Raises ValueError("silhouette_distance: empty mask") when the mask has no True pixel.
+    """
+    cropped = crop(as_bool_mask(mask))
+    m = traced_mask(cropped, contour_px)
+    p, prev, nxt = contour_samples(m)
+    dist, hop = inner_geometry(p, nxt, _grown(m))
+    ctx, orient = _histograms(p, prev, nxt, dist, hop)
+    reg = region_canvas(cropped)
+    reg_both = np.stack([reg.ravel(), region_canvas(cropped[:, ::-1]).ravel()])
+    key = hashlib.blake2b(ctx.tobytes() + orient.tobytes() + reg.tobytes(), digest_size=16).digest()
+    return ShapeDescriptor(ctx, np.ascontiguousarray(np.concatenate([ctx, _mirror_bins(ctx)]).T), orient,
+                           np.stack([orient, _mirror_bins(orient)]), reg_both, float(reg.ravel() @ reg.ravel()), key)
+
+
+def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
+    """Distance in [0, 1] between two described masks (module docstring); exactly symmetric."""
+    if a.key == b.key:
+        return 0.0
+    if a.key > b.key:
+        a, b = b, a
+    # Hellinger distance √(1 − BC) between √-histograms h, g (BC = h·g): the nearest counterpart is
+    # the largest product, so the square root is taken after the max
+    sim = (a.context @ b.context_both).reshape(N_POINTS, 2, N_POINTS)          # [i of a, mirror, j of b]
+    rows = np.sqrt(np.maximum(1.0 - sim.max(axis=2), 0.0)).sum(axis=0)       # [b, mirror b]
+    cols = np.sqrt(np.maximum(1.0 - sim.max(axis=0), 0.0)).sum(axis=1)
+    d_context = (rows + cols) * (0.5 / N_POINTS)
+    d_orient = np.sqrt(np.maximum(1.0 - b.orientation_both @ a.orientation, 0.0))
+    inter = b.region_both @ a.region_both[0]                                   # soft |A∩B| for b, mirror b
+    d_region = 1.0 - inter / np.maximum(a.region_sq + b.region_sq - inter, 1e-12)   # 1 − Tanimoto
+    d = ((1.0 - ORIENTATION_WEIGHT - REGION_WEIGHT) * d_context + ORIENTATION_WEIGHT * d_orient
+         + REGION_WEIGHT * d_region)
+    return float(min(1.0, max(0.0, float(d.min()))))

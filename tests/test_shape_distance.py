@@ -1,0 +1,178 @@
+"""The silhouette distance's properties (readkit.analyzers.shape_distance via silhouette_distance),
+on figures the tests draw: a standing figure with an arm that can bend, a hat and a weapon."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from skimage.draw import disk, polygon
+from skimage.transform import rotate
+
+from readkit.analyzers import shape_distance as sd
+from readkit.analyzers.silhouette import describe, silhouette_distance
+
+
+def _bar(m, p0, p1, half_width):
+    """Fill the rectangle of half-width `half_width` around the segment p0 -> p1 ((row, col) px)."""
+    (r0, c0), (r1, c1) = p0, p1
+    length = max(np.hypot(r1 - r0, c1 - c0), 1e-9)
+    nr, nc = -(c1 - c0) / length * half_width, (r1 - r0) / length * half_width
+    rr, cc = polygon([r0 + nr, r1 + nr, r1 - nr, r0 - nr], [c0 + nc, c1 + nc, c1 - nc, c0 - nc], shape=m.shape)
+    m[rr, cc] = True
+
+
+def figure(height=96, arm_deg=-30.0, broad=False, hat=False, weapon=False, legs_apart=0.08) -> np.ndarray:
+    """A standing figure `height` px tall: head, torso, two legs, a left arm hanging and a right arm
+    at `arm_deg` from horizontal (positive = raised), optionally a tall hat and a long rifle held
+    in the right hand."""
+    H = height
+    m = np.zeros((int(1.5 * H) + 8, int(1.6 * H) + 8), bool)
+    oy, ox = int(0.3 * H) + 4, m.shape[1] // 2
+    w = (0.20 if broad else 0.12) * H
+    rr, cc = disk((oy + 0.08 * H, ox), 0.08 * H, shape=m.shape)                     # head
+    m[rr, cc] = True
+    m[int(oy + 0.15 * H):int(oy + 0.55 * H), int(ox - w):int(ox + w)] = True         # torso
+    for side in (-1, 1):                                                            # legs
+        _bar(m, (oy + 0.52 * H, ox + side * 0.6 * w), (oy + H, ox + side * legs_apart * H + side * 0.6 * w), 0.045 * H)
+    _bar(m, (oy + 0.2 * H, ox - w), (oy + 0.52 * H, ox - w - 0.08 * H), 0.035 * H)   # left arm, hanging
+    shoulder = (oy + 0.2 * H, ox + w)
+    a = np.deg2rad(arm_deg)
+    hand = (shoulder[0] - 0.32 * H * np.sin(a), shoulder[1] + 0.32 * H * np.cos(a))
+    _bar(m, shoulder, hand, 0.035 * H)                                               # right arm
+    if hat:
+        m[int(oy - 0.12 * H):int(oy + 0.02 * H), int(ox - 0.07 * H):int(ox + 0.07 * H)] = True
+        m[int(oy + 0.0 * H):int(oy + 0.03 * H), int(ox - 0.14 * H):int(ox + 0.14 * H)] = True
+    if weapon:
+        d = np.array([-np.sin(a), np.cos(a)])
+        _bar(m, (hand[0] - 0.15 * H * d[0], hand[1] - 0.15 * H * d[1]),
+             (hand[0] + 0.35 * H * d[0], hand[1] + 0.35 * H * d[1]), 0.025 * H)
+    return m
+
+
+def embed(mask, extra=(30, 50), at=(11, 23)):
+    out = np.zeros((mask.shape[0] + extra[0], mask.shape[1] + extra[1]), bool)
+    out[at[0]:at[0] + mask.shape[0], at[1]:at[1] + mask.shape[1]] = mask
+    return out
+
+
+BASE = figure()
+OTHER = figure(broad=True, hat=True, weapon=True, arm_deg=10)    # a different class: build, hat, rifle
+
+
+def test_identity_is_zero_and_cached_by_content():
+    assert silhouette_distance(BASE, BASE) == 0.0
+    assert silhouette_distance(BASE, BASE.copy()) == 0.0
+    assert describe(BASE) is describe(BASE.copy())
+    assert silhouette_distance(BASE, BASE.astype(np.uint8)) == 0.0       # 0/1 numeric masks read the same
+
+
+def test_different_figures_are_far_apart_and_in_range():
+    d = silhouette_distance(BASE, OTHER)
+    assert 0.0 < d <= 1.0
+    assert d > 0.1
+
+
+def test_scale_and_shift_invariance():
+    d_other = silhouette_distance(BASE, OTHER)
+    big = np.kron(BASE, np.ones((2, 2), bool))                          # x2, nearest: the same shape
+    assert silhouette_distance(BASE, embed(big, (40, 70), (31, 57))) < 0.05 * d_other
+    small = figure(height=48)                                           # drawn again at half size
+    assert silhouette_distance(BASE, small) < 0.7 * d_other
+
+
+def test_mirror_is_tolerated():
+    d_other = silhouette_distance(BASE, OTHER)
+    assert silhouette_distance(BASE, BASE[:, ::-1]) < 0.05 * d_other
+    assert silhouette_distance(OTHER, OTHER[:, ::-1]) < 0.05 * d_other
+
+
+def test_bent_limb_is_closer_than_a_different_figure():
+    down, up = figure(arm_deg=-40), figure(arm_deg=45)
+    assert silhouette_distance(down, up) < silhouette_distance(down, OTHER)
+    assert silhouette_distance(down, up) < silhouette_distance(up, OTHER)
+
+
+def test_hat_or_weapon_changes_the_distance():
+    moved = silhouette_distance(BASE, figure(arm_deg=-25))             # a small articulation
+    for variant in (figure(hat=True), figure(weapon=True)):
+        assert silhouette_distance(BASE, variant) > 1.5 * moved
+
+
+def test_upside_down_is_not_equal_but_small_rotation_is_tolerated():
+    turned = BASE[::-1, ::-1]                                           # rotated by 180°
+    flipped = BASE[::-1]                                                # upside down
+    tilted = rotate(BASE.astype(float), 8, resize=True, order=1) >= 0.5
+    # the contexts are rotation-invariant; the upright-orientation term (weight 0.2) tells them apart
+    assert silhouette_distance(BASE, turned) > 0.05
+    assert silhouette_distance(BASE, flipped) > 0.05
+    assert silhouette_distance(BASE, tilted) < silhouette_distance(BASE, OTHER)
+
+
+def test_one_pixel_masks_are_finite_and_empty_masks_raise():
+    p = np.zeros((7, 9), bool)
+    p[3, 4] = True
+    q = np.ones((1, 1), bool)
+    assert silhouette_distance(p, q) == 0.0
+    d = silhouette_distance(p, BASE)
+    assert np.isfinite(d) and 0.0 <= d <= 1.0
+    with pytest.raises(ValueError, match="silhouette_distance: empty mask"):
+        silhouette_distance(np.zeros((10, 10), bool), BASE)
+    with pytest.raises(ValueError, match="silhouette_distance: empty mask"):
+        silhouette_distance(BASE, np.zeros((0, 0), bool))
+
+
+def test_inner_distance_goes_around_a_gap():
+    # A U: two 8 x 40 px prongs joined by a 40 x 8 px base. From the top of one prong to the top of
+    # the other the straight line crosses the gap (24 px), the inner distance walks down, across
+    # and up the inside: ~ 2 * 32 + 24 = 88 px along the inner edge (ignoring corner cuts: >= 80).
+    m = np.zeros((44, 44), bool)
+    m[2:42, 2:10] = True
+    m[2:42, 34:42] = True
+    m[34:42, 2:42] = True
+    p = np.array([[9.0, 2.0], [34.0, 2.0], [9.0, 34.0], [34.0, 34.0], [20.0, 38.0]])   # (x, y)
+    nxt = np.array([2, 3, 3, 1, 3])            # "contour neighbours" that all lie inside
+    iu, ju = np.triu_indices(5, 1)
+    old = sd._PAIRS
+    try:
+        sd._PAIRS = (iu, ju)
+        dist, hop = sd.inner_geometry(p, nxt, m)
+    finally:
+        sd._PAIRS = old
+    assert np.hypot(*(p[0] - p[1])) == 25.0
+    assert 80.0 <= dist[0, 1] <= 90.0
+    assert dist[0, 2] == pytest.approx(32.0, abs=1e-6)      # straight down the prong: visible
+    assert hop[0, 1] == 2                                   # leaves the tip downwards, not across
+
+
+def test_mirror_descriptor_is_the_descriptor_of_the_mirror_image():
+    a, b = sd.shape_descriptor(OTHER), sd.shape_descriptor(OTHER[:, ::-1])
+    k = a.context.shape[1]
+    mirrored = a.context_both[:, sd.N_POINTS:].T
+    # as bags of points: every mirrored context has a near-identical one in the mirror image's
+    sim = mirrored @ b.context.T
+    assert sim.max(axis=1).mean() > 0.97
+    assert a.orientation_both[1] @ b.orientation > 0.99
+    assert k == sd.N_DIST_BINS * sd.N_ANGLE_BINS
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-60, 60), st.floats(-60, 60), st.booleans(), st.booleans(), st.integers(40, 120))
+def test_symmetric_and_in_range(arm_a, arm_b, hat, weapon, height):
+    a = figure(height=height, arm_deg=arm_a, hat=hat)
+    b = figure(height=96, arm_deg=arm_b, weapon=weapon, broad=not hat)
+    d = silhouette_distance(a, b)
+    assert d == silhouette_distance(b, a)
+    assert 0.0 <= d <= 1.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 63), st.integers(0, 63)), min_size=3, max_size=8))
+def test_random_polygons_stay_in_range(vertices):
+    m = np.zeros((64, 64), bool)
+    rr, cc = polygon([v[0] for v in vertices], [v[1] for v in vertices], shape=m.shape)
+    m[rr, cc] = True
+    m[[v[0] for v in vertices], [v[1] for v in vertices]] = True        # never empty
+    d = silhouette_distance(m, BASE)
+    assert np.isfinite(d) and 0.0 <= d <= 1.0
+    assert silhouette_distance(m, m) == 0.0
