@@ -105,7 +105,7 @@ def main() -> None:
     masks, labels = load(root / "tari1000")
     classes = np.unique(labels)
     sub = np.flatnonzero(np.isin(labels, classes[::SUBSET_STEP]))
-    print(f"tari1000: {len(masks)} shapes, {len(classes)} classes; subset: classes {list(classes[::SUBSET_STEP])}, "
+    print(f"tari1000: {len(masks)} shapes, {len(classes)} classes; subset: classes {[int(c) for c in classes[::SUBSET_STEP]]}, "
           f"{len(sub)} shapes")
     full = np.arange(len(masks))
 

@@ -58,6 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+DETAIL_PX = 32             # detail kept: masks are first reduced to this longer side (px)
 CONTOUR_PX = 64            # longer side of the mask on which contours are traced (px)
 N_POINTS = 48              # contour samples (IDSC uses 100 with a DP match; 48 keeps a mask ~ms)
 N_DIST_BINS = 5            # log inner-distance bins (Belongie et al.)
@@ -145,12 +146,18 @@ def region_canvas(cropped: np.ndarray) -> np.ndarray:
 
 def traced_mask(cropped: np.ndarray, longer: int = CONTOUR_PX) -> np.ndarray:
     """The cropped mask with its longer side `longer` px (coverage >= 0.5, or >= half the best
-    coverage when a thin shape would vanish), padded by 1 px."""
-    cover = _coverage(cropped, longer)
+    coverage when a thin shape would vanish), padded by 1 px. A mask larger than DETAIL_PX is first
+    reduced to DETAIL_PX (area average, coverage >= 0.5), so that a 256 px and a 32 px render of
+    the same figure are traced from the same detail (what survives at gameplay size)."""
+    if DETAIL_PX and max(cropped.shape) > DETAIL_PX:
+        cropped = _covered(_coverage(cropped, DETAIL_PX))
+    return np.pad(_covered(_coverage(cropped, longer)), 1)
+
+
+def _covered(cover: np.ndarray) -> np.ndarray:
+    """coverage >= 0.5, or >= half the best coverage when a thin shape would vanish entirely."""
     m = cover >= 0.5
-    if not m.any():
-        m = cover >= 0.5 * float(cover.max())
-    return np.pad(m, 1)
+    return m if m.any() else cover >= 0.5 * float(cover.max())
 
 
 def _grown(m: np.ndarray) -> np.ndarray:
