@@ -173,12 +173,15 @@ class Inputs:
 
     frames: (class, team, view) -> Frame (shaded, at the analysis resolution).
     silhouettes: (class, view, size_px) -> bool mask (coverage only).
+    pose_silhouettes: (class, pose, view, size_px) -> bool mask of a class's other poses (roster
+    `poses`); the class mesh itself is the pose "default", in `silhouettes`.
     thumbnails: (class, team, view) -> Frame at gameplay size, when rendered.
     settings: quality settings that produced them (resolution, spp, colour space ...).
     """
 
     frames: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
     silhouettes: dict[tuple[str, str, int], np.ndarray] = field(default_factory=dict)
+    pose_silhouettes: dict[tuple[str, str, str, int], np.ndarray] = field(default_factory=dict)
     thumbnails: dict[tuple[str, str, str], Frame] = field(default_factory=dict)
     teams: list[str] = field(default_factory=lambda: ["red", "blu"])
     settings: dict = field(default_factory=dict)

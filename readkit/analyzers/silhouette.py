@@ -44,6 +44,7 @@ UNIT_ACCURACY = "fraction identified"
 
 NORMALISED_HEIGHT = 64     # px: common height of the normalised masks (aligned IoU and the overlay)
 DESCRIPTOR_CACHE_SIZE = 4096   # masks whose descriptors silhouette_distance keeps (by content)
+DEFAULT_POSE = "default"       # the class mesh's pose (readkit.inputs.roster.DEFAULT_POSE)
 MAX_ASPECT = 4.0           # a very wide mask is fitted in NORMALISED_HEIGHT x MAX_ASPECT*NORMALISED_HEIGHT
 
 
@@ -170,7 +171,7 @@ def silhouette_distance(a, b) -> float:
 # --------------------------------------------------------------------------------------------------
 
 METRICS = {
-    "margin": Metric(UNIT_DISTANCE, Threshold(good=0.15, poor=0.06), "distance to the nearest other class"),
+    "margin": Metric(UNIT_DISTANCE, Threshold(good=0.12, poor=0.06), "distance to the nearest other class"),
     "identification": Metric(UNIT_ACCURACY, Threshold(good=1.0, poor=0.8),
                              "same-view identification accuracy at the smallest size"),
 }
@@ -178,13 +179,17 @@ THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 
 def _collect(inputs: Inputs):
-    """(class, view, size) -> mask, and where the masks came from.
+    """(class, pose, view, size) -> mask, and where the masks came from.
 
-    Without Inputs.silhouettes (image-only audits) the masks are the alpha >= 0.5 of the frames, the
-    first team's where present, all keyed at one size: the tallest frame's height in px.
+    The class mesh's masks (Inputs.silhouettes) are the pose DEFAULT_POSE; Inputs.pose_silhouettes
+    add the class's other poses. Without silhouettes (image-only audits) the masks are the
+    alpha >= 0.5 of the frames, the first team's where present, all keyed at one size: the tallest
+    frame's height in px.
     """
     if inputs.silhouettes:
-        return dict(inputs.silhouettes), "silhouettes"
+        masks = {(c, DEFAULT_POSE, v, s): m for (c, v, s), m in inputs.silhouettes.items()}
+        masks.update(inputs.pose_silhouettes)
+        return masks, "silhouettes"
     picked = {}
     teams = list(inputs.teams) or [None]
     for (cls, team, view), fr in inputs.frames.items():
@@ -195,8 +200,13 @@ def _collect(inputs: Inputs):
     if not picked:
         return {}, "frames alpha (no silhouettes given)"
     size = max(int(np.asarray(fr.alpha).shape[0]) for fr in picked.values())
-    return ({(c, v, size): fr.mask for (c, v), fr in picked.items()},
+    return ({(c, DEFAULT_POSE, v, size): fr.mask for (c, v), fr in picked.items()},
             f"frames alpha (no silhouettes given), keyed at the tallest frame height {size} px")
+
+
+def _who(cls: str, pose: str) -> str:
+    """A class, or a class in one of its poses, for titles and reasons."""
+    return cls if pose == DEFAULT_POSE else f"{cls} ({pose})"
 
 
 def _ordered(values):
@@ -231,17 +241,17 @@ def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
     return img
 
 
-def _pair_pictures(masks, norm, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
-    """Side-by-side masks of a pair at the largest size both have (readable) and at the smallest
-    (where it was decided), and their centroid-aligned overlay (normalised as for the aligned IoU)
-    at the smallest size."""
+def _pair_pictures(masks, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
+    """a, b: (class, pose). Side-by-side masks of the pair at the largest size both have (readable)
+    and at the smallest (where it was decided), and their centroid-aligned overlay (normalised as
+    for the aligned IoU) at the smallest size."""
     small = sizes[0]
-    big = max((s for s in sizes if (a, view, s) in norm and (b, view, s) in norm), default=small)
-    return (Picture(_pair_image(masks[(a, view, big)], masks[(b, view, big)]), f"{title}, {view} view, {big} px"),
-            Picture(_pair_image(masks[(a, view, small)], masks[(b, view, small)]),
-                    f"{title}, {view} view, {small} px (where the distance was measured)"),
-            Picture(_overlay(normalise_silhouette(masks[(a, view, small)]), normalise_silhouette(masks[(b, view, small)])),
-                    f"aligned at {small} px: {a} red, {b} blue, shared magenta"))
+    big = max((s for s in sizes if (*a, view, s) in masks and (*b, view, s) in masks), default=small)
+    ma, mb = masks[(*a, view, small)], masks[(*b, view, small)]
+    return (Picture(_pair_image(masks[(*a, view, big)], masks[(*b, view, big)]), f"{title}, {view} view, {big} px"),
+            Picture(_pair_image(ma, mb), f"{title}, {view} view, {small} px (where the distance was measured)"),
+            Picture(_overlay(normalise_silhouette(ma), normalise_silhouette(mb)),
+                    f"aligned at {small} px: {_who(*a)} red, {_who(*b)} blue, shared magenta"))
 
 
 def _matrices(classes, conf, dmat, small, margin: Threshold) -> list[Matrix]:
@@ -277,35 +287,34 @@ def estimate_accuracy(mask_a, mask_b, value: float) -> float:
     return float(abs(d - value))
 
 
-def _identify(norm, classes, views, sizes, query_size, protocol):
-    """Nearest-neighbour identification; returns (n_correct, n_queries, confusion counts)."""
+def _identify(desc, poses, classes, views, sizes, query_size, protocol):
+    """Nearest-neighbour identification of every (class, pose, view) at query_size; the gallery
+    holds every pose of every class at the largest size. Returns (n_correct, n_queries, confusion)."""
     big = sizes[-1]
     idx = {c: i for i, c in enumerate(classes)}
     conf = np.zeros((len(classes), len(classes)), dtype=int)
     correct = total = 0
     for c in classes:
-        for v in views:
-            q = norm.get((c, v, query_size))
-            if q is None:
-                continue
-            if protocol == "same_view":
-                gallery = [(c2, norm[(c2, v, big)]) for c2 in classes if (c2, v, big) in norm]
-            else:
-                gallery = [(c2, norm[(c2, v2, big)]) for c2 in classes for v2 in views
-                           if v2 != v and (c2, v2, big) in norm]
-            best = {}
-            for c2, g in gallery:
-                d = descriptor_distance(q, g)
-                best[c2] = min(best.get(c2, 2.0), d)
-            if c not in best or len(best) < 2:
-                continue
-            own = best[c]
-            others = [(d, idx[c2], c2) for c2, d in best.items() if c2 != c]
-            d_other, _, c_other = min(others)
-            predicted = c if own < d_other else c_other
-            correct += predicted == c
-            total += 1
-            conf[idx[c], idx[predicted]] += 1
+        for p in poses[c]:
+            for v in views:
+                q = desc.get((c, p, v, query_size))
+                if q is None:
+                    continue
+                gallery_views = [v] if protocol == "same_view" else [v2 for v2 in views if v2 != v]
+                best = {}
+                for c2 in classes:
+                    for p2 in poses[c2]:
+                        for v2 in gallery_views:
+                            g = desc.get((c2, p2, v2, big))
+                            if g is not None:
+                                best[c2] = min(best.get(c2, 2.0), descriptor_distance(q, g))
+                if c not in best or len(best) < 2:
+                    continue
+                d_other, _, c_other = min((d, idx[c2], c2) for c2, d in best.items() if c2 != c)
+                predicted = c if best[c] < d_other else c_other
+                correct += predicted == c
+                total += 1
+                conf[idx[c], idx[predicted]] += 1
     return correct, total, conf
 
 
@@ -313,10 +322,11 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     """Per class: distance to the nearest other class (margin); for the roster: identification accuracy.
 
     Per class (subject = class, view None): value = min over views of the margin at the smallest
-    size, where margin(class, view, size) = min over other classes of silhouette_distance in that
-    view and size. Roster (subject "roster"): value = same-view identification accuracy at the
-    smallest size (module docstring), with the most confusable pair, the confusion matrix and the
-    distance matrix in details.
+    size, where margin(class, view, size) = min over the class's poses, the other classes and their
+    poses of silhouette_distance in that view and size (a class reads when every one of its poses
+    is far from every pose of every other class). Roster (subject "roster"): value = same-view
+    identification accuracy at the smallest size over every pose (module docstring), with the most
+    confusable (class, pose) pair, the confusion matrix and the distance matrix in details.
     """
     grading = Grading.of(thresholds, THRESHOLDS)
     th_id = grading["identification"]
@@ -325,22 +335,23 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         return [incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
                            "no silhouettes and no frames were given, so no class outline could be compared",
                            threshold=th_id)]
-    norm: dict = {}
+    desc: dict = {}
     unusable: dict = {}
     for key, m in masks.items():
         try:
-            norm[key] = describe(m)
+            desc[key] = describe(m)
         except ValueError as exc:
             unusable[key] = str(exc)
     classes = _ordered(k[0] for k in masks)
-    views = _ordered(k[1] for k in masks)
-    sizes = sorted({int(k[2]) for k in norm}) if norm else []
+    poses = {c: _ordered(k[1] for k in masks if k[0] == c) for c in classes}
+    views = _ordered(k[2] for k in masks)
+    sizes = sorted({int(k[3]) for k in desc}) if desc else []
     out: list[Measurement] = []
-    skipped = [f"{c}/{v}/{s}px: {r}" for (c, v, s), r in unusable.items()]
+    skipped = [f"{_who(c, p)}/{v}/{s}px: {r}" for (c, p, v, s), r in unusable.items()]
 
-    sheet = MaskSheet("Silhouette sheet", masks)
+    sheet = MaskSheet("Silhouette sheet", {(_who(c, p), v, s): m for (c, p, v, s), m in masks.items()})
 
-    if len([c for c in classes if any(k[0] == c for k in norm)]) < 2 or not sizes:
+    if len([c for c in classes if any(k[0] == c for k in desc)]) < 2 or not sizes:
         for c in classes:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
                                   "needs the non-empty silhouettes of at least two classes to compare outlines",
@@ -353,54 +364,60 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     small = sizes[0]
     pair_cache: dict = {}
 
-    def dist(k1, k2):
-        key = (k1, k2) if (k1, k2) <= (k2, k1) else (k2, k1)
+    def nearest_poses(a, b, v, s):
+        """(distance, pose of a, pose of b): the closest poses of classes a and b in view v, size s."""
+        key = (a, b, v, s) if a <= b else (b, a, v, s)
         if key not in pair_cache:
-            pair_cache[key] = descriptor_distance(norm[k1], norm[k2])
-        return pair_cache[key]
+            ds = [(descriptor_distance(desc[(key[0], p, v, s)], desc[(key[1], q, v, s)]), p, q)
+                  for p in poses[key[0]] for q in poses[key[1]]
+                  if (key[0], p, v, s) in desc and (key[1], q, v, s) in desc]
+            pair_cache[key] = min(ds) if ds else None
+        found = pair_cache[key]
+        if found is None or a <= b:
+            return found
+        return found[0], found[2], found[1]
 
-    # pair distances at the smallest size: min over the views both classes have
+    # pair distances at the smallest size: min over the views both classes have (and their poses)
     n = len(classes)
     dmat = np.full((n, n), np.nan)
-    dview: dict = {}
+    dwhere: dict = {}
     for i, a in enumerate(classes):
         for j, b in enumerate(classes):
-            ds = [(dist((a, v, small), (b, v, small)), v) for v in views
-                  if (a, v, small) in norm and (b, v, small) in norm]
+            ds = [(*found, v) for v in views if (found := nearest_poses(a, b, v, small)) is not None]
             if ds:
-                d, v = min(ds)
+                d, pa, pb, v = min(ds)
                 dmat[i, j] = d
-                dview[(a, b)] = v
+                dwhere[(a, b)] = (v, pa, pb)
 
     # per-class margins
-    for i, c in enumerate(classes):
+    for c in classes:
         th_m = grading.for_subject(c)["margin"]
         per_view: dict = {}
-        best = None                                     # (margin, view, nearest) at the smallest size
+        best = None                              # (margin, view, nearest, pose, nearest pose) at the smallest size
         for v in views:
             for s in sizes:
-                if (c, v, s) not in norm:
-                    continue
-                cand = [(dist((c, v, s), (c2, v, s)), c2) for c2 in classes
-                        if c2 != c and (c2, v, s) in norm]
+                cand = [(*found, c2) for c2 in classes if c2 != c
+                        if (found := nearest_poses(c, c2, v, s)) is not None]
                 if not cand:
                     continue
-                d, c2 = min(cand)
-                per_view.setdefault(v, {})[str(s)] = {"margin": round(float(d), 6), "nearest": c2}
+                d, p, p2, c2 = min(cand)
+                per_view.setdefault(v, {})[str(s)] = {"margin": round(float(d), 6), "nearest": c2,
+                                                      "pose": p, "nearest_pose": p2}
                 if s == small and (best is None or d < best[0]):
-                    best = (d, v, c2)
+                    best = (d, v, c2, p, p2)
         if best is None:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
                                   f"no usable {small} px silhouette of {c} shares a view with another class",
                                   threshold=th_m, details={"per_view": per_view, "skipped": skipped}))
             continue
-        d, v, c2 = best
-        acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
-        details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
-                   "contour_px": CONTOUR_PX, "source": source}
-        evidence = list(_pair_pictures(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)"))
-        reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
-                  f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
+        d, v, c2, p, p2 = best
+        acc = estimate_accuracy(masks[(c, p, v, small)], masks[(c2, p2, v, small)], d)
+        details = {"nearest_class": c2, "view": v, "size_px": small, "pose": p, "nearest_pose": p2,
+                   "poses": poses[c], "per_view": per_view, "contour_px": CONTOUR_PX, "source": source}
+        evidence = list(_pair_pictures(masks, (c, p), (c2, p2), v, sizes,
+                                       f"{_who(c, p)} (left) vs its nearest class {_who(c2, p2)} (right)"))
+        reason = (f"{_who(c, p)}'s silhouette is {d:.3f} from {_who(c2, p2)}'s in the {v} view at {small} px "
+                  f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width, pose) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
                            accuracy=acc if np.isfinite(acc) else None,
                            accuracy_method=f"change of the distance with contours traced at half resolution ({CONTOUR_PX // 2} px)",
@@ -409,12 +426,12 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     # roster: identification accuracy per size, confusion, most confusable pair
     acc_same, acc_other, conf_small = {}, {}, None
     for s in sizes:
-        k, t, conf = _identify(norm, classes, views, sizes, s, "same_view")
+        k, t, conf = _identify(desc, poses, classes, views, sizes, s, "same_view")
         acc_same[str(s)] = round(k / t, 6) if t else None
         if s == small:
             conf_small, n_small, k_small = conf, t, k
         if len(views) >= 2:
-            k2, t2, _ = _identify(norm, classes, views, sizes, s, "other_views")
+            k2, t2, _ = _identify(desc, poses, classes, views, sizes, s, "other_views")
             acc_other[str(s)] = round(k2 / t2, 6) if t2 else None
     off = [(dmat[i, j], i, j) for i in range(n) for j in range(i + 1, n) if np.isfinite(dmat[i, j])]
     pair = None
@@ -422,11 +439,13 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     if off:
         d_pair, i, j = min(off)
         a, b = classes[i], classes[j]
-        v = dview[(a, b)]
-        pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
+        v, pa, pb = dwhere[(a, b)]
+        pair = {"classes": [a, b], "poses": [pa, pb], "distance": round(float(d_pair), 6), "view": v,
+                "size_px": small}
         evidence.append(PictureRow(
-            f"Most confusable pair: {a} and {b}",
-            _pair_pictures(masks, norm, a, b, v, sizes, f"most confusable pair: {a} (left) vs {b} (right)"),
+            f"Most confusable pair: {_who(a, pa)} and {_who(b, pb)}",
+            _pair_pictures(masks, (a, pa), (b, pb), v, sizes,
+                           f"most confusable pair: {_who(a, pa)} (left) vs {_who(b, pb)} (right)"),
             note=f"Silhouette distance {d_pair:.3g} in the {v} view at {small} px (0 identical, 1 nothing in common)."))
     evidence.extend(_matrices(classes, conf_small, dmat, small, grading["margin"]))
     xs = [s for s in sizes if acc_same[str(s)] is not None]
@@ -434,15 +453,16 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                                "same-view identification accuracy", threshold=th_id.good))
     evidence.append(sheet)
     details = {
-        "classes": classes, "views": views, "sizes_px": sizes, "source": source,
-        "protocol": ("same_view: query (class, view, size) vs every class's same view at the largest size; "
-                     "identified when its own class is strictly nearest. other_views: leave one view out, "
-                     "gallery = all classes' other views at the largest size (not graded)."),
+        "classes": classes, "poses": poses, "views": views, "sizes_px": sizes, "source": source,
+        "protocol": ("same_view: query (class, pose, view, size) vs every class's every pose in the same view "
+                     "at the largest size; identified when its own class is strictly nearest. other_views: "
+                     "leave one view out, gallery = all classes' poses in the other views at the largest size "
+                     "(not graded)."),
         "accuracy_same_view": acc_same, "accuracy_other_views": acc_other,
         "confusion_matrix": {"size_px": small, "protocol": "same_view", "rows": "true class",
                              "cols": "predicted class", "classes": classes,
                              "counts": conf_small.tolist() if conf_small is not None else []},
-        "distance_matrix": {"size_px": small, "classes": classes, "aggregate": "min over views",
+        "distance_matrix": {"size_px": small, "classes": classes, "aggregate": "min over views and poses",
                             "values": [[None if not np.isfinite(x) else round(float(x), 6) for x in row]
                                        for row in dmat]},
         "most_confusable_pair": pair, "skipped": skipped,
@@ -458,8 +478,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                 if i != j and conf_small[i, j] > 0]
     reason = (f"{k_small} of {n_small} silhouettes at {small} px were identified by their nearest class "
               f"(expected all); confused: {', '.join(confused) or 'none'}"
-              + (f"; most confusable pair {pair['classes'][0]}|{pair['classes'][1]} at {pair['distance']:.3f}"
-                 if pair else ""))
+              + (f"; most confusable pair {_who(a, pa)}|{_who(b, pb)} at {pair['distance']:.3f}" if pair else ""))
     out.append(measure(CHECK, "roster", None, None, value, UNIT_ACCURACY, th_id, reason_if_bad=reason,
                        accuracy=se, accuracy_method=f"binomial standard error over {n_small} queries",
                        details=details, evidence=evidence))

@@ -45,6 +45,7 @@ class Rendered:
     frames: dict = dataclasses.field(default_factory=dict)
     thumbnails: dict = dataclasses.field(default_factory=dict)
     silhouettes: dict = dataclasses.field(default_factory=dict)
+    pose_silhouettes: dict = dataclasses.field(default_factory=dict)  # (class, pose, view, size) -> mask
     renders: dict = dataclasses.field(default_factory=dict)          # RGBA8 of frames
     broken: dict = dataclasses.field(default_factory=dict)           # class -> reason
     counts: dict = dataclasses.field(default_factory=dict)           # kind -> count
@@ -91,6 +92,29 @@ class _VisibilityCache:
         self._items.clear()
 
 
+def _render_poses(roster, cls: str, staged: dict, out: Rendered, tick) -> None:
+    """Coverage masks of the class's other poses ([classes.<c>] poses), every view and size, into
+    staged[(cls, pose, view, size)] (Roster.pose_scene: coverage needs no materials)."""
+    from reference_shading.render import render
+
+    for pose in roster.classes[cls].poses:
+        # its own Visibility: _VisibilityCache tells geometries apart by face_material only, which two
+        # poses of one mesh share
+        cache = _VisibilityCache(roster.quality.threads or None)
+        try:
+            for view in roster.views:
+                for size in sorted(roster.silhouette_sizes, reverse=True):
+                    t1 = time.perf_counter()
+                    scene = roster.pose_scene(cls, pose, view, size)
+                    rnd = render(scene, COVERAGE_ONLY, visibility=cache.get(scene.geometry),
+                                 threads=roster.quality.threads or None)
+                    staged[(cls, pose, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+                    _count(out, "silhouette", rnd, time.perf_counter() - t1)
+                    tick(f"{cls} {pose} {view} silhouette {size}px")
+        finally:
+            cache.close()
+
+
 def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> dict:
     """Every render of one class (frames, thumbnails, silhouettes) into a staging dict; raises on
     the first failure so that a class is either complete or absent."""
@@ -103,7 +127,7 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
     roles = roster.part_roles(cls)
     geoms = {t: roster.materials_for(cls, t)[0] for t in teams}
     out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
-    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}}
+    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}, "pose_silhouettes": {}}
     cache = _VisibilityCache(threads)
     try:
         for team in teams:
@@ -131,6 +155,7 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
                     staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
                     _count(out, "silhouette", rnd, time.perf_counter() - t1)
                     tick(f"{cls} {view} silhouette {size}px")
+            _render_poses(roster, cls, staged["pose_silhouettes"], out, tick)
     finally:
         cache.close()
     staged["renders"] = {k: rgba8(f.rgb, f.alpha) for k, f in staged["frames"].items()}
@@ -142,9 +167,12 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
     teams, views and sizes. A class that fails goes to `broken` with the reason (one line, paths
     relative to the roster) and the others carry on."""
     teams, views = roster.team_names, list(roster.views)
-    per_class = (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
-                 + (len(views) * len(roster.silhouette_sizes) if plan.silhouettes else 0))
-    total = per_class * len(roster.classes)
+    def per_class(cls: str) -> int:
+        return (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
+                + (len(views) * len(roster.silhouette_sizes) * (1 + len(roster.classes[cls].poses))
+                   if plan.silhouettes else 0))
+
+    total = sum(per_class(c) for c in roster.class_names)
     out = Rendered()
     done = [0]
 
@@ -166,9 +194,9 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
             if not reason.startswith(f"{roster.path}: "):    # not already naming a roster key
                 reason = f"{roster.path}: classes.{cls}: {reason}"
             out.broken[cls] = relative_text(reason, roster.path.parent)
-            done[0] = class_start + per_class
+            done[0] = class_start + per_class(cls)
             continue
-        for kind in ("frames", "thumbnails", "silhouettes", "renders"):
+        for kind in ("frames", "thumbnails", "silhouettes", "pose_silhouettes", "renders"):
             getattr(out, kind).update(staged[kind])
     return out
 
@@ -176,6 +204,7 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
 def audit_inputs(roster, rendered, plan):
     """The analyzers' Inputs for a rendered roster (the audit's and the coarse accuracy run's)."""
     return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
+                  pose_silhouettes=rendered.pose_silhouettes if plan.silhouettes else {},
                   thumbnails=rendered.thumbnails, teams=roster.team_names,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),

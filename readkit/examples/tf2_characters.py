@@ -11,6 +11,9 @@ chest; scout slim with a cap and a bat; soldier helmet and rocket launcher on th
 tank and flamethrower; demoman grenade launcher; engineer hard hat and wrench; medic long coat and
 medigun; sniper wide brim and long rifle; spy slim suit and knife).
 
+A few classes also come in other poses (CLASS_POSES: the scout running, the demoman and the heavy
+aiming), written as <class>_<pose>.glb for the roster's `poses` table.
+
 `build_roster_meshes(out_dir)` is deterministic (the same bytes every time: only fixed numbers, no
 time or randomness) and cached: a stamp file holds a hash of the builder's parameters and source,
 and the build is skipped while the stamp and the nine files match.
@@ -300,12 +303,44 @@ ACCESSORIES = {"scout": _scout, "soldier": _soldier, "pyro": _pyro, "demoman": _
 PART_ORDER = ("feet", "legs", "waist", "chest", "arms", "hands", "head", "hat", "weapon")
 
 
-def character_parts(class_name: str) -> dict[str, trimesh.Trimesh]:
-    """part name -> one closed(ish) Trimesh per part for one class, in a fixed order."""
+# Poses besides the neutral stance (the class mesh), built as <class>_<pose>.glb for the roster's
+# [classes.<c>] poses: "aim" raises arms, hands and weapon about the shoulder line; "run" swings
+# the legs (and feet) forward and back about the hip line.
+POSES = {"aim": dict(raise_deg=50.0), "run": dict(stride_deg=28.0)}
+CLASS_POSES = {"scout": ("run",), "heavy": ("aim",), "demoman": ("aim",)}
+
+
+def _rotate_x(mesh: trimesh.Trimesh, deg: float, pivot_y: float) -> None:
+    """Rotate in place about the X axis through (0, pivot_y, 0); positive deg lifts +Z points up."""
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(-deg), [1, 0, 0], [0, pivot_y, 0]))
+
+
+def _pose(fig: dict, pose: str) -> None:
+    """Apply POSES[pose] to the figure's parts in place (before the weapon is mirrored: it is in
+    the same frame as the arms here)."""
+    parts = fig["parts"]
+    if "raise_deg" in POSES[pose]:
+        for name in ("arms", "hands", "weapon"):
+            for m in parts.get(name, []):
+                _rotate_x(m, POSES[pose]["raise_deg"], fig["shoulder_y"])
+    if "stride_deg" in POSES[pose]:
+        for name in ("legs", "feet"):
+            for m in parts[name]:                                    # one mesh per leg / foot
+                side = 1.0 if m.centroid[0] > 0 else -1.0
+                _rotate_x(m, side * POSES[pose]["stride_deg"], fig["hip_y"])
+
+
+def character_parts(class_name: str, pose: str | None = None) -> dict[str, trimesh.Trimesh]:
+    """part name -> one closed(ish) Trimesh per part for one class, in a fixed order; in one of
+    POSES when `pose` is given (None: the neutral stance)."""
     if class_name not in BODY:
         raise ValueError(f"class {class_name!r}: expected one of {', '.join(CLASSES)}")
+    if pose is not None and pose not in POSES:
+        raise ValueError(f"pose {pose!r}: expected one of {', '.join(POSES)}")
     fig = _body(BODY[class_name])
     ACCESSORIES[class_name](fig)
+    if pose is not None:
+        _pose(fig, pose)
     parts = fig["parts"]
     names = [n for n in PART_ORDER if n in parts] + sorted(n for n in parts if n not in PART_ORDER)
     out = {n: _join(parts[n]) for n in names}
@@ -315,10 +350,10 @@ def character_parts(class_name: str) -> dict[str, trimesh.Trimesh]:
     return out
 
 
-def character_scene(class_name: str) -> trimesh.Scene:
+def character_scene(class_name: str, pose: str | None = None) -> trimesh.Scene:
     """A trimesh.Scene with one node per part, node, geometry and material all named after the part."""
     scene = trimesh.Scene()
-    for name, mesh in character_parts(class_name).items():
+    for name, mesh in character_parts(class_name, pose).items():
         mesh.visual = trimesh.visual.TextureVisuals(
             material=trimesh.visual.material.PBRMaterial(name=name, baseColorFactor=[200, 200, 200, 255],
                                                          metallicFactor=0.0, roughnessFactor=1.0))
@@ -326,14 +361,15 @@ def character_scene(class_name: str) -> trimesh.Scene:
     return scene
 
 
-def character_glb(class_name: str) -> bytes:
-    return character_scene(class_name).export(file_type="glb")
+def character_glb(class_name: str, pose: str | None = None) -> bytes:
+    return character_scene(class_name, pose).export(file_type="glb")
 
 
 def _stamp() -> str:
     """Content hash of everything that decides the output bytes: parameters, source, trimesh version."""
     h = hashlib.sha256()
-    h.update(json.dumps({"version": BUILDER_VERSION, "body": BODY, "sections": SECTIONS,
+    h.update(json.dumps({"version": BUILDER_VERSION, "body": BODY, "sections": SECTIONS, "poses": POSES,
+                         "class_poses": CLASS_POSES,
                          "subdiv": SPHERE_SUBDIV, "trimesh": trimesh.__version__}, sort_keys=True).encode())
     h.update(Path(__file__).read_bytes())
     return h.hexdigest()
@@ -345,13 +381,14 @@ def build_roster_meshes(out_dir, classes=CLASSES, force: bool = False) -> list[P
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{c}.glb" for c in classes]
+    posed = [(c, pose, out_dir / f"{c}_{pose}.glb") for c in classes for pose in CLASS_POSES.get(c, ())]
     stamp_path = out_dir / STAMP_NAME
     stamp = _stamp()
-    if (not force and all(p.is_file() for p in paths) and stamp_path.is_file()
+    if (not force and all(p.is_file() for p in paths + [q for _, _, q in posed]) and stamp_path.is_file()
             and stamp_path.read_text().strip() == stamp):
         return paths
-    for c, p in zip(classes, paths):
-        data = character_glb(c)
+    for c, pose, p in [(c, None, p) for c, p in zip(classes, paths)] + posed:
+        data = character_glb(c, pose)
         tmp = p.with_suffix(".glb.tmp")
         tmp.write_bytes(data)
         tmp.replace(p)

@@ -20,7 +20,8 @@ Layout (top level):
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
                          thresholds, ambient, lights, override (Material keys applied to all its
-                         materials), file_albedo, fix_normals; teams.<team>.mesh
+                         materials), file_albedo, fix_normals; teams.<team>.mesh; poses = { name =
+                         mesh } (more meshes of the class, rendered for its silhouettes)
 """
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ DEFAULT_SILHOUETTE_SIZES = (256, 64, 32)
 DEFAULT_ROLES = {"feet": ["feet"], "legs": ["legs"], "waist": ["waist"], "chest": ["chest"],
                  "weapon": ["weapon"], "head": ["head"]}
 GENERATOR_PREFIX = "readkit.examples."
+DEFAULT_POSE = "default"           # the class mesh's pose, beside the [classes.<c>] poses table
 _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
@@ -58,7 +60,7 @@ _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient", "override", "lights", "file_albedo", "fix_normals"}
+               "thresholds", "ambient", "override", "lights", "file_albedo", "fix_normals", "poses"}
 _CLASS_TEAM_KEYS = {"parts", "mesh"}
 
 
@@ -148,10 +150,19 @@ class ClassSpec:
     fix_normals: bool = False                          # flip bodies whose faces wind inward (meshio.orient_outward)
     # team -> library, when overridden
     materials: dict[str, dict[str, Material | UnreadableMaterial]] = field(default_factory=dict)
+    poses: dict[str, Path] = field(default_factory=dict)   # pose name -> mesh, besides the class mesh (DEFAULT_POSE)
 
-    def mesh_for(self, team: str | None) -> Path:
-        """The mesh file for `team`: the team's own mesh when given, else the class mesh."""
+    def mesh_for(self, team: str | None, pose: str | None = None) -> Path:
+        """The mesh file for `team`: the team's own mesh when given, else the class mesh; a pose's
+        mesh when `pose` names one of `poses` (poses are one mesh for every team)."""
+        if pose is not None and pose != DEFAULT_POSE:
+            return self.poses[pose]
         return self.team_meshes.get(team, self.mesh) if team is not None else self.mesh
+
+    @property
+    def pose_names(self) -> list[str]:
+        """DEFAULT_POSE (the class mesh), then the roster's `poses` in their order."""
+        return [DEFAULT_POSE, *self.poses]
 
     def parts_for(self, team: str) -> dict[str, str]:
         """part label -> material name for `team` (class parts, then the team's overrides)."""
@@ -208,13 +219,13 @@ class Roster:
                if analyzer.id in spec.thresholds}
         return Grading(self.thresholds_for(None, analyzer.id, defaults), own)
 
-    def geometry(self, class_name: str, team: str | None = None):
-        """The class's Geometry (the team's own mesh when the class gives one), loaded once and
-        cached on the roster (do not modify it)."""
+    def geometry(self, class_name: str, team: str | None = None, pose: str | None = None):
+        """The class's Geometry (the team's own mesh when the class gives one, the pose's mesh for a
+        pose), loaded once and cached on the roster (do not modify it)."""
         spec = self._class(class_name)
         if class_name in self.missing:
             raise ValueError(self.missing[class_name])
-        mesh = spec.mesh_for(team)
+        mesh = spec.mesh_for(team, pose)
         if mesh not in self._geometry:
             from reference_shading.meshio import SidecarError, load_geometry
 
@@ -223,6 +234,7 @@ class Roster:
                                      up=spec.up, scale=spec.scale)
             except ValueError as exc:
                 key = ("sidecar" if isinstance(exc, SidecarError) else
+                       f"poses.{pose}" if pose not in (None, DEFAULT_POSE) else
                        f"teams.{team}.mesh" if mesh != spec.mesh else "mesh")
                 raise ValueError(f"{self.path}: classes.{class_name}.{key}: {exc}") from None
             if spec.fix_normals:
@@ -268,6 +280,20 @@ class Roster:
         ambient = spec.ambient if spec.ambient is not None else self.rig.ambient
         return Scene(geometry=geom, materials=materials, lights=self.rig.lights_for_view(view, spec.lights), ambient=ambient,
                      camera=camera, name=f"{self.name}/{class_name}/{team}/{view}")
+
+    def pose_scene(self, class_name: str, pose: str, view: str, height_px: int) -> Scene:
+        """A coverage-only Scene of one of the class's poses: the pose's mesh, framed as scene()
+        frames the class mesh, with one plain material (a silhouette needs no shading, and a pose
+        mesh need not carry the class's parts)."""
+        from reference_shading.camera import orbit_camera
+
+        source = self.geometry(class_name, None, pose)
+        geom = dataclasses.replace(source, face_material=np.zeros_like(source.face_material),
+                                   material_names=["default"])
+        camera = orbit_camera(geom.bounds, view=view, projection="orthographic", height_px=int(height_px),
+                              spp=int(self.quality.spp))
+        return Scene(geometry=geom, materials=[Material()], lights=self.rig.lights_for_view(view),
+                     ambient=self.rig.ambient, camera=camera, name=f"{self.name}/{class_name}/{pose}/{view}")
 
     def settings(self) -> dict:
         """JSON-able settings for reports: quality, views, sizes, checks."""
@@ -549,7 +575,19 @@ def _class_spec(cname: str, d, f: str, base: Path, teams: dict[str, Team], defau
                      default_material=default_material, roles=roles, parts=parts, team_parts=team_parts,
                      thresholds=thresholds, ambient=ambient, override=override, materials=materials,
                      lights=lights, team_meshes=team_meshes, file_albedo=file_albedo,
-                     fix_normals=fix_normals)
+                     fix_normals=fix_normals, poses=_poses(d.get("poses", {}), f"{at}.poses", base))
+
+
+def _poses(table, where: str, base: Path) -> dict[str, Path]:
+    """`poses = { idle = "idle.obj", run = "run.obj" }`: pose name -> mesh path (existence:
+    _missing_files). The class mesh is the pose DEFAULT_POSE, which a roster cannot redefine."""
+    out = {}
+    for name, mesh in _table(table, where).items():
+        if name == DEFAULT_POSE:
+            raise ValueError(f"{where}.{name}: {DEFAULT_POSE!r} is the class mesh's own pose; "
+                             f"expected another pose name")
+        out[name] = base / _string(mesh, f"{where}.{name}")
+    return out
 
 
 def _with_file_albedo(source, geom, library, spec: ClassSpec, team: str, where: str) -> list[Material]:
@@ -607,6 +645,7 @@ def _missing_files(classes: dict[str, ClassSpec], generate: str | None, f: str) 
         if c.sidecar is not None:
             files.append(("sidecar", c.sidecar, ""))
         files += [(f"teams.{t}.mesh", m, "") for t, m in c.team_meshes.items()]
+        files += [(f"poses.{p}", m, hint) for p, m in c.poses.items()]
         for key, file, extra in files:
             if not file.is_file():
                 what = "not a file" if file.exists() else "file not found"
