@@ -336,3 +336,29 @@ def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
     d = ((1.0 - ORIENTATION_WEIGHT - REGION_WEIGHT) * d_context + ORIENTATION_WEIGHT * d_orient
          + REGION_WEIGHT * d_region)
     return float(min(1.0, max(0.0, float(d.min()))))
+
+
+def distance_matrix(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor]) -> np.ndarray:
+    """descriptor_distance for every (row, col) pair, float64 (len(rows), len(cols)): the same
+    formula, one matrix product per row over all the columns (equal to the pairwise function up to
+    float32 rounding, ~1e-6; use descriptor_distance where exact symmetry matters)."""
+    out = np.zeros((len(rows), len(cols)))
+    if not rows or not cols:
+        return out
+    ctx = np.stack([d.context_both for d in cols])                     # (m, K, 2N)
+    orient = np.stack([d.orientation_both for d in cols])              # (m, 2, K)
+    region = np.stack([d.region_both for d in cols])                   # (m, 2, P)
+    region_sq = np.array([d.region_sq for d in cols])[:, None]
+    keys = [d.key for d in cols]
+    w_c = 1.0 - ORIENTATION_WEIGHT - REGION_WEIGHT
+    for i, a in enumerate(rows):
+        sim = (a.context @ ctx).reshape(len(cols), N_POINTS, 2, N_POINTS)   # [b, i of a, mirror, j of b]
+        d_context = (np.sqrt(np.maximum(1.0 - sim.max(axis=3), 0.0)).sum(axis=1)
+                     + np.sqrt(np.maximum(1.0 - sim.max(axis=1), 0.0)).sum(axis=2)) * (0.5 / N_POINTS)
+        d_orient = np.sqrt(np.maximum(1.0 - orient @ a.orientation, 0.0))
+        inter = region @ a.region_both[0]
+        d_region = 1.0 - inter / np.maximum(a.region_sq + region_sq - inter, 1e-12)
+        d = w_c * d_context + ORIENTATION_WEIGHT * d_orient + REGION_WEIGHT * d_region
+        out[i] = np.clip(d.min(axis=1), 0.0, 1.0)
+        out[i, [j for j, k in enumerate(keys) if k == a.key]] = 0.0
+    return out

@@ -36,7 +36,7 @@ from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metr
                                    measure)
 from readkit.analyzers.evidence import MaskSheet, Matrix, Picture, PictureRow, PlotSeries
 from readkit.analyzers.shape_distance import (CONTOUR_PX, ShapeDescriptor, as_bool_mask, crop, descriptor_distance,
-                                             shape_descriptor)
+                                             distance_matrix, shape_descriptor)
 
 CHECK = "silhouette_distinctiveness"
 UNIT_DISTANCE = "inner-distance shape context distance (0–1, mirror-min)"
@@ -287,27 +287,55 @@ def estimate_accuracy(mask_a, mask_b, value: float) -> float:
     return float(abs(d - value))
 
 
-def _identify(desc, poses, classes, views, sizes, query_size, protocol):
+class _Distances:
+    """Distances between described masks, computed a (view, size) × (view, size) block at a time
+    (shape_distance.distance_matrix) and kept: the roster-wide comparison is a few matrix products
+    per block instead of one Python call per pair."""
+
+    def __init__(self, desc: dict):
+        self.desc = desc
+        self.entries: dict = {}                  # (view, size) -> [(class, pose)]
+        for (c, p, v, s) in desc:
+            self.entries.setdefault((v, s), []).append((c, p))
+        self.blocks: dict = {}
+
+    def block(self, v1, s1, v2, s2):
+        """({(class, pose): row}, {(class, pose): col}, matrix) between (v1, s1) and (v2, s2)."""
+        key = (v1, s1, v2, s2)
+        if key not in self.blocks:
+            rows, cols = self.entries.get((v1, s1), []), self.entries.get((v2, s2), [])
+            m = distance_matrix([self.desc[(*e, v1, s1)] for e in rows], [self.desc[(*e, v2, s2)] for e in cols])
+            self.blocks[key] = ({e: i for i, e in enumerate(rows)}, {e: j for j, e in enumerate(cols)}, m)
+        return self.blocks[key]
+
+    def nearest_poses(self, a, b, v, s, poses):
+        """(distance, pose of a, pose of b) of the closest poses of classes a and b in view v at
+        size s, or None when they do not share that view and size."""
+        rows, cols, m = self.block(v, s, v, s)
+        found = [(float(m[rows[(a, p)], cols[(b, q)]]), p, q) for p in poses[a] for q in poses[b]
+                 if (a, p) in rows and (b, q) in cols]
+        return min(found) if found else None
+
+
+def _identify(dists: _Distances, poses, classes, views, sizes, query_size, protocol):
     """Nearest-neighbour identification of every (class, pose, view) at query_size; the gallery
     holds every pose of every class at the largest size. Returns (n_correct, n_queries, confusion)."""
     big = sizes[-1]
     idx = {c: i for i, c in enumerate(classes)}
     conf = np.zeros((len(classes), len(classes)), dtype=int)
     correct = total = 0
-    for c in classes:
-        for p in poses[c]:
-            for v in views:
-                q = desc.get((c, p, v, query_size))
-                if q is None:
-                    continue
-                gallery_views = [v] if protocol == "same_view" else [v2 for v2 in views if v2 != v]
+    for v in views:
+        gallery_views = [v] if protocol == "same_view" else [v2 for v2 in views if v2 != v]
+        blocks = [dists.block(v, query_size, v2, big) for v2 in gallery_views]
+        for c in classes:
+            for p in poses[c]:
                 best = {}
-                for c2 in classes:
-                    for p2 in poses[c2]:
-                        for v2 in gallery_views:
-                            g = desc.get((c2, p2, v2, big))
-                            if g is not None:
-                                best[c2] = min(best.get(c2, 2.0), descriptor_distance(q, g))
+                for rows, cols, m in blocks:
+                    if (c, p) not in rows:
+                        continue
+                    row = m[rows[(c, p)]]
+                    for (c2, _), j in cols.items():
+                        best[c2] = min(best.get(c2, 2.0), float(row[j]))
                 if c not in best or len(best) < 2:
                     continue
                 d_other, _, c_other = min((d, idx[c2], c2) for c2, d in best.items() if c2 != c)
@@ -362,20 +390,10 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         return out
 
     small = sizes[0]
-    pair_cache: dict = {}
+    dists = _Distances(desc)
 
     def nearest_poses(a, b, v, s):
-        """(distance, pose of a, pose of b): the closest poses of classes a and b in view v, size s."""
-        key = (a, b, v, s) if a <= b else (b, a, v, s)
-        if key not in pair_cache:
-            ds = [(descriptor_distance(desc[(key[0], p, v, s)], desc[(key[1], q, v, s)]), p, q)
-                  for p in poses[key[0]] for q in poses[key[1]]
-                  if (key[0], p, v, s) in desc and (key[1], q, v, s) in desc]
-            pair_cache[key] = min(ds) if ds else None
-        found = pair_cache[key]
-        if found is None or a <= b:
-            return found
-        return found[0], found[2], found[1]
+        return dists.nearest_poses(a, b, v, s, poses)
 
     # pair distances at the smallest size: min over the views both classes have (and their poses)
     n = len(classes)
@@ -426,12 +444,12 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     # roster: identification accuracy per size, confusion, most confusable pair
     acc_same, acc_other, conf_small = {}, {}, None
     for s in sizes:
-        k, t, conf = _identify(desc, poses, classes, views, sizes, s, "same_view")
+        k, t, conf = _identify(dists, poses, classes, views, sizes, s, "same_view")
         acc_same[str(s)] = round(k / t, 6) if t else None
         if s == small:
             conf_small, n_small, k_small = conf, t, k
         if len(views) >= 2:
-            k2, t2, _ = _identify(desc, poses, classes, views, sizes, s, "other_views")
+            k2, t2, _ = _identify(dists, poses, classes, views, sizes, s, "other_views")
             acc_other[str(s)] = round(k2 / t2, 6) if t2 else None
     off = [(dmat[i, j], i, j) for i in range(n) for j in range(i + 1, n) if np.isfinite(dmat[i, j])]
     pair = None
