@@ -28,7 +28,8 @@ SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhoue
              height_px=96, spp=1, thumbnail_px=32)
 CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
-PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "roster"}, "team_separation": {"pyro", "roster"},
+PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "scout", "soldier", "roster"},   # scout: a pose
+           "team_separation": {"pyro", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
            "rim_highlight": {"medic"}}
 
@@ -84,11 +85,12 @@ def test_select_analyzers_rejects_unknown_ids():
 
 def test_renders_counted_per_kind_and_sized(small_result):
     s = small_result.report["settings"]
-    # 3 classes x 2 teams x 2 views shaded and thumbnails; 3 classes x 2 views x 2 sizes coverage only
+    # 3 classes x 2 teams x 2 views shaded and thumbnails; (3 classes + 2 poses: scout run, heavy aim)
+    # x 2 views x 2 sizes coverage only
     assert s["renders"]["shaded"]["count"] == 12
     assert s["renders"]["thumbnail"]["count"] == 12
-    assert s["renders"]["silhouette"]["count"] == 12
-    assert s["renders"]["silhouette"]["passes"] == {"primary": 12}     # coverage only: no shading, no shadows
+    assert s["renders"]["silhouette"]["count"] == 20
+    assert s["renders"]["silhouette"]["passes"] == {"primary": 20}     # coverage only: no shading, no shadows
     assert all(p.endswith("shade") for p in nonempty(s["renders"]["shaded"]["passes"], "shading passes"))
     assert s["height_px"] == 96 and s["spp"] == 1 and s["colour_space"] == "cam16ucs"
     assert s["meshes"]["scout"] == "meshes/scout.glb"
@@ -158,7 +160,7 @@ def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
     seen = []
     again = run_audit(small_roster, progress=lambda stage, done, total, label: seen.append((stage, done, total)))
     last = {stage: (done, total) for stage, done, total in seen}
-    assert last["render"] == (36, 36) and last["analyze"] == (6, 6)     # 12 shaded + 12 thumbnails + 12 masks
+    assert last["render"] == (44, 44) and last["analyze"] == (6, 6)     # 12 shaded + 12 thumbnails + 20 masks
     assert [s for s, _, _ in seen if s == "render"] == ["render"] * 36
     assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
 
@@ -191,8 +193,8 @@ def test_flawed_roster_fails_the_planted_checks(flawed_result):
     failing = {(c["id"], c["subject"]) for c in rep["checks"] if c["status"] == "fail"}
     assert {cid for cid, _ in failing} == set(CHECK_IDS)       # every kind of check catches its flaw
     for cid, subjects in PLANTED.items():
-        planted_class = next(s for s in sorted(subjects) if s != "roster" and s != "sniper")
-        assert (cid, planted_class) in failing, (cid, planted_class)
+        for planted_class in sorted(subjects - {"roster", "sniper", "soldier"}):   # not their partners
+            assert (cid, planted_class) in failing, (cid, planted_class)
 
 
 # The side effects the flawed roster's header documents: the demoman's black Lambert shadows, the
@@ -434,7 +436,8 @@ def test_full_example_roster_passes():
     assert result.exit_code() == 0, failing
     validate_report(rep)
     s = rep["settings"]
-    assert s["renders"]["shaded"]["count"] == 9 * 2 * 4 and s["renders"]["silhouette"]["count"] == 9 * 4 * 3
+    # silhouettes: (9 classes + 3 poses: scout run, demoman and heavy aim) x 4 views x 3 sizes
+    assert s["renders"]["shaded"]["count"] == 9 * 2 * 4 and s["renders"]["silhouette"]["count"] == 12 * 4 * 3
     assert s["renders"]["thumbnail"]["count"] == 9 * 2 * 4
     assert rep["roster_file"] == "roster.toml" and rep["roster"] == "tf2_example"
 

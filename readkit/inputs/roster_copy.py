@@ -59,6 +59,8 @@ def reduced_roster(roster_path, out_dir, *, classes=None, views=None, silhouette
                 cdoc[key] = dst.relative_to(out_dir).as_posix()
             else:
                 cdoc[key] = orig.as_posix()
+        if isinstance(cdoc.get("poses"), dict):              # pose meshes stay where they are
+            cdoc["poses"] = {p: (src.parent / m).resolve().as_posix() for p, m in cdoc["poses"].items()}
     _absolute_textures(doc, src.parent)
     if edit is not None:
         edit(doc)
