@@ -516,8 +516,9 @@ ANALYZER = Analyzer(
         "direction, so that a bent arm or a raised weapon changes little while a different hat, "
         "weapon or build changes a lot (a mirrored figure counts as the same, an upside-down one does "
         "not). 0 = identical, around 0.1 = a clearly different figure (see the README). Each "
-        "class must stay far enough from its nearest neighbour, and every silhouette must still be "
-        "picked out as its own class at the smallest size. The most confusable pair is shown side by side."),
+        "class must stay far enough from its nearest neighbour — every pose of it from every pose of "
+        "the others, when the roster gives poses — and every silhouette must still be picked out as its "
+        "own class at the smallest size. The most confusable pair is shown side by side."),
     needs=Needs(shading=False, aovs=frozenset({"coverage"})),
     metrics=METRICS,
     run=run,
