@@ -28,7 +28,7 @@ SMALL = dict(classes=["scout", "heavy", "spy"], views=["front", "side"], silhoue
              height_px=96, spp=1, thumbnail_px=32)
 CHECK_IDS = nonempty(list(all_analyzers()), "registered analyzers")
 # examples/tf2_roster_flawed/roster.toml: one planted flaw per check, each on its own class
-PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "scout", "soldier", "roster"},   # scout: a pose
+PLANTED = {"silhouette_distinctiveness": {"spy", "sniper", "scout", "roster"},    # scout: a colliding pose
            "team_separation": {"pyro", "roster"},
            "value_gradient": {"heavy"}, "shadow_hue_shift": {"demoman"}, "chest_contrast": {"engineer"},
            "rim_highlight": {"medic"}}
@@ -193,7 +193,7 @@ def test_flawed_roster_fails_the_planted_checks(flawed_result):
     failing = {(c["id"], c["subject"]) for c in rep["checks"] if c["status"] == "fail"}
     assert {cid for cid, _ in failing} == set(CHECK_IDS)       # every kind of check catches its flaw
     for cid, subjects in PLANTED.items():
-        for planted_class in sorted(subjects - {"roster", "sniper", "soldier"}):   # not their partners
+        for planted_class in sorted(subjects - {"roster", "sniper"}):
             assert (cid, planted_class) in failing, (cid, planted_class)
 
 

@@ -93,7 +93,7 @@ def test_flawed_roster_loads_with_its_flaws(tmp_path):
     shutil.copy(FLAWED, tmp_path / "roster.toml")
     r = load_roster(tmp_path / "roster.toml")
     assert r.classes["spy"].mesh == r.classes["sniper"].mesh
-    assert r.classes["scout"].poses["taunt"] == r.classes["soldier"].mesh         # a pose that collides
+    assert r.classes["scout"].poses["taunt"] == r.classes["sniper"].mesh          # a pose that collides
     assert r.classes["demoman"].materials["red"]["shirt"].model == "lambert"
     assert r.classes["demoman"].ambient.colours.max() == 0.0
     assert r.classes["medic"].materials["blu"]["shirt"].rim is False
