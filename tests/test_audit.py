@@ -161,7 +161,7 @@ def test_two_runs_are_identical_apart_from_timings(small_roster, small_result):
     again = run_audit(small_roster, progress=lambda stage, done, total, label: seen.append((stage, done, total)))
     last = {stage: (done, total) for stage, done, total in seen}
     assert last["render"] == (44, 44) and last["analyze"] == (6, 6)     # 12 shaded + 12 thumbnails + 20 masks
-    assert [s for s, _, _ in seen if s == "render"] == ["render"] * 36
+    assert [s for s, _, _ in seen if s == "render"] == ["render"] * 44
     assert dumps_report(strip_timings(again.report)) == dumps_report(strip_timings(small_result.report))
 
 
