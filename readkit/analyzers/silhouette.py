@@ -1,11 +1,13 @@
 """Silhouette distinctiveness across classes: "run or attack?" read from the outline alone.
 
-ANALYZERS.md §2. The distance between two coverage masks is an IoU distance after cropping to the
-bounding box, normalising to a common height, aligning the centroids, and taking the better of the
-two mirror images. It is cheap (precompute the normalised masks once: a pair then costs a few
-bit-count operations), stable down to 16–32 px, and deliberately not rotation-invariant (characters
-stand upright). Hu moments and Fourier descriptors were rejected: they drop thin detached parts
-such as weapons (ANALYZERS.md "what works").
+ANALYZERS.md §2. The distance between two coverage masks is :mod:`readkit.analyzers.shape_distance`
+(inner-distance shape contexts, Ling & Jacobs 2007, plus an upright-orientation term): tolerant of
+articulation (a raised arm, an aimed weapon), of mirroring and of small rotations, not of turning
+a figure upside down; each mask is described once and a pair then costs a few small matrix
+products. The distance used before (1 − IoU after cropping, height normalisation and centroid
+alignment, mirror-min) stays as :func:`aligned_iou_distance`: it ranks articulated shapes no better
+than plain IoU (benchmarks/shapes.py), but its aligned overlay is still the clearest picture of a
+pair, so the evidence shows it.
 
 The public, stable function is :func:`silhouette_distance`; other tools call it.
 
@@ -23,6 +25,8 @@ Identification protocol (documented in every roster finding):
 """
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,12 +35,16 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Grading, Inputs, Measurement, Metric, Threshold, incomplete,
                                    measure)
 from readkit.analyzers.evidence import MaskSheet, Matrix, Picture, PictureRow, PlotSeries
+from readkit.analyzers.shape_distance import (CONTOUR_PX, ShapeDescriptor, as_bool_mask, crop, descriptor_distance,
+                                             distance_matrix, shape_descriptor)
 
 CHECK = "silhouette_distinctiveness"
-UNIT_DISTANCE = "1 − IoU (aligned, mirror-min)"
+UNIT_DISTANCE = "inner-distance shape context distance (0–1, mirror-min)"
 UNIT_ACCURACY = "fraction identified"
 
-NORMALISED_HEIGHT = 64     # px: common height of the normalised masks
+NORMALISED_HEIGHT = 64     # px: common height of the normalised masks (aligned IoU and the overlay)
+DESCRIPTOR_CACHE_SIZE = 4096   # masks whose descriptors silhouette_distance keeps (by content)
+DEFAULT_POSE = "default"       # the class mesh's pose (readkit.inputs.roster.DEFAULT_POSE)
 MAX_ASPECT = 4.0           # a very wide mask is fitted in NORMALISED_HEIGHT x MAX_ASPECT*NORMALISED_HEIGHT
 
 
@@ -60,15 +68,6 @@ class NormalisedSilhouette:
     cx_flipped: float
 
 
-def _as_bool_mask(mask) -> np.ndarray:
-    m = np.asarray(mask)
-    if m.ndim != 2:
-        raise ValueError(f"silhouette_distance: mask must be 2-D (H, W), got shape {m.shape}")
-    if m.dtype != bool:
-        m = np.nan_to_num(m.astype(np.float64), nan=0.0) >= 0.5
-    return m
-
-
 def normalise_silhouette(mask, height: int = NORMALISED_HEIGHT) -> NormalisedSilhouette:
     """Crop `mask` to its bounding box and resize it to `height` px tall, keeping the aspect ratio.
 
@@ -79,18 +78,13 @@ def normalise_silhouette(mask, height: int = NORMALISED_HEIGHT) -> NormalisedSil
     """
     import cv2
 
-    m = _as_bool_mask(mask)
-    rows = np.flatnonzero(m.any(axis=1))
-    if rows.size == 0:
-        raise ValueError("silhouette_distance: empty mask")
-    cols = np.flatnonzero(m.any(axis=0))
-    crop = m[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
-    h, w = crop.shape
+    cropped = crop(as_bool_mask(mask))
+    h, w = cropped.shape
     scale = height / h
     if w * scale > MAX_ASPECT * height:
         scale = MAX_ASPECT * height / w
     out_h, out_w = max(1, int(round(h * scale))), max(1, int(round(w * scale)))
-    cover = cv2.resize(crop.astype(np.float32), (out_w, out_h), interpolation=cv2.INTER_AREA)
+    cover = cv2.resize(cropped.astype(np.float32), (out_w, out_h), interpolation=cv2.INTER_AREA)
     cover = np.asarray(cover, dtype=np.float32).reshape(out_h, out_w)
     norm = cover >= 0.5
     if not norm.any():                      # a thin diagonal line: keep its best-covered pixels
@@ -131,18 +125,45 @@ def normalised_distance(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> f
     return float(min(d0, d1, d2))
 
 
+def aligned_iou_distance(a, b) -> float:
+    """The distance used before (ANALYZERS.md §2): 1 − |A∩B| / |A∪B| of the two masks cropped,
+    resized to NORMALISED_HEIGHT px tall, overlaid with their centroids aligned, minimised over a
+    horizontal mirror flip. In [0, 1], symmetric; raises ValueError on an empty mask. Kept for the
+    evidence overlay and as the baseline of benchmarks/shapes.py."""
+    return normalised_distance(normalise_silhouette(a), normalise_silhouette(b))
+
+
+_descriptors: OrderedDict = OrderedDict()
+
+
+def describe(mask) -> ShapeDescriptor:
+    """shape_descriptor(mask), cached by the mask's content (shape and bits; LRU of
+    DESCRIPTOR_CACHE_SIZE), so repeated calls with the same masks skip the contour work."""
+    m = as_bool_mask(mask)
+    key = hashlib.blake2b(np.packbits(m).tobytes() + np.asarray(m.shape, np.int64).tobytes(),
+                          digest_size=16).digest()
+    d = _descriptors.get(key)
+    if d is None:
+        d = shape_descriptor(m)
+        _descriptors[key] = d
+        if len(_descriptors) > DESCRIPTOR_CACHE_SIZE:
+            _descriptors.popitem(last=False)
+    else:
+        _descriptors.move_to_end(key)
+    return d
+
+
 def silhouette_distance(a, b) -> float:
     """Distance in [0, 1] between two silhouettes (0 = same shape, 1 = nothing in common).
 
-    a, b: 2-D boolean masks of any sizes (numeric masks count as True where >= 0.5). Each is
-    cropped to its bounding box and resized to NORMALISED_HEIGHT px tall keeping its aspect ratio;
-    the two are overlaid with their centroids aligned (to the nearest pixel) and the distance is
-    1 − |A∩B| / |A∪B|, minimised over a horizontal mirror flip. Invariant to translation and scale
-    (up to resampling), mirror-tolerant, not rotation-invariant; d(a, b) == d(b, a) exactly.
-    Raises ValueError("silhouette_distance: empty mask") when either mask has no True pixel.
-    Reference: ANALYZERS.md §2 ("what works"). This signature is a stable public API.
+    a, b: 2-D boolean masks of any sizes (numeric masks count as True where >= 0.5). The distance of
+    readkit.analyzers.shape_distance (inner-distance shape contexts + upright orientation): invariant
+    to translation and scale (up to resampling), tolerant of mirroring, articulation and small
+    rotations, not of turning a figure upside down; d(a, b) == d(b, a) exactly, d(a, a) == 0.
+    Descriptors are cached by mask content. Raises ValueError("silhouette_distance: empty mask")
+    when either mask has no True pixel. This signature is a stable public API.
     """
-    return normalised_distance(normalise_silhouette(a), normalise_silhouette(b))
+    return descriptor_distance(describe(a), describe(b))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -150,7 +171,7 @@ def silhouette_distance(a, b) -> float:
 # --------------------------------------------------------------------------------------------------
 
 METRICS = {
-    "margin": Metric(UNIT_DISTANCE, Threshold(good=0.15, poor=0.06), "distance to the nearest other class"),
+    "margin": Metric(UNIT_DISTANCE, Threshold(good=0.12, poor=0.06), "distance to the nearest other class"),
     "identification": Metric(UNIT_ACCURACY, Threshold(good=1.0, poor=0.8),
                              "same-view identification accuracy at the smallest size"),
 }
@@ -158,13 +179,17 @@ THRESHOLDS = {k: m.threshold for k, m in METRICS.items()}
 
 
 def _collect(inputs: Inputs):
-    """(class, view, size) -> mask, and where the masks came from.
+    """(class, pose, view, size) -> mask, and where the masks came from.
 
-    Without Inputs.silhouettes (image-only audits) the masks are the alpha >= 0.5 of the frames, the
-    first team's where present, all keyed at one size: the tallest frame's height in px.
+    The class mesh's masks (Inputs.silhouettes) are the pose DEFAULT_POSE; Inputs.pose_silhouettes
+    add the class's other poses. Without silhouettes (image-only audits) the masks are the
+    alpha >= 0.5 of the frames, the first team's where present, all keyed at one size: the tallest
+    frame's height in px.
     """
     if inputs.silhouettes:
-        return dict(inputs.silhouettes), "silhouettes"
+        masks = {(c, DEFAULT_POSE, v, s): m for (c, v, s), m in inputs.silhouettes.items()}
+        masks.update(inputs.pose_silhouettes)
+        return masks, "silhouettes"
     picked = {}
     teams = list(inputs.teams) or [None]
     for (cls, team, view), fr in inputs.frames.items():
@@ -175,8 +200,13 @@ def _collect(inputs: Inputs):
     if not picked:
         return {}, "frames alpha (no silhouettes given)"
     size = max(int(np.asarray(fr.alpha).shape[0]) for fr in picked.values())
-    return ({(c, v, size): fr.mask for (c, v), fr in picked.items()},
+    return ({(c, DEFAULT_POSE, v, size): fr.mask for (c, v), fr in picked.items()},
             f"frames alpha (no silhouettes given), keyed at the tallest frame height {size} px")
+
+
+def _who(cls: str, pose: str) -> str:
+    """A class, or a class in one of its poses, for titles and reasons."""
+    return cls if pose == DEFAULT_POSE else f"{cls} ({pose})"
 
 
 def _ordered(values):
@@ -211,16 +241,17 @@ def _overlay(na: NormalisedSilhouette, nb: NormalisedSilhouette) -> np.ndarray:
     return img
 
 
-def _pair_pictures(masks, norm, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
-    """Side-by-side masks of a pair at the largest size both have (readable) and at the smallest
-    (where it was decided), and their aligned normalised overlay at the smallest size."""
+def _pair_pictures(masks, a, b, view, sizes, title) -> tuple[Picture, Picture, Picture]:
+    """a, b: (class, pose). Side-by-side masks of the pair at the largest size both have (readable)
+    and at the smallest (where it was decided), and their centroid-aligned overlay (normalised as
+    for the aligned IoU) at the smallest size."""
     small = sizes[0]
-    big = max((s for s in sizes if (a, view, s) in norm and (b, view, s) in norm), default=small)
-    return (Picture(_pair_image(masks[(a, view, big)], masks[(b, view, big)]), f"{title}, {view} view, {big} px"),
-            Picture(_pair_image(masks[(a, view, small)], masks[(b, view, small)]),
-                    f"{title}, {view} view, {small} px (where the distance was measured)"),
-            Picture(_overlay(norm[(a, view, small)], norm[(b, view, small)]),
-                    f"aligned at {small} px: {a} red, {b} blue, shared magenta"))
+    big = max((s for s in sizes if (*a, view, s) in masks and (*b, view, s) in masks), default=small)
+    ma, mb = masks[(*a, view, small)], masks[(*b, view, small)]
+    return (Picture(_pair_image(masks[(*a, view, big)], masks[(*b, view, big)]), f"{title}, {view} view, {big} px"),
+            Picture(_pair_image(ma, mb), f"{title}, {view} view, {small} px (where the distance was measured)"),
+            Picture(_overlay(normalise_silhouette(ma), normalise_silhouette(mb)),
+                    f"aligned at {small} px: {_who(*a)} red, {_who(*b)} blue, shared magenta"))
 
 
 def _matrices(classes, conf, dmat, small, margin: Threshold) -> list[Matrix]:
@@ -247,44 +278,71 @@ def _matrices(classes, conf, dmat, small, margin: Threshold) -> list[Matrix]:
 
 
 def estimate_accuracy(mask_a, mask_b, value: float) -> float:
-    """Change of the distance when the masks are normalised at half height (32 instead of 64 px)."""
-    half = NORMALISED_HEIGHT // 2
+    """Change of the distance when the contours are traced at half resolution (CONTOUR_PX / 2)."""
+    half = CONTOUR_PX // 2
     try:
-        d = normalised_distance(normalise_silhouette(mask_a, half), normalise_silhouette(mask_b, half))
+        d = descriptor_distance(shape_descriptor(mask_a, half), shape_descriptor(mask_b, half))
     except ValueError:
         return float("nan")
     return float(abs(d - value))
 
 
-def _identify(norm, classes, views, sizes, query_size, protocol):
-    """Nearest-neighbour identification; returns (n_correct, n_queries, confusion counts)."""
+class _Distances:
+    """Distances between described masks, computed a (view, size) × (view, size) block at a time
+    (shape_distance.distance_matrix) and kept: the roster-wide comparison is a few matrix products
+    per block instead of one Python call per pair."""
+
+    def __init__(self, desc: dict):
+        self.desc = desc
+        self.entries: dict = {}                  # (view, size) -> [(class, pose)]
+        for (c, p, v, s) in desc:
+            self.entries.setdefault((v, s), []).append((c, p))
+        self.blocks: dict = {}
+
+    def block(self, v1, s1, v2, s2):
+        """({(class, pose): row}, {(class, pose): col}, matrix) between (v1, s1) and (v2, s2)."""
+        key = (v1, s1, v2, s2)
+        if key not in self.blocks:
+            rows, cols = self.entries.get((v1, s1), []), self.entries.get((v2, s2), [])
+            m = distance_matrix([self.desc[(*e, v1, s1)] for e in rows], [self.desc[(*e, v2, s2)] for e in cols])
+            self.blocks[key] = ({e: i for i, e in enumerate(rows)}, {e: j for j, e in enumerate(cols)}, m)
+        return self.blocks[key]
+
+    def nearest_poses(self, a, b, v, s, poses):
+        """(distance, pose of a, pose of b) of the closest poses of classes a and b in view v at
+        size s, or None when they do not share that view and size."""
+        rows, cols, m = self.block(v, s, v, s)
+        found = [(float(m[rows[(a, p)], cols[(b, q)]]), p, q) for p in poses[a] for q in poses[b]
+                 if (a, p) in rows and (b, q) in cols]
+        return min(found) if found else None
+
+
+def _identify(dists: _Distances, poses, classes, views, sizes, query_size, protocol):
+    """Nearest-neighbour identification of every (class, pose, view) at query_size; the gallery
+    holds every pose of every class at the largest size. Returns (n_correct, n_queries, confusion)."""
     big = sizes[-1]
     idx = {c: i for i, c in enumerate(classes)}
     conf = np.zeros((len(classes), len(classes)), dtype=int)
     correct = total = 0
-    for c in classes:
-        for v in views:
-            q = norm.get((c, v, query_size))
-            if q is None:
-                continue
-            if protocol == "same_view":
-                gallery = [(c2, norm[(c2, v, big)]) for c2 in classes if (c2, v, big) in norm]
-            else:
-                gallery = [(c2, norm[(c2, v2, big)]) for c2 in classes for v2 in views
-                           if v2 != v and (c2, v2, big) in norm]
-            best = {}
-            for c2, g in gallery:
-                d = normalised_distance(q, g)
-                best[c2] = min(best.get(c2, 2.0), d)
-            if c not in best or len(best) < 2:
-                continue
-            own = best[c]
-            others = [(d, idx[c2], c2) for c2, d in best.items() if c2 != c]
-            d_other, _, c_other = min(others)
-            predicted = c if own < d_other else c_other
-            correct += predicted == c
-            total += 1
-            conf[idx[c], idx[predicted]] += 1
+    for v in views:
+        gallery_views = [v] if protocol == "same_view" else [v2 for v2 in views if v2 != v]
+        blocks = [dists.block(v, query_size, v2, big) for v2 in gallery_views]
+        for c in classes:
+            for p in poses[c]:
+                best = {}
+                for rows, cols, m in blocks:
+                    if (c, p) not in rows:
+                        continue
+                    row = m[rows[(c, p)]]
+                    for (c2, _), j in cols.items():
+                        best[c2] = min(best.get(c2, 2.0), float(row[j]))
+                if c not in best or len(best) < 2:
+                    continue
+                d_other, _, c_other = min((d, idx[c2], c2) for c2, d in best.items() if c2 != c)
+                predicted = c if best[c] < d_other else c_other
+                correct += predicted == c
+                total += 1
+                conf[idx[c], idx[predicted]] += 1
     return correct, total, conf
 
 
@@ -292,10 +350,11 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     """Per class: distance to the nearest other class (margin); for the roster: identification accuracy.
 
     Per class (subject = class, view None): value = min over views of the margin at the smallest
-    size, where margin(class, view, size) = min over other classes of silhouette_distance in that
-    view and size. Roster (subject "roster"): value = same-view identification accuracy at the
-    smallest size (module docstring), with the most confusable pair, the confusion matrix and the
-    distance matrix in details.
+    size, where margin(class, view, size) = min over the class's poses, the other classes and their
+    poses of silhouette_distance in that view and size (a class reads when every one of its poses
+    is far from every pose of every other class). Roster (subject "roster"): value = same-view
+    identification accuracy at the smallest size over every pose (module docstring), with the most
+    confusable (class, pose) pair, the confusion matrix and the distance matrix in details.
     """
     grading = Grading.of(thresholds, THRESHOLDS)
     th_id = grading["identification"]
@@ -304,22 +363,23 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         return [incomplete(CHECK, "roster", None, None, UNIT_ACCURACY,
                            "no silhouettes and no frames were given, so no class outline could be compared",
                            threshold=th_id)]
-    norm: dict = {}
+    desc: dict = {}
     unusable: dict = {}
     for key, m in masks.items():
         try:
-            norm[key] = normalise_silhouette(m)
+            desc[key] = describe(m)
         except ValueError as exc:
             unusable[key] = str(exc)
     classes = _ordered(k[0] for k in masks)
-    views = _ordered(k[1] for k in masks)
-    sizes = sorted({int(k[2]) for k in norm}) if norm else []
+    poses = {c: _ordered(k[1] for k in masks if k[0] == c) for c in classes}
+    views = _ordered(k[2] for k in masks)
+    sizes = sorted({int(k[3]) for k in desc}) if desc else []
     out: list[Measurement] = []
-    skipped = [f"{c}/{v}/{s}px: {r}" for (c, v, s), r in unusable.items()]
+    skipped = [f"{_who(c, p)}/{v}/{s}px: {r}" for (c, p, v, s), r in unusable.items()]
 
-    sheet = MaskSheet("Silhouette sheet", masks)
+    sheet = MaskSheet("Silhouette sheet", {(_who(c, p), v, s): m for (c, p, v, s), m in masks.items()})
 
-    if len([c for c in classes if any(k[0] == c for k in norm)]) < 2 or not sizes:
+    if len([c for c in classes if any(k[0] == c for k in desc)]) < 2 or not sizes:
         for c in classes:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
                                   "needs the non-empty silhouettes of at least two classes to compare outlines",
@@ -330,70 +390,66 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
         return out
 
     small = sizes[0]
-    pair_cache: dict = {}
+    dists = _Distances(desc)
 
-    def dist(k1, k2):
-        key = (k1, k2) if (k1, k2) <= (k2, k1) else (k2, k1)
-        if key not in pair_cache:
-            pair_cache[key] = normalised_distance(norm[k1], norm[k2])
-        return pair_cache[key]
+    def nearest_poses(a, b, v, s):
+        return dists.nearest_poses(a, b, v, s, poses)
 
-    # pair distances at the smallest size: min over the views both classes have
+    # pair distances at the smallest size: min over the views both classes have (and their poses)
     n = len(classes)
     dmat = np.full((n, n), np.nan)
-    dview: dict = {}
+    dwhere: dict = {}
     for i, a in enumerate(classes):
         for j, b in enumerate(classes):
-            ds = [(dist((a, v, small), (b, v, small)), v) for v in views
-                  if (a, v, small) in norm and (b, v, small) in norm]
+            ds = [(*found, v) for v in views if (found := nearest_poses(a, b, v, small)) is not None]
             if ds:
-                d, v = min(ds)
+                d, pa, pb, v = min(ds)
                 dmat[i, j] = d
-                dview[(a, b)] = v
+                dwhere[(a, b)] = (v, pa, pb)
 
     # per-class margins
-    for i, c in enumerate(classes):
+    for c in classes:
         th_m = grading.for_subject(c)["margin"]
         per_view: dict = {}
-        best = None                                     # (margin, view, nearest) at the smallest size
+        best = None                              # (margin, view, nearest, pose, nearest pose) at the smallest size
         for v in views:
             for s in sizes:
-                if (c, v, s) not in norm:
-                    continue
-                cand = [(dist((c, v, s), (c2, v, s)), c2) for c2 in classes
-                        if c2 != c and (c2, v, s) in norm]
+                cand = [(*found, c2) for c2 in classes if c2 != c
+                        if (found := nearest_poses(c, c2, v, s)) is not None]
                 if not cand:
                     continue
-                d, c2 = min(cand)
-                per_view.setdefault(v, {})[str(s)] = {"margin": round(float(d), 6), "nearest": c2}
+                d, p, p2, c2 = min(cand)
+                per_view.setdefault(v, {})[str(s)] = {"margin": round(float(d), 6), "nearest": c2,
+                                                      "pose": p, "nearest_pose": p2}
                 if s == small and (best is None or d < best[0]):
-                    best = (d, v, c2)
+                    best = (d, v, c2, p, p2)
         if best is None:
             out.append(incomplete(CHECK, c, None, None, UNIT_DISTANCE,
                                   f"no usable {small} px silhouette of {c} shares a view with another class",
                                   threshold=th_m, details={"per_view": per_view, "skipped": skipped}))
             continue
-        d, v, c2 = best
-        acc = estimate_accuracy(masks[(c, v, small)], masks[(c2, v, small)], d)
-        details = {"nearest_class": c2, "view": v, "size_px": small, "per_view": per_view,
-                   "normalised_height_px": NORMALISED_HEIGHT, "source": source}
-        evidence = list(_pair_pictures(masks, norm, c, c2, v, sizes, f"{c} (left) vs its nearest class {c2} (right)"))
-        reason = (f"{c}'s silhouette is {d:.3f} from {c2}'s in the {v} view at {small} px "
-                  f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width) in that view")
+        d, v, c2, p, p2 = best
+        acc = estimate_accuracy(masks[(c, p, v, small)], masks[(c2, p2, v, small)], d)
+        details = {"nearest_class": c2, "view": v, "size_px": small, "pose": p, "nearest_pose": p2,
+                   "poses": poses[c], "per_view": per_view, "contour_px": CONTOUR_PX, "source": source}
+        evidence = list(_pair_pictures(masks, (c, p), (c2, p2), v, sizes,
+                                       f"{_who(c, p)} (left) vs its nearest class {_who(c2, p2)} (right)"))
+        reason = (f"{_who(c, p)}'s silhouette is {d:.3f} from {_who(c2, p2)}'s in the {v} view at {small} px "
+                  f"(expected ≥ {th_m.good:g}); compare their outlines (hat, weapon, width, pose) in that view")
         out.append(measure(CHECK, c, None, None, d, UNIT_DISTANCE, th_m, reason_if_bad=reason,
                            accuracy=acc if np.isfinite(acc) else None,
-                           accuracy_method="change of the distance at half normalisation height (32 px)",
+                           accuracy_method=f"change of the distance with contours traced at half resolution ({CONTOUR_PX // 2} px)",
                            details=details, evidence=evidence))
 
     # roster: identification accuracy per size, confusion, most confusable pair
     acc_same, acc_other, conf_small = {}, {}, None
     for s in sizes:
-        k, t, conf = _identify(norm, classes, views, sizes, s, "same_view")
+        k, t, conf = _identify(dists, poses, classes, views, sizes, s, "same_view")
         acc_same[str(s)] = round(k / t, 6) if t else None
         if s == small:
             conf_small, n_small, k_small = conf, t, k
         if len(views) >= 2:
-            k2, t2, _ = _identify(norm, classes, views, sizes, s, "other_views")
+            k2, t2, _ = _identify(dists, poses, classes, views, sizes, s, "other_views")
             acc_other[str(s)] = round(k2 / t2, 6) if t2 else None
     off = [(dmat[i, j], i, j) for i in range(n) for j in range(i + 1, n) if np.isfinite(dmat[i, j])]
     pair = None
@@ -401,11 +457,13 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
     if off:
         d_pair, i, j = min(off)
         a, b = classes[i], classes[j]
-        v = dview[(a, b)]
-        pair = {"classes": [a, b], "distance": round(float(d_pair), 6), "view": v, "size_px": small}
+        v, pa, pb = dwhere[(a, b)]
+        pair = {"classes": [a, b], "poses": [pa, pb], "distance": round(float(d_pair), 6), "view": v,
+                "size_px": small}
         evidence.append(PictureRow(
-            f"Most confusable pair: {a} and {b}",
-            _pair_pictures(masks, norm, a, b, v, sizes, f"most confusable pair: {a} (left) vs {b} (right)"),
+            f"Most confusable pair: {_who(a, pa)} and {_who(b, pb)}",
+            _pair_pictures(masks, (a, pa), (b, pb), v, sizes,
+                           f"most confusable pair: {_who(a, pa)} (left) vs {_who(b, pb)} (right)"),
             note=f"Silhouette distance {d_pair:.3g} in the {v} view at {small} px (0 identical, 1 nothing in common)."))
     evidence.extend(_matrices(classes, conf_small, dmat, small, grading["margin"]))
     xs = [s for s in sizes if acc_same[str(s)] is not None]
@@ -413,15 +471,16 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                                "same-view identification accuracy", threshold=th_id.good))
     evidence.append(sheet)
     details = {
-        "classes": classes, "views": views, "sizes_px": sizes, "source": source,
-        "protocol": ("same_view: query (class, view, size) vs every class's same view at the largest size; "
-                     "identified when its own class is strictly nearest. other_views: leave one view out, "
-                     "gallery = all classes' other views at the largest size (not graded)."),
+        "classes": classes, "poses": poses, "views": views, "sizes_px": sizes, "source": source,
+        "protocol": ("same_view: query (class, pose, view, size) vs every class's every pose in the same view "
+                     "at the largest size; identified when its own class is strictly nearest. other_views: "
+                     "leave one view out, gallery = all classes' poses in the other views at the largest size "
+                     "(not graded)."),
         "accuracy_same_view": acc_same, "accuracy_other_views": acc_other,
         "confusion_matrix": {"size_px": small, "protocol": "same_view", "rows": "true class",
                              "cols": "predicted class", "classes": classes,
                              "counts": conf_small.tolist() if conf_small is not None else []},
-        "distance_matrix": {"size_px": small, "classes": classes, "aggregate": "min over views",
+        "distance_matrix": {"size_px": small, "classes": classes, "aggregate": "min over views and poses",
                             "values": [[None if not np.isfinite(x) else round(float(x), 6) for x in row]
                                        for row in dmat]},
         "most_confusable_pair": pair, "skipped": skipped,
@@ -437,8 +496,7 @@ def run(inputs: Inputs, thresholds) -> list[Measurement]:
                 if i != j and conf_small[i, j] > 0]
     reason = (f"{k_small} of {n_small} silhouettes at {small} px were identified by their nearest class "
               f"(expected all); confused: {', '.join(confused) or 'none'}"
-              + (f"; most confusable pair {pair['classes'][0]}|{pair['classes'][1]} at {pair['distance']:.3f}"
-                 if pair else ""))
+              + (f"; most confusable pair {_who(a, pa)}|{_who(b, pb)} at {pair['distance']:.3f}" if pair else ""))
     out.append(measure(CHECK, "roster", None, None, value, UNIT_ACCURACY, th_id, reason_if_bad=reason,
                        accuracy=se, accuracy_method=f"binomial standard error over {n_small} queries",
                        details=details, evidence=evidence))
@@ -453,11 +511,14 @@ ANALYZER = Analyzer(
     explanation=(
         "Players tell classes apart by outline before anything else: body proportions, hats, weapons. "
         "This check compares the filled coverage masks of every class in every view and at every size "
-        "down to gameplay size. Two outlines are compared after cropping, scaling to the same height "
-        "and aligning their centres (a mirrored pose counts as the same); the distance is the share of "
-        "the combined shape they do not have in common (0 = identical, 1 = nothing in common). Each "
-        "class must stay far enough from its nearest neighbour, and every silhouette must still be "
-        "picked out as its own class at the smallest size. The most confusable pair is shown side by side."),
+        "down to gameplay size. Two outlines are compared the way people tell shapes apart: by how far "
+        "each point of the outline is from the others when walking inside the shape, and in which "
+        "direction, so that a bent arm or a raised weapon changes little while a different hat, "
+        "weapon or build changes a lot (a mirrored figure counts as the same, an upside-down one does "
+        "not). 0 = identical, around 0.1 = a clearly different figure (see the README). Each "
+        "class must stay far enough from its nearest neighbour — every pose of it from every pose of "
+        "the others, when the roster gives poses — and every silhouette must still be picked out as its "
+        "own class at the smallest size. The most confusable pair is shown side by side."),
     needs=Needs(shading=False, aovs=frozenset({"coverage"})),
     metrics=METRICS,
     run=run,

@@ -46,6 +46,7 @@ class Rendered:
     frames: dict = dataclasses.field(default_factory=dict)
     thumbnails: dict = dataclasses.field(default_factory=dict)
     silhouettes: dict = dataclasses.field(default_factory=dict)
+    pose_silhouettes: dict = dataclasses.field(default_factory=dict)  # (class, pose, view, size) -> mask
     renders: dict = dataclasses.field(default_factory=dict)          # RGBA8 of frames
     broken: dict = dataclasses.field(default_factory=dict)           # class -> reason
     counts: dict = dataclasses.field(default_factory=dict)           # kind -> count
@@ -118,6 +119,33 @@ def class_scenes(roster, cls: str, views, teams):
     return scene_at
 
 
+def _render_poses(roster, cls: str, staged: dict, out: Rendered, tick) -> None:
+    """Coverage masks of the class's other poses ([classes.<c>] poses), every view and size, into
+    staged[(cls, pose, view, size)] (Roster.pose_scene: coverage needs no materials)."""
+    from reference_shading.render import render
+
+    from reference_shading.visibility import Visibility
+
+    threads = roster.quality.threads or None
+    for pose in roster.classes[cls].poses:
+        # its own Visibility (two poses of one mesh share a face_material layout, not their vertices)
+        vis = None
+        try:
+            for view in roster.views:
+                for size in sorted(roster.silhouette_sizes, reverse=True):
+                    t1 = time.perf_counter()
+                    scene = roster.pose_scene(cls, pose, view, size)
+                    if vis is None:
+                        vis = Visibility(scene.geometry, threads=threads)
+                    rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
+                    staged[(cls, pose, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+                    _count(out, "silhouette", rnd, time.perf_counter() - t1)
+                    tick(f"{cls} {pose} {view} silhouette {size}px")
+        finally:
+            if vis is not None:
+                vis.close()
+
+
 def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> dict:
     """Every render of one class (frames, thumbnails, silhouettes) into a staging dict; raises on
     the first failure so that a class is either complete or absent."""
@@ -133,7 +161,7 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
     geoms = {t: scene_at(t, views[0], 1, 1).geometry for t in teams}
     setups = {t: geometry_setup(roster.geometry(cls, t)) for t in teams}
     out.timings["render.geometry"] = out.timings.get("render.geometry", 0.0) + time.perf_counter() - t0
-    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}}
+    staged: dict = {"frames": {}, "thumbnails": {}, "silhouettes": {}, "pose_silhouettes": {}}
     for team in teams:
         vis = setups[team].visibility(geoms[team], threads)
         for view in views:
@@ -159,6 +187,7 @@ def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> di
                 staged["silhouettes"][(cls, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
                 _count(out, "silhouette", rnd, time.perf_counter() - t1)
                 tick(f"{cls} {view} silhouette {size}px")
+        _render_poses(roster, cls, staged["pose_silhouettes"], out, tick)
     staged["renders"] = {k: rgba8(f.rgb, f.alpha) for k, f in staged["frames"].items()}
     return staged
 
@@ -168,9 +197,12 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
     teams, views, sizes and audits of the same loaded roster (geometry_setup). A class that fails goes to `broken` with the reason (one line, paths
     relative to the roster) and the others carry on."""
     teams, views = roster.team_names, list(roster.views)
-    per_class = (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
-                 + (len(views) * len(roster.silhouette_sizes) if plan.silhouettes else 0))
-    total = per_class * len(roster.classes)
+    def per_class(cls: str) -> int:
+        return (len(teams) * len(views) * ((plan.frame_needs is not None) + (plan.thumbnail_needs is not None))
+                + (len(views) * len(roster.silhouette_sizes) * (1 + len(roster.classes[cls].poses))
+                   if plan.silhouettes else 0))
+
+    total = sum(per_class(c) for c in roster.class_names)
     out = Rendered()
     done = [0]
 
@@ -192,9 +224,9 @@ def render_roster(roster, plan: RenderPlan, progress: Progress | None = None) ->
             if not reason.startswith(f"{roster.path}: "):    # not already naming a roster key
                 reason = f"{roster.path}: classes.{cls}: {reason}"
             out.broken[cls] = relative_text(reason, roster.path.parent)
-            done[0] = class_start + per_class
+            done[0] = class_start + per_class(cls)
             continue
-        for kind in ("frames", "thumbnails", "silhouettes", "renders"):
+        for kind in ("frames", "thumbnails", "silhouettes", "pose_silhouettes", "renders"):
             getattr(out, kind).update(staged[kind])
     return out
 
@@ -206,6 +238,7 @@ def audit_inputs(roster, rendered, plan, evidence: bool = True):
     from readkit.inputs.environments import loaded
 
     return Inputs(frames=rendered.frames, silhouettes=rendered.silhouettes if plan.silhouettes else {},
+                  pose_silhouettes=rendered.pose_silhouettes if plan.silhouettes else {},
                   thumbnails=rendered.thumbnails, teams=roster.team_names, evidence=evidence,
                   settings={**roster.quality.to_dict(), "views": list(roster.views),
                             "silhouette_sizes": list(roster.silhouette_sizes),
