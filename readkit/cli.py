@@ -10,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from readkit import __version__
 from readkit.messages import one_line
 
 COMMANDS = {
@@ -26,6 +27,7 @@ def main(argv=None) -> int:
     keep_freed_memory()        # reuse freed numpy temporaries instead of page-faulting fresh ones
     parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--version", action="version", version=f"readkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
     for name, module_name in COMMANDS.items():

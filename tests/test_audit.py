@@ -339,16 +339,18 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
     assert stdout.splitlines()[0].split()[:6] == ["check", "pass", "warn", "fail", "inc", "err"]
     for cid in CHECK_IDS:
         assert any(line.startswith(cid) for line in stdout.splitlines())
-    assert "readkit: render" not in err                            # stderr is not a TTY: no progress
+    assert "readkit: render 1/" in err and "\r" not in err          # not a TTY: one line per stage
+    assert stdout.splitlines()[-1] == f"report: {out / 'index.html'}"
     code, stdout, _ = run_cli(capsys, "audit", small_roster, "--out", out, "--json", "--only", "value_gradient",
                            "--no-accuracy")
     assert code == 0
-    doc = json.loads(stdout)
-    assert "accuracy" not in doc["settings"] and "accuracy" in rep["settings"]
-    assert {c["id"] for c in doc["checks"]} == {"value_gradient"}
-    assert doc["settings"]["renders"]["silhouette"]["count"] == 0
-    assert doc["settings"]["renders"]["thumbnail"]["count"] == 0
-    assert load_report(out / "report.json")["checks"] == doc["checks"]
+    doc = json.loads(stdout)                                       # the summary, not every finding
+    assert "checks" not in doc and list(doc["summary"]["checks"]) == ["value_gradient"]
+    now = load_report(out / "report.json")
+    assert doc["summary"] == now["summary"] and doc["status"] == now["status"]
+    assert "accuracy" not in now["settings"] and "accuracy" in rep["settings"]
+    assert now["settings"]["renders"]["silhouette"]["count"] == 0
+    assert now["settings"]["renders"]["thumbnail"]["count"] == 0
     assert rep["roster"] == doc["roster"] == "tf2_example"
 
 
@@ -400,17 +402,22 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
 
 
-def test_progress_only_on_a_tty():
+def test_progress_updates_a_tty_line_and_logs_one_line_per_stage_elsewhere():
     class Tty(io.StringIO):
         def isatty(self):
             return True
-    quiet, loud = io.StringIO(), Tty()
-    for stream in (quiet, loud):
+    log, tty = io.StringIO(), Tty()
+    for stream in (log, tty):
         p = Progress(stream)
-        p("render", 3, 12, "scout red front 96px")
+        p("render", 1, 12, "scout red front 96px")
+        p("render", 3, 12, "scout red side 96px")
+        p("analyze", 1, 6, "team_separation")
         p.close()
-    assert quiet.getvalue() == ""
-    assert "render 3/12 scout red front 96px" in loud.getvalue()
+    assert log.getvalue() == "readkit: render 1/12 scout red front 96px\nreadkit: analyze 1/6 team_separation\n"
+    assert "\rreadkit: render 3/12 scout red side 96px" in tty.getvalue() and "\n" not in tty.getvalue()
+    silent = io.StringIO()
+    Progress(silent, enabled=False)("render", 1, 1)
+    assert silent.getvalue() == ""
 
 
 def test_verdict_table_counts_and_worst():

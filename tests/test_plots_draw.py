@@ -1,7 +1,8 @@
 """readkit.report.plots draws its line and bar plots with Pillow (drawing them with matplotlib took a
 fifth of the audit). Known answers: tick values and labels, and where bars and lines land in pixels,
-computed by hand from the figure geometry (320 x 208 px; axes from x 0.17 to 0.97 of the width and
-from 0.12 to 0.80 of the height, y measured down)."""
+computed by hand from the figure geometry (320 x 208 CSS px; axes from x 0.17 to 0.97 of the width and
+from 0.12 to 0.80 of the height, y measured down). The PNGs hold DENSITY pixels per CSS pixel; `decode`
+box-averages them back to CSS pixels, where the hand computations are made."""
 import base64
 import io
 
@@ -9,11 +10,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from readkit.report.plots import nice_ticks, plot_uri, series_plot_uri, tick_label
+from readkit.report.plots import DENSITY, nice_ticks, plot_uri, series_plot_uri, tick_label
+
 
 def decode(uri):
     assert uri.startswith("data:image/png;base64,")
-    return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB")).astype(int)
+    img = Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB")
+    assert img.size[0] % DENSITY == 0 and img.size[1] % DENSITY == 0
+    return np.asarray(img.reduce(DENSITY)).astype(int)
 
 
 def near(img, rgb, tol=40):

@@ -65,8 +65,9 @@ def test_png_is_lossless_at_the_fast_level():
     mask = rng.random((20, 30)) < 0.5
     np.testing.assert_array_equal(_decode(plots.image_uri(mask)), mask.astype(np.uint8) * 255)
     uri = plots.plot_uri({"x": [0, 1, 2, 3], "y": [1.0, 3.0, 2.0, 4.0], "xlabel": "x", "ylabel": "y"})
-    img = _decode(uri)
-    assert img.shape == (208, 320, 3) and img.min() < 100 and img.max() == 255   # dark line on white
+    img = np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB"))
+    assert img.shape == (208 * plots.DENSITY, 320 * plots.DENSITY, 3)            # 2 px per CSS px
+    assert img.min() < 100 and img.max() == 255                                   # dark line on white
 
 
 def test_png_bytes_structure_and_modes():
@@ -102,7 +103,7 @@ def test_rotated_text_is_the_rotated_tile_pasted():
         cv.text(40.0, 40.0, "J' by height", angle=90.0, fill="#1f77b4")
     # written out: the tile drawn at its own origin, rotated bicubic, pasted centred ("mm")
     ref = Image.new("RGB", cv.img.size, "white")
-    font = plots._font(max(1, round(plots.pt_px(7.0) * cv.s)))
+    font = plots._font(max(1, round(plots.pt_px(plots.TEXT_PT) * cv.s)))
     l, t, r, b = ImageDraw.Draw(Image.new("L", (1, 1))).multiline_textbbox((0, 0), "J' by height", font=font,
                                                                            align="center")
     tile = Image.new("L", (int(np.ceil(r - l)) + 2, int(np.ceil(b - t)) + 2), 0)

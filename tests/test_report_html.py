@@ -18,7 +18,8 @@ from readkit.analyzers.base import Frame, Inputs, Measurement, Threshold
 from readkit.analyzers.evidence import ImageGrid, MaskSheet, Picture, PictureRow
 from readkit.audit.result import AuditResult
 from readkit.report.json_report import SCHEMA
-from readkit.report.plots import image_uri, plot_uri, scalar_map_rgb, series_plot_uri, to_uint8_image
+from readkit.report.plots import (image_uri, plot_model, plot_uri, scalar_map_rgb, series_plot_uri,
+                                  to_uint8_image)
 from readkit.report.html_report import (build_context, expected_text, format_number, render_html,
                                  score_band)
 
@@ -171,7 +172,7 @@ def test_every_check_id_appears_in_the_verdict_and_as_a_section(sample, sample_h
     verdict = sample_html[:sample_html.index('id="renders"')]
     for cid in CHECK_IDS:
         assert f"<code>{cid}</code>" in verdict
-        assert f'<section class="card check" id="check-{cid}">' in sample_html
+        assert re.search(rf'<details class="card check" id="check-{cid}"( open)?>', sample_html)
         assert f'href="#check-{cid}"' in verdict
 
 
@@ -309,32 +310,32 @@ def test_any_class_name_leaves_the_tag_structure_unchanged(name):
 # scores, expectations and the per-check evidence
 # --------------------------------------------------------------------------------------------------
 
-def test_check_score_is_the_mean_of_its_findings_scores():
+def test_ring_shows_the_share_of_passing_findings_in_the_colour_of_the_status():
     r = fake_result()
-    # Threshold(good=10, poor=2).score(1.0) = 50 + 40 * (1 - 2) / (10 - 2) = 45 (by hand)
     th = Threshold(good=10.0, poor=2.0)
-    extra = Measurement("team_separation", "heavy", "red|blu", "front", 8.0, "ΔE Oklab", th, "warn",
-                        reason="close")             # 50 + 40 * 6 / 8 = 80
-    r.measurements.append(extra)
-    r.report["checks"].append(check_dict(extra))
+    extra = [Measurement("team_separation", c, "red|blu", "front", v, "ΔE Oklab", th, st, reason="close")
+             for c, v, st in (("heavy", 8.0, "warn"), ("spy", 12.0, "pass"), ("pyro", 11.0, "pass"))]
+    r.measurements.extend(extra)
+    r.report["checks"].extend(check_dict(m) for m in extra)
     rows = {row["id"]: row for row in build_context(r)["check_rows"]}
-    assert rows["team_separation"]["gauge"]["score"] == round((45.0 + 80.0) / 2)     # 62.5 → 62
-    assert rows["team_separation"]["gauge"]["band"] == "warn"
+    # team: 2 of its 4 findings pass (fail, warn, pass, pass) -> 50, drawn in the fail colour
+    assert rows["team_separation"]["ring"] == {"score": 50, "arc": 50.0, "status": "fail"}
     assert rows["team_separation"]["title"] == "team_separation"                   # no Analyzer given
-    assert dict(rows["team_separation"]["counts"]) == {"fail": 1, "warn": 1}
-    # rim: 0.5 against good 0.25, poor 0.05 scores 50 + 40 * 0.45 / 0.2 = 140 → clipped to 100
-    assert rows["rim_highlight"]["gauge"] == {"score": 100, "arc": 100.0, "band": "pass"}
+    assert dict(rows["team_separation"]["counts"]) == {"fail": 1, "warn": 1, "pass": 2}
+    assert rows["rim_highlight"]["ring"] == {"score": 100, "arc": 100.0, "status": "pass"}
     page = render_html(r)
-    assert 'stroke-dasharray="62.5 100"' in page
+    assert '<svg class="gauge ring-fail"' in page and 'stroke-dasharray="50.0 100"' in page
 
 
-def test_failing_finding_says_measured_expected_and_where_to_look():
+def test_failing_finding_says_what_shows_what_to_do_and_the_numbers():
     page = render_html(fake_result(class_name="scout"))
     sec = page[page.index('id="check-team_separation"'):]
-    assert "<dt>Measured</dt><dd>1 ΔE Oklab" in sec
+    sentence = sec.index('<p class="sentence">scout, front view, RED vs BLU: scout is too close.</p>')
+    picture, numbers = sec.index("swatches of scout"), sec.index('<summary>numbers</summary>')
+    assert sentence < picture < numbers
+    assert '<dt>Measured</dt><dd>1 <span class="unit">(ΔE Oklab)</span></dd>' in sec
     assert "<dt>Expected</dt><dd>pass at ≥ 10, fail below 2</dd>" in sec
-    assert "<dt>Where to look</dt><dd>scout is too close</dd>" in sec
-    assert "swatches of scout" in sec
+    assert "<dt>Reason</dt><dd>scout is too close</dd>" in sec
 
 
 def test_failing_title_when_a_check_fails_and_title_when_it_passes(sample, sample_context):
@@ -446,11 +447,12 @@ def test_plots_are_fixed_size_deterministic_and_skip_empty_data():
     p = {"x": [0.0, 0.5, 1.0], "y": [30.0, None, 42.0], "xlabel": "height", "ylabel": "J'"}
     a, b = plot_uri(p), plot_uri(dict(p))
     assert a == b
-    assert decode_png(a).shape[:2] == (208, 320)                 # 4.0 x 2.6 in at 80 dpi
+    assert decode_png(a).shape[:2] == (416, 640)                 # 4.0 x 2.6 in at 80 dpi, 2 px per CSS px
+    assert {k: v for k, v in plot_model(p).items() if k != "uri"} == {"w": 320, "h": 208}
     assert plot_uri({"x": ["a", "b"], "y": [None, float("nan")]}) is None
     assert plot_uri({"x": [], "y": []}) is None
     bars = plot_uri({"x": ["normal", "deutan"], "y": [10.0, 3.0], "kind": "bar", "y2": [1.0, 2.0]})
-    assert decode_png(bars).shape[:2] == (208, 320)
+    assert decode_png(bars).shape[:2] == (416, 640)
     lines = series_plot_uri([("red front", [0, 1], [1.0, 2.0], {"color": "#d62728"}),
                              ("blu front", ["a", "b"], [None, None])], "x", "y")
     assert lines is not None and series_plot_uri([("x", [0], [None])], "x", "y") is None
@@ -469,7 +471,7 @@ def test_baseline_marks_and_roster_file_are_shown():
     assert ctx["baseline_removed"] == 1 and ctx["roster_path"] == "examples/tf2/roster.toml"
     page = render_html(AuditResult(report=report, measurements=[]))
     assert "<span>1 new</span><span>1 fixed</span><span>2 unchanged</span><span>1 gone</span>" in page
-    assert "roster <code>examples/tf2/roster.toml</code>" in page
+    assert "Roster <code>examples/tf2/roster.toml</code>" in page
 
 
 def test_previews_compare_teams_side_by_side_per_class(sample, sample_context):
@@ -512,7 +514,7 @@ def test_repeated_keys_find_their_own_measurements():
     th = Threshold(good=10.0, poor=2.0)
     a = Measurement("rim_highlight", "pyro", "red", "front", 1.0, "f", th, "fail", reason="reason-one",
                     evidence=[Picture(np.zeros((4, 4), bool), "evidence A")])
-    b = Measurement("rim_highlight", "pyro", "red", "front", 5.0, "f", th, "warn", reason="reason-two",
+    b = Measurement("rim_highlight", "pyro", "red", "front", 1.5, "f", th, "fail", reason="reason-two",
                     evidence=[Picture(np.ones((4, 4), bool), "evidence B")])
     ca, cb = check_dict(a), check_dict(b)
     ca["key"], cb["key"] = a.key, a.key + "#2"

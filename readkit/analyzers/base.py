@@ -277,6 +277,10 @@ class Analyzer:
     evidence: frozenset = frozenset()          # the KIND names (readkit.analyzers.evidence) its findings carry
     assumes: frozenset = frozenset()           # ASSUMPTIONS its measure relies on
     works_on_images: bool = True   # can run on a plain RGBA image (+ optional label map)
+    # optional: plain(report entry dict) -> one sentence in plain words for the report ("From the front
+    # at 32 px, 75 % of soldier's outline overlaps demoman's"); without it the report builds one from
+    # the entry's reason and fields (readkit.report.plain.sentence)
+    plain: Callable[[dict], str] | None = None
 
     def __post_init__(self):
         if not re.match(CHECK_ID, self.id):

@@ -7,13 +7,17 @@ class still leaves a report of everything else, with the unreadable parts as err
 from __future__ import annotations
 
 import html
+import json
 import sys
+import webbrowser
 from pathlib import Path
 
 from readkit.audit import run_audit
 from readkit.report.html_report import render_html
 from readkit.files import check_writable_dir, write_atomic_group
-from readkit.report.json_report import dumps_report
+from readkit.report import history
+from readkit.report.json_report import dumps_report, json_clean
+from readkit.report.summary import summary_document
 from readkit.report.terminal import Progress, verdict_table
 
 HELP = "audit a roster: does it read? writes DIR/report.json and DIR/index.html; exit 0 pass, 1 fail, 2 bad input"
@@ -23,7 +27,9 @@ REPORTS = Path("reports")            # the default DIR is REPORTS/<roster name>/
 def add_arguments(p) -> None:
     p.add_argument("roster", type=Path, help="roster TOML file (or an image manifest)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: reports/<roster name>/)")
-    p.add_argument("--json", action="store_true", help="print report.json to stdout instead of the verdict table")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary of report.json (status and per-check scores and counts) to stdout "
+                        "instead of the verdict table; report.json itself has every finding")
     p.add_argument("--baseline", type=Path, default=None, metavar="OLD/report.json",
                    help="mark findings new / fixed / unchanged against an earlier report")
     p.add_argument("--only", default=None, metavar="IDS", help="comma-separated check ids to run")
@@ -31,6 +37,10 @@ def add_arguments(p) -> None:
                    help="exit 1 on any failing check (default) or only on failures new against --baseline")
     p.add_argument("--no-accuracy", action="store_false", dest="accuracy",
                    help="skip the coarse second run that gives every finding its accuracy figure (faster)")
+    p.add_argument("--history", type=Path, default=None, metavar="DIR",
+                   help="keep this run's summary in DIR and show each check's score over the last runs")
+    p.add_argument("--open", action="store_true", dest="open_report",
+                   help="open index.html in the default browser when done")
 
 
 def placeholder_html(report: dict) -> str:
@@ -44,11 +54,11 @@ def placeholder_html(report: dict) -> str:
             f"<ul>{rows}</ul></body></html>\n")
 
 
-def page_html(result) -> str:
+def page_html(result, trend=None) -> str:
     """readkit.report.html_report.render_html(result); an error inside the HTML writer is reported on
     stderr and the placeholder page is written instead, so that report.json is never lost to it."""
     try:
-        return render_html(result)
+        return render_html(result, history=trend)
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as exc:  # the JSON report must not be lost to an HTML problem
@@ -63,6 +73,8 @@ def run(args) -> int:
     if not args.roster.is_file():
         raise ValueError(f"{args.roster}: roster file not found")
     check_writable_dir(args.out if args.out is not None else REPORTS)
+    if args.history is not None:
+        check_writable_dir(args.history)
     progress = Progress()
     try:
         result = run_audit(args.roster, only=args.only, baseline=args.baseline, progress=progress,
@@ -70,16 +82,25 @@ def run(args) -> int:
         report = result.report
         out = args.out if args.out is not None else REPORTS / _safe_dir_name(report["roster"])
         text = dumps_report(report)
+        trend = None
+        if args.history is not None:           # the earlier runs, then this one
+            now = {"roster": report["roster"], "status": report["status"], "commit": None,
+                   "summary": summary_document(report)["summary"]}
+            trend = [*history.load_history(args.history, report["roster"], history.KEEP_SHOWN - 1), now]
         progress("write", 1, 2, "index.html")
-        page = page_html(result)           # both documents exist before either file is replaced
+        page = page_html(result, trend)    # both documents exist before either file is replaced
         progress("write", 2, 2, str(out))
         write_atomic_group({out / "report.json": text, out / "index.html": page})
+        if args.history is not None:
+            history.record_run(args.history, report, args.roster)
     finally:
         progress.close()
     if args.json:
-        sys.stdout.write(text)
+        sys.stdout.write(json.dumps(json_clean(summary_document(report)), indent=2, ensure_ascii=False) + "\n")
     else:
-        sys.stdout.write(verdict_table(report, out))
+        sys.stdout.write(verdict_table(report, out / "index.html"))
+    if args.open_report:
+        webbrowser.open((out / "index.html").resolve().as_uri())
     for reason in dict.fromkeys(c["reason"] for c in report["checks"] if c["status"] == "error"):
         print(f"readkit: error: {reason}", file=sys.stderr)
     return result.exit_code(args.fail_on)

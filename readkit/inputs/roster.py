@@ -53,12 +53,12 @@ GENERATOR_PREFIX = "readkit.examples."
 _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "thresholds", "rig",
-             "roles", "materials", "teams", "classes"}
+             "roles", "materials", "teams", "classes", "notes"}
 _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
 _TEAM_KEYS = {"colour", "materials"}
 _CLASS_KEYS = {"mesh", "labels", "sidecar", "up", "scale", "material", "roles", "parts", "teams",
-               "thresholds", "ambient", "override", "lights", "file_albedo", "fix_normals"}
+               "thresholds", "ambient", "override", "lights", "file_albedo", "fix_normals", "notes"}
 _CLASS_TEAM_KEYS = {"parts", "mesh"}
 
 
@@ -173,6 +173,9 @@ class Roster:
     generate: str | None = None
     _geometry: dict = field(default_factory=dict, repr=False, compare=False)
     missing: dict[str, str] = field(default_factory=dict)   # class -> "<file>: classes.<c>.<key>: file not found: ..."
+    # what the roster says about itself, shown in the report beside a relaxed threshold or a known
+    # failure: {"roster": {check id: text}, "classes": {class: {"*" (the class) or check id: text}}}
+    notes: dict = field(default_factory=dict)
 
     @property
     def team_names(self) -> list[str]:
@@ -272,7 +275,8 @@ class Roster:
     def settings(self) -> dict:
         """JSON-able settings for reports: quality, views, sizes, checks."""
         return {**self.quality.to_dict(), "views": list(self.views),
-                "silhouette_sizes": list(self.silhouette_sizes), "checks": list(self.checks)}
+                "silhouette_sizes": list(self.silhouette_sizes), "checks": list(self.checks),
+                **({"notes": self.notes} if self.notes else {})}
 
 
 # ----------------------------------------------------------------------------------------- loading
@@ -344,7 +348,33 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
         raise ValueError(next(iter(missing.values())))
     return Roster(name=name, path=path, teams=teams, classes=classes, rig=rig, views=views,
                   silhouette_sizes=sizes, thresholds=thresholds, quality=quality, checks=checks,
-                  generate=generate, missing=missing)
+                  generate=generate, missing=missing, notes=_all_notes(doc, classes_doc, f, tuple(registry)))
+
+
+def _notes(value, where, check_ids, whole: bool) -> dict[str, str]:
+    """`notes`: a table check id -> text, or (with `whole`, for a class) one text about the class,
+    kept under "*"."""
+    if whole and isinstance(value, str):
+        return {"*": value}
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: expected {'a string or ' if whole else ''}a table of check id = text, "
+                         f"found {type(value).__name__}")
+    for k, v in value.items():
+        parse_choice(k, f"{where}.{k}", check_ids)
+        if not isinstance(v, str):
+            raise ValueError(f"{where}.{k}: expected a string, found {type(v).__name__}")
+    return dict(value)
+
+
+def _all_notes(doc, classes_doc, f, check_ids) -> dict:
+    out = {}
+    if "notes" in doc:
+        out["roster"] = _notes(doc["notes"], f"{f}: notes", check_ids, whole=False)
+    per = {c: _notes(d["notes"], f"{f}: classes.{c}.notes", check_ids, whole=True)
+           for c, d in classes_doc.items() if isinstance(d, dict) and "notes" in d}
+    if per:
+        out["classes"] = per
+    return out
 
 
 def _quality(d, where) -> Quality:

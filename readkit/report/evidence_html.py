@@ -40,18 +40,24 @@ def format_number(v) -> str:
     return f"{f:.3g}"
 
 
-def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "") -> dict:
-    """{uri, w, h, pixelated, alt}: the PNG shrunk to fit max_px; when smaller than min_px it is
+LOSSY_MIN_PX = 64       # pictures at least this large, shown unenlarged, are WebP; smaller ones PNG
+
+
+def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "", lossy: bool | None = None) -> dict:
+    """{uri, w, h, pixelated, alt}: the image shrunk to fit max_px; when smaller than min_px it is
     shown enlarged by the largest whole factor (at most 8, pixelated) that still fits max_px, so a
-    12-px swatch or a 24-px mask can be read."""
+    12-px swatch or a 24-px mask can be read. `lossy` (default: a non-mask image of at least
+    LOSSY_MIN_PX shown at its size) encodes it as WebP, else PNG (exact pixels)."""
     a = np.asarray(img)
     h, w = a.shape[:2]
     if max_px is not None and max(h, w) > max_px:
         k = max_px / max(h, w)
         h, w = max(1, round(h * k)), max(1, round(w * k))
     f = min(8, max(1, (max_px or min_px) // max(h, w))) if min_px and max(h, w) < min_px else 1
-    return {"uri": plots.image_uri(a, max_px=max_px), "w": int(w * f), "h": int(h * f),
-            "pixelated": f > 1, "alt": alt}
+    if lossy is None:
+        lossy = a.dtype != np.bool_ and f == 1 and max(h, w) >= LOSSY_MIN_PX
+    uri = plots.webp_uri(a, max_px=max_px) if lossy else plots.image_uri(a, max_px=max_px)
+    return {"uri": uri, "w": int(w * f), "h": int(h * f), "pixelated": f > 1, "alt": alt}
 
 
 def _picture(e: Picture) -> dict | None:
@@ -116,9 +122,9 @@ def plot_caption(subject: str, e: PlotSeries, threshold=None) -> str:
 
 def _plot(e: PlotSeries) -> dict | None:
     """A series drawn alone (a roster-level one; a class's series are overlaid by the report)."""
-    uri = plots.plot_uri({"x": list(e.x), "y": list(e.y), "xlabel": str(e.xlabel), "ylabel": str(e.ylabel),
-                          "threshold": e.threshold})
-    return {"kind": "plot", "uri": uri, "caption": plot_caption("roster", e, e.threshold)} if uri else None
+    model = plots.plot_model({"x": list(e.x), "y": list(e.y), "xlabel": str(e.xlabel), "ylabel": str(e.ylabel),
+                              "threshold": e.threshold})
+    return {"kind": "plot", **model, "caption": plot_caption("roster", e, e.threshold)} if model else None
 
 
 def grid_model(e: ImageGrid) -> dict:

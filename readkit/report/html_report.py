@@ -1,17 +1,24 @@
 """The HTML report art leads read: `render_html(result) -> str`, one self-contained page.
 
-Lighthouse style (ARCHITECTURE.md): the verdict first — the overall status, then per check id a
-score gauge (mean of its findings' 0–100 scores, base.Threshold.score) with pass/warn/fail/
-incomplete/error counts, then per class its status on every check — then the renders, and the
-evidence an art lead needs to act, one section per check: the analyzer's explanation and thresholds,
-the evidence of its roster-level finding (e.g. a silhouette sheet, a matrix, previews), its plots by
-class, and what each failing finding measured, what was expected (the threshold) and where to look
-(its reason), with its renders and its own evidence. Evidence is drawn by kind
-(readkit.analyzers.evidence, readkit.report.evidence_html), so no check id is named here.
+The first screen answers "what do I fix?": the overall verdict; then **Fix these first** — the
+failing findings grouped by root cause (readkit.report.fix_first: one group per class, or class
+pair, and problem across its views and teams), most severe first, each one plain sentence with its
+key picture and the fix hint; then what could not be audited, in its own group; then the per-check
+table. Below: the classes, the lineup at gameplay size, the renders, and one collapsible section per
+check whose cards say, in this order, what was measured in plain words (readkit.report.plain), the
+pictures, the advice, and the numbers (value, unit, threshold, accuracy and its method) behind a
+"numbers" disclosure.
 
-The page has no script and no external resource: images are PNG data URIs, CSS is inline, and a
-Content-Security-Policy meta forbids anything else. Every name from the roster goes through jinja2's
-autoescape. The same AuditResult gives the same string (no clock; only report["timings"] is shown).
+A check's ring shows the share of its findings that pass and takes the colour of its status
+(readkit.report.summary), so it never reads green beside FAIL. A check's title uses its failure
+wording only when its own findings fail, and the analyzer's failure title only when the metric
+that title speaks of (its first) is among them; an error elsewhere never changes it.
+
+Evidence is drawn by kind (readkit.analyzers.evidence, readkit.report.evidence_html), so no check id
+is named here. The page has no script and no external resource: images are data URIs (WebP for
+renders, PNG where exact pixels matter), CSS is inline, a Content-Security-Policy meta forbids
+anything else; enlargements are <details> (no script). Every name from the roster goes through
+jinja2's autoescape. The same AuditResult gives the same string (no clock; only timings are shown).
 """
 from __future__ import annotations
 
@@ -23,18 +30,24 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from readkit.analyzers.base import STATUS_RANK, STATUSES, finding_key, score_band, worst_status
-from readkit.analyzers.evidence import ImageGrid, Picture, PlotSeries
+from readkit.analyzers.base import STATUS_RANK, STATUSES, finding_key, score_band, worst_status  # noqa: F401
+from readkit.analyzers.evidence import ImageGrid, Picture, PictureRow, PlotSeries
 from readkit.audit.result import AuditResult
-from readkit.report import evidence_html, plots
+from readkit.report import evidence_html, fix_first, lineup, plain, plots
 from readkit.report.evidence_html import format_number, picture
+from readkit.report.history import trends
+from readkit.report.summary import summarize
 
 TEMPLATE_DIR = Path(__file__).parent / "templates"
 TEMPLATE = "report.html.j2"
 CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
-RENDER_PX = 128        # longest side of a render in the grid (smaller ones enlarged by whole factors)
-FINDING_RENDER_PX = 160  # the renders shown with a finding that needs attention
+RENDER_PX = 128          # longest side of a render in the grid (opens larger on click)
+FINDING_RENDER_PX = 128  # the renders shown with a finding that needs attention
+KEY_PICTURE_PX = 112     # a fix-first group's pictures
+CARD_PLOT_IN = (3.4, 2.1)   # a finding's own plot: 272 × 168 CSS px
+FAIL_LINE = {"color": "#c5221f", "width": 2.0}
+PLANTED = "planted flaw"  # a roster note starting so marks a deliberately planted flaw (the flawed example)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -107,14 +120,32 @@ def _baseline_counts(checks: list[dict]) -> list[tuple[str, int]]:
     return [(m, marks.count(m)) for m in order if marks.count(m)]
 
 
-def _subject_classes(subject: str) -> list[str]:
-    if subject in (None, "roster"):
-        return []
-    return [s for s in str(subject).split("|") if s]
+_subject_classes = fix_first.subject_classes
 
 
 def _ordered(items) -> list:
     return list(dict.fromkeys(items))
+
+
+# --------------------------------------------------------------------------------------------------
+# notes (the roster's own words: [notes] per check, [classes.<c>] notes per class and check)
+# --------------------------------------------------------------------------------------------------
+
+def _notes(report: dict) -> dict:
+    return (report.get("settings") or {}).get("notes") or {}
+
+
+def notes_for(notes: dict, classes, check_id: str | None) -> list[str]:
+    """The roster's notes about these classes on this check (and about the check roster-wide)."""
+    out = []
+    for cls in classes:
+        own = (notes.get("classes") or {}).get(cls) or {}
+        for k in ("*", check_id):
+            if k and own.get(k):
+                out.append(f"{cls}: {own[k]}" if k == "*" or len(classes) > 1 else str(own[k]))
+    if check_id and (notes.get("roster") or {}).get(check_id):
+        out.append(str(notes["roster"][check_id]))
+    return _ordered(out)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -127,48 +158,66 @@ def _check_ids(result: AuditResult) -> list[str]:
     return _ordered([*result.analyzers.keys(), *from_checks])
 
 
-def _mean_score(checks: list[dict]) -> float | None:
-    s = [float(c["score"]) for c in checks if isinstance(c.get("score"), (int, float)) and math.isfinite(c["score"])]
-    return sum(s) / len(s) if s else None
-
-
 def _counts(checks: list[dict]) -> dict[str, int]:
-    out = {s: 0 for s in STATUSES}
-    for c in checks:
-        st = c.get("status", "error")
-        out[st] = out.get(st, 0) + 1
-    return out
+    return summarize(checks)["counts"]
 
 
-def _gauge(score) -> dict:
-    """Numbers for the inline SVG gauge: circle of circumference 100, arc length = score."""
-    return {"score": None if score is None else int(round(score)),
+def ring(summary: dict) -> dict:
+    """Numbers for the inline SVG ring (summary module docstring): circle of circumference 100,
+    arc length = the share of passing findings, colour = the check's status."""
+    score = summary.get("score")
+    return {"score": None if score is None else int(math.floor(score + 1e-9)),
             "arc": 0.0 if score is None else round(max(0.0, min(100.0, score)), 1),
-            "band": score_band(score)}
+            "status": status_class(summary.get("status")) if summary.get("status") else "none"}
 
 
-def _title(analyzer, check_id: str, failing: bool) -> str:
+def check_title(analyzer, check_id: str, findings: list[dict]) -> str:
+    """The analyzer's title; its failure wording only when its own findings fail (module docstring)."""
     if analyzer is None:
         return check_id
-    return analyzer.failure_title if failing else analyzer.title
+    failing = {c.get("metric") for c in findings if c.get("status") == "fail"}
+    if not failing:
+        return analyzer.title
+    primary = next(iter(analyzer.metrics), None)
+    if primary in failing or failing <= {None}:
+        return analyzer.failure_title
+    words = [analyzer.metrics[m].description or m for m in analyzer.metrics if m in failing]
+    return f"{analyzer.title} — except on {', '.join(words)}"
 
 
-def _verdict_rows(result, ids, by_id) -> list[dict]:
+def _verdict_rows(result, ids, by_id, notes, history) -> list[dict]:
+    series = trends(history) if history else {}
     rows = []
     for cid in ids:
         checks = by_id.get(cid, [])
-        counts = _counts(checks)
-        failing = counts.get("fail", 0) > 0 or counts.get("error", 0) > 0
-        score = _mean_score(checks)
+        summary = summarize(checks)
+        a = result.analyzers.get(cid)
+        trend = trend_points(series.get(cid) or [])
         rows.append({"id": cid, "anchor": "check-" + anchor(cid), "n": len(checks),
-                     "title": _title(result.analyzers.get(cid), cid, failing),
-                     "status": worst_status(c.get("status", "error") for c in checks) if checks else None,
-                     "gauge": _gauge(score), "counts": [(s, counts[s]) for s in counts if counts[s]]})
+                     "title": check_title(a, cid, checks), "label": a.label if a is not None else cid,
+                     "status": summary["status"], "ring": ring(summary),
+                     "counts": [(s, n) for s, n in summary["counts"].items() if n],
+                     "notes": notes_for(notes, [], cid), "trend": trend,
+                     "trend_last": None if not trend else format_number(series[cid][-1])})
     return rows
 
 
-def headline(check_rows: list[dict]) -> str:
-    """One sentence under the verdict: how many checks fail, warn, are incomplete or pass."""
+TREND_W, TREND_H = 80, 20      # the trend line's SVG box (CSS px)
+
+
+def trend_points(scores: list) -> str | None:
+    """SVG polyline points of a check's score (0–100, y up) over the runs, evenly spaced, gaps (a
+    run without the check) skipped; None for fewer than two scored runs."""
+    pts = [(i, float(v)) for i, v in enumerate(scores) if isinstance(v, (int, float))]
+    if len(pts) < 2:
+        return None
+    n = max(len(scores) - 1, 1)
+    return " ".join(f"{2 + i * (TREND_W - 4) / n:.1f},{TREND_H - 2 - v / 100 * (TREND_H - 4):.1f}" for i, v in pts)
+
+
+def headline(check_rows: list[dict], n_groups: int | None = None) -> str:
+    """One sentence under the verdict: how many problems to fix, and how many checks fail, warn,
+    are incomplete or pass."""
     n = len(check_rows)
     if n == 0:
         return "No check was run."
@@ -183,7 +232,10 @@ def headline(check_rows: list[dict]) -> str:
             verb = {"fail": "fails", "warn": "warns", "pass": "passes", "are incomplete": "is incomplete",
                     "have no findings": "has no findings"}.get(verb, verb) if k == 1 else verb
             parts.append(f"{k} {verb}")
-    return f"{n} check{'s' if n != 1 else ''}: " + ", ".join(parts) + "."
+    lead = ""
+    if n_groups:
+        lead = f"{n_groups} problem{'s' if n_groups != 1 else ''} to fix. "
+    return lead + f"{n} check{'s' if n != 1 else ''}: " + ", ".join(parts) + "."
 
 
 def _classes(result) -> list[str]:
@@ -194,7 +246,7 @@ def _classes(result) -> list[str]:
     return _ordered(names)
 
 
-def _class_rows(result, ids, by_id, classes) -> list[dict]:
+def _class_rows(result, ids, by_id, classes, notes) -> list[dict]:
     diagnostics = result.report.get("diagnostics") or []
     rows = []
     for cls in classes:
@@ -204,10 +256,12 @@ def _class_rows(result, ids, by_id, classes) -> list[dict]:
             counts = _counts(mine)
             cells.append({"id": cid, "status": worst_status(c.get("status", "error") for c in mine),
                           "counts": ", ".join(f"{n} {s}" for s, n in counts.items() if n)})
-        notes = [{"severity": str(d.get("severity")), "message": str(d.get("message"))} for d in diagnostics
-                 if str(d.get("subject", "")).split("::")[0] == cls]
-        notes.sort(key=lambda d: d["severity"] != "warning")       # warnings first, then information
-        rows.append({"name": cls, "cells": cells, "diagnostics": notes,
+        diag = [{"severity": str(d.get("severity")), "message": str(d.get("message"))} for d in diagnostics
+                if str(d.get("subject", "")).split("::")[0] == cls]
+        diag.sort(key=lambda d: d["severity"] != "warning")       # warnings first, then information
+        own = (notes.get("classes") or {}).get(cls) or {}
+        rows.append({"name": cls, "cells": cells, "diagnostics": diag,
+                     "notes": [f"{k}: {v}" if k != "*" else v for k, v in own.items()],
                      "status": worst_status(c["status"] for c in cells if c["status"])})
     return rows
 
@@ -220,16 +274,17 @@ def _has_negative(ys) -> bool:
     return any(isinstance(y, (int, float)) and math.isfinite(y) and y < 0 for y in ys)
 
 
-TEAM_LINE_COLOURS = {"red": "#d62728", "blu": "#1f77b4", "blue": "#1f77b4"}
+TEAM_LINE_COLOURS = {"red": "#e8908f", "blu": "#7fa8cc", "blue": "#7fa8cc"}   # passing lines: light team tints
 VIEW_LINE_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))
 
 
 def _line_styles(findings: list[dict]) -> dict:
-    """(team, view) -> matplotlib style: RED red and BLU blue (other teams take the remaining
-    colours in turn), one dash pattern and marker per view, the same on every plot of the page."""
+    """(team, view) -> style: RED light red and BLU light blue (other teams take the remaining colours
+    in turn), one dash pattern and marker per view, the same on every plot of the page; a failing
+    finding's line is drawn thick in the fail colour instead (`_style`)."""
     teams = _ordered(f["team"] for f in findings)
     views = _ordered(f["view"] for f in findings)
-    spare = [c for c in plots.LINE_COLOURS if c not in TEAM_LINE_COLOURS.values()]
+    spare = [c for c in plots.LINE_COLOURS if c not in ("#d62728", "#1f77b4")]
     colour, k = {}, 0
     for t in teams:
         first = str(t or "").split("|")[0].split(":")[0].lower()
@@ -242,45 +297,95 @@ def _line_styles(findings: list[dict]) -> dict:
             for t in teams for i, v in enumerate(views)}
 
 
+def _style(f: dict, styles: dict) -> dict:
+    base = styles[(f["team"], f["view"])]
+    return {**base, **FAIL_LINE} if f["status"] == "fail" else base
+
+
+def _graded(e: PlotSeries, threshold: dict | None) -> dict:
+    """good/poor lines for a plot whose y is the graded value: when the series' own threshold line is
+    the finding's good point, both threshold points are drawn (with their bands)."""
+    if e.threshold is None or not threshold or threshold.get("good") is None:
+        return {"threshold": e.threshold}
+    if math.isclose(float(e.threshold), float(threshold["good"]), rel_tol=1e-9, abs_tol=1e-12):
+        return {"good": threshold["good"], "poor": threshold["poor"]}
+    return {"threshold": e.threshold}
+
+
+def _spans(e: PlotSeries) -> list:
+    return list(getattr(e, "spans", ()) or ())
+
+
 def _class_plots(findings: list[dict], classes: list[str]) -> list[dict]:
-    """One figure per subject and position among its findings' PlotSeries, overlaying that subject's
-    findings (label: team view), subjects in roster order (`classes`, then any other subject in
-    report order). The threshold line is drawn when the overlaid series agree on one."""
+    """One figure per subject that needs attention and position among its findings' PlotSeries,
+    overlaying that subject's findings (label: team view; failing ones thick in the fail colour),
+    subjects in roster order. The good and poor thresholds are drawn when the overlaid series agree
+    on one. (A subject whose findings all pass has no plot: nothing to compare, and the page stays
+    small.)"""
     styles = _line_styles(findings)
+    acting = {f["subject"] for f in findings if f["needs_action"]}
     groups: dict = {}
     for f in findings:
+        if f["subject"] not in acting:
+            continue
         for i, e in enumerate(f["series"]):
-            label = " ".join(str(x) for x in (f["team"], f["view"]) if x) or f["subject"]
-            groups.setdefault((f["subject"], i), []).append((label, e, styles[(f["team"], f["view"])]))
+            label = " ".join(str(x) for x in (plain.team_label(f["team"]) if f["team"] else None, f["view"]) if x)
+            groups.setdefault((f["subject"], i), []).append((label or f["subject"], e, _style(f, styles), f))
     rank = {c: i for i, c in enumerate(classes)}
     out = []
-    for (subject, i), items in sorted(groups.items(), key=lambda kv: (rank.get(kv[0][0], len(rank)), )):
-        first = items[0][1]
-        ys = [y for _, e, _ in items for y in e.y]
-        agreed = {e.threshold for _, e, _ in items}
-        threshold = agreed.pop() if len(agreed) == 1 else None
-        uri = plots.series_plot_uri([(lab, list(e.x), list(e.y), st) for lab, e, st in items],
-                                    str(first.xlabel), str(first.ylabel), title=str(subject),
-                                    hline=0.0 if _has_negative(ys) else None, threshold=threshold)
-        if uri:
-            out.append({"uri": uri, "caption": evidence_html.plot_caption(subject, first, threshold),
-                        "subject": subject})
+    for (subject, i), items in sorted(groups.items(), key=lambda kv: (rank.get(kv[0][0], len(rank)), kv[0][1])):
+        first, f0 = items[0][1], items[0][3]
+        ys = [y for _, e, _, _ in items for y in e.y]
+        agreed = {e.threshold for _, e, _, _ in items}
+        graded = _graded(first, f0["threshold"]) if len(agreed) == 1 else {}
+        model = plots.series_plot([(lab, list(e.x), list(e.y), st) for lab, e, st, _ in items],
+                                  str(first.xlabel), str(first.ylabel), title=str(subject),
+                                  hline=0.0 if _has_negative(ys) else None, spans=_spans(first), **graded)
+        if model:
+            failing = sum(1 for *_, f in items if f["status"] == "fail")
+            out.append({**model, "caption": _plot_caption(subject, first, graded, failing),
+                        "subject": subject, "failing": failing})
     return out
 
 
-def _finding_renders(result, check: dict) -> list[dict]:
+def _plot_caption(subject, e: PlotSeries, graded: dict, failing: int = 0) -> str:
+    tail = ""
+    if "good" in graded:
+        tail = (f"; green dashed line: pass ({format_number(graded['good'])}), red dashed line: fail "
+                f"({format_number(graded['poor'])})")
+    elif graded.get("threshold") is not None:
+        tail = f"; dashed red line: threshold {format_number(graded['threshold'])}"
+    bad = f"; thick red: the {failing} failing line{'s' if failing != 1 else ''}" if failing else ""
+    return f"{subject}: {e.ylabel} by {e.xlabel}{tail}{bad}"
+
+
+def _finding_plots(f: dict) -> list[dict]:
+    """A failing finding's own plot (its first series), its thresholds drawn, in the fail colour."""
+    out = []
+    for e in f["series"][:1] if f["status"] == "fail" else []:
+        graded = _graded(e, f["threshold"])
+        style = {**FAIL_LINE} if f["status"] == "fail" else {"color": "#1f77b4"}
+        model = plots.series_plot([("", list(e.x), list(e.y), {**style, "marker": "o"})], str(e.xlabel),
+                                  str(e.ylabel), hline=0.0 if _has_negative(e.y) else None,
+                                  spans=_spans(e), size_in=CARD_PLOT_IN, **graded)
+        if model:
+            out.append({**model, "caption": _plot_caption(f["where"], e, graded)})
+    return out
+
+
+def _finding_renders(result, check: dict, px: int = FINDING_RENDER_PX) -> list[dict]:
     """The renders a finding is about (its class, each of its teams, its view) as small pictures,
     so "where to look" comes with the picture; empty when the finding has no view or no render."""
     view = check.get("view")
     if not view or not result.renders:
         return []
-    teams = [t for t in re.split(r"[|:]", str(check.get("team") or "")) if t]
+    teams = plain.team_names(check.get("team"))
     out = []
     for cls in _subject_classes(check.get("subject")):
         for t in teams or _ordered(k[1] for k in result.renders):
             img = result.renders.get((cls, t, view))
             if img is not None:
-                out.append(picture(img, FINDING_RENDER_PX, alt=f"{cls} {t} {view}"))
+                out.append(picture(img, px, alt=f"{cls} {t} {view}"))
     return out
 
 
@@ -288,10 +393,33 @@ def _models(evidence) -> list[dict]:
     return [b for b in map(evidence_html.render, evidence) if b]
 
 
-def _finding(check: dict, m) -> dict:
-    """A report entry for the template. Its evidence: the plot series (overlaid per class by the
-    section; a roster finding's are drawn with the section's roster evidence) and, when it needs
-    action, its pictures (beside its renders) and its other evidence."""
+def _first_picture(evidence) -> Picture | None:
+    for e in evidence:
+        if isinstance(e, Picture):
+            return e
+        if isinstance(e, PictureRow) and e.pictures:
+            return e.pictures[-1]            # a row ends with its comparison (e.g. the overlay)
+    return None
+
+
+def _card_order(c: dict) -> tuple:
+    """Worst first within a card: status, then score."""
+    return (-STATUS_RANK.get(c.get("status"), 1), c["score"] if isinstance(c.get("score"), (int, float)) else 101)
+
+
+def _leads(checks: list[dict]) -> set:
+    """Keys of the finding that opens each subject's card (the worst that needs action)."""
+    by_subject: dict = {}
+    for c in checks:
+        if c.get("status") in ("fail", "warn", "error", "incomplete"):
+            by_subject.setdefault(c.get("subject"), []).append(c)
+    return {entry_key(min(cs, key=_card_order)) for cs in by_subject.values()}
+
+
+def _finding(check: dict, m, analyzer, pictures: bool = True) -> dict:
+    """A report entry for the template: where, its plain sentence, its advice, its evidence (the plot
+    series, drawn by the section; a roster finding's evidence opens the section; pictures and other
+    evidence shown when it needs action) and its numbers."""
     status = check.get("status", "error")
     evidence = m.evidence if m is not None else []
     details = {k: check[k] for k in check if k not in ("id",)}
@@ -300,55 +428,153 @@ def _finding(check: dict, m) -> dict:
     roster_level = check.get("subject") == "roster"
     needs_action = status in ("fail", "warn", "error", "incomplete")
     shown = [e for e in evidence if not isinstance(e, PlotSeries)] if needs_action and not roster_level else []
+    if not pictures:          # a warning deep in a card: its table, not its pictures (page size)
+        shown = [e for e in shown if not isinstance(e, (Picture, PictureRow))]
     threshold = check.get("threshold", m.threshold.to_dict() if m is not None and m.threshold else None)
     score = check.get("score", m.score if m is not None else None)
     return {
         "key": entry_key(check), "subject": str(check.get("subject")), "team": check.get("team"),
         "view": check.get("view"), "status": status, "status_class": status_class(status),
+        "where": plain.where(check), "sentence": plain.sentence(check, analyzer), "advice": plain.advice(check),
         "value": format_number(check.get("value")), "unit": str(check.get("unit") or ""),
         "accuracy": None if check.get("accuracy") is None else format_number(check.get("accuracy")),
         "accuracy_method": check.get("accuracy_method") or (m.accuracy_method if m is not None else ""),
-        "expected": expected_text(threshold), "score": None if score is None else int(round(float(score))),
-        "score_band": score_band(score), "reason": str(check.get("reason") or ""),
-        "baseline": check.get("baseline"), "details_json": _json(details),
+        "threshold": threshold, "expected": expected_text(threshold),
+        "score": None if score is None else int(round(float(score))),
+        "reason": str(check.get("reason") or ""), "metric": check.get("metric"),
+        "baseline": check.get("baseline"), "details_json": _json(details) if needs_action else "",
         "pictures": _models(e for e in shown if isinstance(e, Picture)),
         "blocks": _models(e for e in shown if not isinstance(e, Picture)),
         "series": [] if roster_level else [e for e in evidence if isinstance(e, PlotSeries)],
         "roster_evidence": evidence if roster_level else [],
+        "key_picture": _first_picture(evidence),
         "needs_action": needs_action,
     }
 
 
-def _sections(result, ids, by_id, classes) -> list[dict]:
+def _cards(findings: list[dict], classes: list[str], notes: dict, check_id: str) -> list[dict]:
+    """The findings that need attention, one card per subject: its worst finding open, the others
+    behind one disclosure each (their sentence as the summary)."""
+    by_subject: dict = {}
+    for f in findings:
+        if f["needs_action"]:
+            by_subject.setdefault(f["subject"], []).append(f)
+    rank = {c: i for i, c in enumerate(classes)}
+    cards = []
+    for subject, fs in by_subject.items():
+        fs.sort(key=_card_order)
+        cards.append({"subject": subject, "label": plain.subject_label(subject), "anchor": anchor(f"{check_id}-{subject}"),
+                      "status": fs[0]["status"], "first": fs[0], "rest": fs[1:],
+                      "notes": notes_for(notes, _subject_classes(subject), check_id),
+                      "counts": [(s, n) for s, n in _counts(fs).items() if n]})
+    cards.sort(key=lambda c: (-STATUS_RANK.get(c["status"], 1),
+                              min([rank.get(x, len(rank)) for x in _subject_classes(c["subject"])] or [-1])))
+    return cards
+
+
+def _sections(result, ids, by_id, classes, notes, rows) -> list[dict]:
     index: dict = {}
     for m in result.measurements:
         index.setdefault(m.key, []).append(m)
-    sections = []
-    for cid in ids:
+    sections, found = [], {}
+    for cid, row in zip(ids, rows):
         a = result.analyzers.get(cid)
         findings = []
+        leads = _leads(by_id.get(cid, []))
         for c in by_id.get(cid, []):
-            f = _finding(c, _measurement_for(index, c))
-            f["renders"] = _finding_renders(result, c) if f["needs_action"] else []
+            f = _finding(c, _measurement_for(index, c), a,
+                         pictures=c.get("status") in ("fail", "error") or entry_key(c) in leads)
+            found[f["key"]] = f
+            f["renders"], f["plots"] = [], []
+            if f["needs_action"]:
+                f["renders"] = _finding_renders(result, c)
+                f["plots"] = _finding_plots(f)
             findings.append(f)
         roster_blocks = _models(e for f in findings for e in f.pop("roster_evidence"))
         class_plots = _class_plots(findings, classes)
         for f in findings:
             del f["series"]
         findings.sort(key=lambda f: -STATUS_RANK.get(f["status"], 1))      # stable: report order within a status
+        acting = [f for f in findings if f["needs_action"]]
         sections.append({
-            "id": cid, "anchor": "check-" + anchor(cid),
-            "title": _title(a, cid, any(f["status"] in ("fail", "error") for f in findings)),
+            "id": cid, "anchor": row["anchor"], "title": row["title"], "row": row,
+            "open": row["status"] in ("fail", "error", "warn", "incomplete"),
             "explanation": a.explanation if a is not None else "",
-            "thresholds": [{"name": k, "expected": expected_text(t)} for k, t in (a.thresholds.items() if a else [])],
-            "roster_blocks": roster_blocks, "class_plots": class_plots, "findings": findings,
-            "acting": [f for f in findings if f["needs_action"]],
+            "thresholds": [{"name": k, "expected": expected_text(t),
+                            "description": a.metrics[k].description} for k, t in (a.thresholds.items() if a else [])],
+            "notes": row["notes"], "roster_blocks": roster_blocks, "class_plots": class_plots,
+            "findings": findings, "acting": acting, "cards": _cards(acting, classes, notes, cid),
             "passing": [f for f in findings if not f["needs_action"]]})
-    return sections
+    return sections, found
 
 
-def build_context(result: AuditResult) -> dict:
-    """Everything the template shows, as plain strings, numbers, lists and dicts (no numpy)."""
+# --------------------------------------------------------------------------------------------------
+# fix these first
+# --------------------------------------------------------------------------------------------------
+
+def _key_pictures(result, f: dict) -> list[dict]:
+    """A group's key picture: the worst finding's renders (one per team) and its first evidence picture."""
+    out = [dict(p) for p in f.get("renders") or []][:2]
+    for p in out:
+        p["w"], p["h"] = _fit(p["w"], p["h"], KEY_PICTURE_PX)
+    e = f.get("key_picture")
+    if e is not None:
+        try:
+            out.append(picture(e.image, KEY_PICTURE_PX, min_px=KEY_PICTURE_PX // 2, alt=str(e.caption)))
+        except ValueError:
+            pass
+    return out
+
+
+def _fit(w: int, h: int, px: int) -> tuple[int, int]:
+    k = min(1.0, px / max(w, h, 1))
+    return max(1, round(w * k)), max(1, round(h * k))
+
+
+def _fix_groups(result, checks, classes, found, rows_by_id, notes) -> list[dict]:
+    out = []
+    for rank, g in enumerate(fix_first.root_causes(checks, classes), start=1):
+        head = g.head
+        worst = found.get(entry_key(head.worst)) or {}
+        row = rows_by_id.get(head.check_id, {})
+        a = result.analyzers.get(head.check_id)
+        also = [{"title": check_title(result.analyzers.get(p.check_id), p.check_id, p.findings),
+                 "extent": fix_first.extent(p, checks), "anchor": rows_by_id.get(p.check_id, {}).get("anchor", "")}
+                for p in g.parts[1:]]
+        out.append({
+            "rank": rank, "label": g.label, "classes": " ".join(g.classes) or "roster",
+            "checks": " ".join(p.check_id for p in g.parts),
+            "problem": check_title(a, head.check_id, head.findings), "extent": fix_first.extent(head, checks),
+            "sentence": worst.get("sentence", ""), "advice": worst.get("advice", ""),
+            "pictures": _key_pictures(result, worst),
+            "anchor": row.get("anchor", ""), "card": anchor(f"{head.check_id}-{head.worst.get('subject')}"),
+            "also": also, "notes": notes_for(notes, list(g.classes), head.check_id),
+            "planted": any(n.lower().startswith(PLANTED) for n in notes_for(notes, list(g.classes), head.check_id))})
+    return out
+
+
+def _warn_groups(checks, classes, fail_groups, rows_by_id, analyzers) -> list[dict]:
+    """Warnings about classes no failure already names: one line per root cause."""
+    failing = {c for g in fail_groups for c in g["classes"].split()}
+    out = []
+    for g in fix_first.root_causes(checks, classes, status="warn"):
+        if set(g.classes) & failing:
+            continue
+        head = g.head
+        out.append({"label": g.label, "problem": analyzers.get(head.check_id).title if head.check_id in analyzers
+                    else head.check_id, "check": head.check_id, "extent": fix_first.extent(head, checks),
+                    "sentence": plain.sentence(head.worst, analyzers.get(head.check_id)),
+                    "anchor": rows_by_id.get(head.check_id, {}).get("anchor", "")})
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# the page
+# --------------------------------------------------------------------------------------------------
+
+def build_context(result: AuditResult, history: list[dict] | None = None) -> dict:
+    """Everything the template shows, as plain strings, numbers, lists and dicts (no numpy).
+    `history`: earlier run summaries (readkit.report.history), oldest first, this run last."""
     report = result.report
     checks = report.get("checks", [])
     ids = _check_ids(result)
@@ -356,10 +582,15 @@ def build_context(result: AuditResult) -> dict:
     for c in checks:
         by_id.setdefault(c.get("id"), []).append(c)
     classes = _classes(result)
+    notes = _notes(report)
     timings = report.get("timings") or {}
-    check_rows = _verdict_rows(result, ids, by_id)
+    check_rows = _verdict_rows(result, ids, by_id, notes, history)
+    rows_by_id = {r["id"]: r for r in check_rows}
+    sections, found = _sections(result, ids, by_id, classes, notes, check_rows)
+    groups = _fix_groups(result, checks, classes, found, rows_by_id, notes)
+    settings = report.get("settings") or {}
     return {
-        "check_rows": check_rows, "headline": headline(check_rows),
+        "check_rows": check_rows, "headline": headline(check_rows, len(groups)),
         "csp": CSP,
         "roster_name": str(report.get("roster") or "roster"), "roster_path": _roster_path(report),
         "schema": report.get("schema", ""), "status": report.get("status", "error"),
@@ -367,14 +598,17 @@ def build_context(result: AuditResult) -> dict:
         "overall_counts": [(s, n) for s, n in _counts(checks).items() if n],
         "baseline_counts": _baseline_counts(checks),
         "baseline_removed": len(report.get("baseline_removed") or []),
-        "check_ids": ids,
-        "class_rows": _class_rows(result, ids, by_id, classes),
+        "fix_groups": groups, "error_groups": fix_first.error_groups(checks),
+        "warn_groups": _warn_groups(checks, classes, groups, rows_by_id, result.analyzers),
+        "check_ids": ids, "roster_notes": [f"{k}: {v}" for k, v in (notes.get("roster") or {}).items()],
+        "class_rows": _class_rows(result, ids, by_id, classes, notes),
+        "lineup": lineup.lineup_models(result.renders, classes, settings.get("thumbnail_px")),
         "renders": (evidence_html.grid_model(ImageGrid.by_class(result.renders, "Renders per class and team",
                                                                 max_px=RENDER_PX))
                     if result.renders else None),
-        "sections": _sections(result, ids, by_id, classes),
+        "sections": sections, "history_runs": len(history or []),
         "timings": [(str(k), format_number(v)) for k, v in timings.items()] if isinstance(timings, dict) else [],
-        "settings_json": _json(report.get("settings", {})) if report.get("settings") else "",
+        "settings_json": _json(settings) if settings else "",
     }
 
 
@@ -384,6 +618,6 @@ def _environment() -> jinja2.Environment:
                               keep_trailing_newline=True)
 
 
-def render_html(result: AuditResult) -> str:
+def render_html(result: AuditResult, history: list[dict] | None = None) -> str:
     """The self-contained HTML report of an audit (module docstring); deterministic for the same input."""
-    return _environment().get_template(TEMPLATE).render(**build_context(result))
+    return _environment().get_template(TEMPLATE).render(**build_context(result, history))

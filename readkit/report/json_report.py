@@ -6,6 +6,8 @@ The document follows the contract in ARCHITECTURE.md ("The contract other tools 
     schema     "readkit.report/1"
     roster     the roster's name (string); roster_file: the roster file name, relative to itself
     status     pass | warn | fail | error  (overall_status)
+    summary    per check id and overall: status, score (% of findings passing), mean finding score,
+               counts per status (readkit.report.summary; what dashboards and `--json` read)
     checks     findings sorted by key; each: id, subject, team, view, value, unit, threshold
                (Threshold.to_dict or null), status, score (0-100 or null), accuracy, accuracy_method,
                reason (non-empty where not pass), details, key = subject::team::view::id
@@ -28,6 +30,7 @@ import numpy as np
 
 from readkit.analyzers.base import STATUSES, Measurement
 from readkit.files import write_atomic
+from readkit.report.summary import build_summary
 
 SCHEMA = "readkit.report/1"
 SIGNIFICANT_DIGITS = 6
@@ -149,10 +152,12 @@ def build_report(roster_name: str, roster_file: str, measurements: list[Measurem
         "roster": str(roster_name),
         "roster_file": str(roster_file),
         "status": overall_status(checks),
+        "summary": None,
         "checks": checks,
         "timings": json_clean({k: float(v) for k, v in timings.items()}, 4),
         "settings": json_clean(settings),
     }
+    report["summary"] = json_clean(build_summary(checks, report["status"], (settings or {}).get("checks") or ()))
     if baseline is not None:
         apply_baseline(report, baseline)
     return report

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import base64
 import importlib.util
+import io
 import math
 import os
 import struct
@@ -34,6 +35,13 @@ SERIES_FIGSIZE_IN = (5.0, 2.6)  # overlays of more than two lines, legend on the
 MAX_MARKED_POINTS = 20          # lines with more points are drawn without markers
 DPI = 80
 SUPERSAMPLE = 3                 # drawn at 3x, box-reduced: antialiased lines and text
+DENSITY = 2                     # pixels per CSS pixel of the PNG (sharp on 2x screens); shown at its CSS size
+TEXT_PT = 10.0                  # tick, axis and legend text: 10 pt at DPI 80 = 11.1 CSS px (at least 11)
+TITLE_PT = 10.5
+PASS_COLOUR = "#0b7a36"         # the report's pass green: the good threshold
+WARN_TINT = "#fdf1dc"           # the band between good and poor
+FAIL_TINT = "#fbe3e1"           # beyond poor
+SPAN_COLOUR = "#80868b"          # the dotted dividers between body-band spans
 LINE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f")
 PNG_METADATA = {"Software": None}
 # zlib level of every PNG (png_bytes): level 1 without row filters writes the report's ~700 images in
@@ -73,6 +81,41 @@ def png_bytes(img) -> bytes:
 
 def png_bytes_uri(data: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
+PLOT_COLOURS = 24                # palette of a plot PNG (antialiased lines on white need few)
+
+
+def _paletted_png(img: Image.Image) -> bytes:
+    """A plot as an 8-bit paletted PNG: octree-quantized to PLOT_COLOURS colours (near-white and near-black entries snapped to pure white and black), no dithering (flat
+    areas stay flat), Pillow's encoder at level 9; deterministic for the same pixels."""
+    q = img.convert("RGB").quantize(colors=PLOT_COLOURS, method=Image.Quantize.FASTOCTREE,
+                                    dither=Image.Dither.NONE)
+    pal = np.asarray(q.getpalette()[:3 * PLOT_COLOURS], np.int16)   # octree averages bins: white may be 254
+    q.putpalette(np.where(pal >= 250, 255, np.where(pal <= 5, 0, pal)).astype(np.uint8).tolist())
+    buf = io.BytesIO()
+    q.save(buf, format="PNG", compress_level=9)
+    return buf.getvalue()
+
+
+WEBP_QUALITY = 72                # renders: lossy WebP (a fifth of the PNG; the figures read the same)
+NEUTRAL_RGB = (128, 128, 128)    # what a WebP picture's transparent pixels become: the page's grey behind pictures
+
+
+def webp_uri(img: np.ndarray, max_px: int | None = None) -> str:
+    """WebP data URI of an evidence image (see `to_uint8_image`), shrunk (Lanczos) to fit max_px,
+    lossy at WEBP_QUALITY; an alpha channel is composited over NEUTRAL_RGB (the grey the report
+    shows pictures on), which halves the file again. For renders and pictures where a close
+    approximation reads the same; masks and gameplay-size thumbnails, whose exact pixels matter,
+    stay PNG (image_uri)."""
+    pil = _fitted(img, max_px)
+    if pil.mode in ("RGBA", "LA"):
+        bg = Image.new("RGB", pil.size, NEUTRAL_RGB)
+        bg.paste(pil.convert("RGBA"), mask=pil.getchannel("A"))
+        pil = bg
+    buf = io.BytesIO()
+    pil.save(buf, format="WEBP", quality=WEBP_QUALITY, method=2)
+    return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 def _finite_or_nan(v) -> float:
@@ -185,13 +228,13 @@ class _Canvas:
 
     def __init__(self, size_in, left=0.17, right=0.97, bottom=0.2, top=0.88):
         self.w, self.h = round(size_in[0] * DPI), round(size_in[1] * DPI)
-        self.s = SUPERSAMPLE
+        self.s = SUPERSAMPLE * DENSITY
         self.img = Image.new("RGB", (self.w * self.s, self.h * self.s), "white")
         self.draw = ImageDraw.Draw(self.img)
         self.box = (left * self.w, (1.0 - top) * self.h, right * self.w, (1.0 - bottom) * self.h)
         self.xlim = self.ylim = (0.0, 1.0)
         self.tick_w = {"left": 0.0, "right": 0.0}    # widest y tick label per side (output px)
-        self.tick_h = pt_px(7.0)                     # tallest x tick label (output px)
+        self.tick_h = pt_px(TEXT_PT)                 # tallest x tick label (output px)
 
     # coordinates: output pixels (float) -> supersampled pixels
     def _p(self, x, y):
@@ -203,7 +246,7 @@ class _Canvas:
         (a, b), (c, d) = self.xlim, (ylim or self.ylim)
         return (x0 + (x - a) / (b - a) * (x1 - x0), y1 - (y - c) / (d - c) * (y1 - y0))
 
-    def text(self, x, y, text, size_pt=7.0, anchor="mm", fill="black", angle=0.0):
+    def text(self, x, y, text, size_pt=TEXT_PT, anchor="mm", fill="black", angle=0.0):
         """Text at output pixel (x, y); anchor as Pillow's ("mm" centre, "rt" right-top ...)."""
         font = _font(max(1, round(pt_px(size_pt) * self.s)))
         if not angle:
@@ -287,7 +330,7 @@ class _Canvas:
             if grid:
                 self.line([(x0, y), (x1, y)], GRID_COLOUR, 0.6)
             lab = tick_label(t, ticks)
-            self.tick_w[side] = max(self.tick_w[side], _font(round(pt_px(7.0) * self.s)).getlength(lab) / self.s)
+            self.tick_w[side] = max(self.tick_w[side], _font(round(pt_px(TEXT_PT) * self.s)).getlength(lab) / self.s)
             if side == "left":
                 self.line([(x0 - pt_px(3.5), y), (x0, y)], "black", 0.8)
                 self.text(x0 - pt_px(5.0), y, tick_label(t, ticks), anchor="rm", fill="black")
@@ -305,8 +348,8 @@ class _Canvas:
                 self.line([(x, y0), (x, y1)], GRID_COLOUR, 0.6)
             self.line([(x, y1), (x, y1 + pt_px(3.5))], "black", 0.8)
             if rotate:
-                wl = _font(round(pt_px(7.0) * self.s)).getlength(str(lab)) / self.s
-                self.tick_h = max(self.tick_h, wl * 0.5 + pt_px(7.0) * 0.87)
+                wl = _font(round(pt_px(TEXT_PT) * self.s)).getlength(str(lab)) / self.s
+                self.tick_h = max(self.tick_h, wl * 0.5 + pt_px(TEXT_PT) * 0.87)
                 self.text(x + pt_px(2.0), y1 + pt_px(5.0), lab, anchor="rt", angle=30.0)
             else:
                 self.text(x, y1 + pt_px(5.0), lab, anchor="mt")
@@ -317,7 +360,7 @@ class _Canvas:
 
     def labels(self, xlabel, ylabel, title, ylabel_colour="black", rotate_x=False, y2label=None, y2_colour=None):
         x0, y0, x1, y1 = self.box
-        line = pt_px(7.0) * 1.2
+        line = pt_px(TEXT_PT) * 1.2
         nx, ny = 1 + xlabel.count("\n"), 1 + ylabel.count("\n")
         below = y1 + pt_px(5.0) + self.tick_h + pt_px(2.0) + line * nx / 2
         self.text((x0 + x1) / 2, min(below, self.h - line * nx / 2), xlabel, anchor="mm")
@@ -329,15 +372,15 @@ class _Canvas:
             self.text(min(right, self.w - line * n2 / 2), (y0 + y1) / 2, y2label, anchor="mm", fill=y2_colour,
                       angle=90.0)
         if title:
-            self.text((x0 + x1) / 2, y0 - pt_px(4.0), title, size_pt=8.0, anchor="mb")
+            self.text((x0 + x1) / 2, y0 - pt_px(4.0), title, size_pt=TITLE_PT, anchor="mb")
 
     def legend(self, entries, outside: bool, points):
         """entries: (label, style dict). Outside: to the right of the axes, top aligned; inside: the
         first of the corners (upper right, upper left, lower left, lower right) covering fewest points."""
         if not entries:
             return
-        font = _font(max(1, round(pt_px(6.0) * self.s)))
-        row = pt_px(6.0) * 1.45
+        font = _font(max(1, round(pt_px(TEXT_PT) * self.s)))
+        row = pt_px(TEXT_PT) * 1.3
         sample = pt_px(12.0)
         width = sample + pt_px(4.0) + max(font.getlength(lab) for lab, _ in entries) / self.s
         height = row * len(entries)
@@ -357,11 +400,17 @@ class _Canvas:
             self.line([(lx, yc), (lx + sample, yc)], st["color"], 1.1, st.get("linestyle", "-"))
             if st.get("marker"):
                 self.marker(lx + sample / 2, yc, st["marker"], st["color"], 2.5)
-            self.text(lx + sample + pt_px(4.0), yc, lab, size_pt=6.0, anchor="lm")
+            self.text(lx + sample + pt_px(4.0), yc, lab, size_pt=TEXT_PT, anchor="lm")
 
     def uri(self) -> str:
-        img = self.img.reduce(self.s) if self.s > 1 else self.img
-        return png_bytes_uri(png_bytes(img))
+        """The plot at DENSITY pixels per CSS pixel, as a paletted PNG (a few dozen colours of
+        antialiased lines on white: a quarter of the RGB file, the same look)."""
+        img = self.img.reduce(SUPERSAMPLE) if SUPERSAMPLE > 1 else self.img
+        return png_bytes_uri(_paletted_png(img))
+
+    def model(self) -> dict:
+        """{uri, w, h}: the PNG and its size in CSS pixels (w × h; the PNG is DENSITY times that)."""
+        return {"uri": self.uri(), "w": self.w, "h": self.h}
 
 
 def _segments(pts):
@@ -394,8 +443,40 @@ def _hline(cv: _Canvas, y: float, colour: str) -> None:
     cv.line([(cv.box[0], yh), (cv.box[2], yh)], colour, 0.8, "--")
 
 
+def _threshold_bands(cv: _Canvas, good: float, poor: float) -> None:
+    """Tint the axes beyond poor (fail) and between poor and good (warn), clipped to the y range."""
+    lo, hi = cv.ylim
+    x0, _, x1, _ = cv.box
+    fail = (lo, poor) if good > poor else (poor, hi)
+    for a, b, tint in (fail + (FAIL_TINT,), (min(good, poor), max(good, poor), WARN_TINT)):
+        a, b = max(a, lo), min(b, hi)
+        if b > a:
+            _, ya = cv.px(cv.xlim[0], a)
+            _, yb = cv.px(cv.xlim[0], b)
+            cv.rect(x0, ya, x1, yb, tint)
+
+
+def _spans(cv: _Canvas, spans) -> None:
+    """Grey dividers between x ranges, each range labelled just inside the top of the axes."""
+    _, y0, _, y1 = cv.box
+    for a, b, label in sorted(spans):
+        a, b = max(a, cv.xlim[0]), min(b, cv.xlim[1])
+        if b <= a:
+            continue
+        xa, _ = cv.px(a, cv.ylim[0])
+        xb, _ = cv.px(b, cv.ylim[0])
+        cv.line([(xa, y0), (xa, y1)], SPAN_COLOUR, 0.9, ":")
+        cv.text((xa + xb) / 2, y0 + pt_px(2.0), label, anchor="mt", fill="#3c4043")
+
+
 def plot_uri(plot: dict, title: str = "") -> str | None:
-    """PNG data URI of one plot dict, or None when it has no finite point.
+    """The PNG data URI of `plot_model` (None when it has no finite point)."""
+    model = plot_model(plot, title)
+    return model["uri"] if model else None
+
+
+def plot_model(plot: dict, title: str = "") -> dict | None:
+    """{uri, w, h} (CSS px) of one plot dict, or None when it has no finite point.
 
     plot: {"x": [...], "y": [...], "xlabel": str, "ylabel": str, "kind": "line"|"bar" (optional),
     "y2": [...], "y2label": str (optional second series, right-hand axis), "threshold": y of a
@@ -458,11 +539,19 @@ def plot_uri(plot: dict, title: str = "") -> str | None:
     cv.labels(_label(plot.get("xlabel", "")), _label(plot.get("ylabel", "")), title,
               ylabel_colour=c0 if y2 else "black", rotate_x=rotate,
               y2label=_label(plot.get("y2label", "")) if has_y2 else None, y2_colour=c1)
-    return cv.uri()
+    return cv.model()
 
 
 def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
-                    hline: float | None = None, threshold: float | None = None) -> str | None:
+                    hline: float | None = None, threshold: float | None = None, **bands) -> str | None:
+    """The PNG data URI of `series_plot` (None when it has nothing to draw)."""
+    model = series_plot(series, xlabel, ylabel, title, hline, threshold, **bands)
+    return model["uri"] if model else None
+
+
+def series_plot(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
+                hline: float | None = None, threshold: float | None = None, good: float | None = None,
+                poor: float | None = None, spans=(), size_in=None) -> dict | None:
     """Several labelled (label, x, y[, style]) lines on one axis; None when no series has a finite point.
 
     style (optional dict): "color", "linestyle", "marker" for that line; without it lines take
@@ -473,6 +562,11 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
     reference (e.g. 0); threshold: an optional dashed THRESHOLD_COLOUR one. Missing y values (None,
     NaN) are gaps. More than two lines: a wider figure
     (SERIES_FIGSIZE_IN) with the legend to the right of the axes.
+
+    good, poor: a threshold's two points on the y axis: the side beyond poor is tinted FAIL_TINT,
+    between them WARN_TINT, with a dashed green line at good and a dashed red one at poor.
+    spans: (x0, x1, label) ranges of x divided by dotted lines and labelled at the top
+    (e.g. the body bands of a lightness-by-height profile). Returns {uri, w, h} (CSS px) or None.
     """
     usable = []
     for i, item in enumerate(series):
@@ -495,7 +589,7 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
                     cats.append(str(x))
     outside = len(usable) > 2                        # many lines: the legend goes to the right
     rotate = len(cats) > 4
-    cv = _Canvas(SERIES_FIGSIZE_IN if outside else FIGSIZE_IN, right=0.68 if outside else 0.97,
+    cv = _Canvas(size_in or (SERIES_FIGSIZE_IN if outside else FIGSIZE_IN), right=0.68 if outside else 0.97,
                  bottom=0.32 if rotate else 0.2)
     lines = []
     for label, xs, y, style in usable:
@@ -505,8 +599,16 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
         lines.append((label, pos, y, style))
     allx = [x for _, pos, _, _ in lines for x in pos]
     refs = [(float(y), c) for y, c in ((hline, ZERO_COLOUR), (threshold, THRESHOLD_COLOUR)) if y is not None]
+    graded = good is not None and poor is not None and good != poor
+    if graded:
+        refs += [(float(good), PASS_COLOUR), (float(poor), THRESHOLD_COLOUR)]
     ally = [v for _, _, y, _ in lines for v in y] + [y for y, _ in refs]
+    spans = [(float(a), float(b), str(lab)) for a, b, lab in spans] if numeric else []
     cv.xlim, cv.ylim = _data_range(allx), _data_range(ally)
+    if graded:                                       # under the grid and the lines
+        _threshold_bands(cv, float(good), float(poor))
+    if spans:
+        _spans(cv, spans)
     yt = nice_ticks(*cv.ylim)
     cv.y_axis(yt, cv.ylim)
     if numeric:
@@ -518,12 +620,12 @@ def series_plot_uri(series: list[tuple], xlabel: str, ylabel: str, title: str = 
         _hline(cv, y, colour)
     points = []
     for label, pos, y, style in lines:
-        points += _draw_line(cv, pos, y, style, width_pt=1.1, marker_pt=2.5)
+        points += _draw_line(cv, pos, y, style, width_pt=style.get("width", 1.1), marker_pt=2.5)
     cv.frame()
     cv.labels(_label(xlabel), _label(ylabel), title, rotate_x=rotate)
     if outside or usable[0][0]:
         cv.legend([(lab, st) for lab, _, _, st in lines], outside, points)
-    return cv.uri()
+    return cv.model()
 
 
 def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
@@ -579,10 +681,14 @@ def to_uint8_image(img: np.ndarray) -> np.ndarray:
     return np.clip(np.round(f * scale), 0, 255).astype(np.uint8)
 
 
-def image_uri(img: np.ndarray, max_px: int | None = None) -> str:
-    """PNG data URI of an evidence image (see `to_uint8_image`); shrunk (Lanczos) to fit max_px × max_px."""
+def _fitted(img: np.ndarray, max_px: int | None) -> Image.Image:
     pil = Image.fromarray(to_uint8_image(img))
     if max_px is not None and max(pil.size) > max_px:
-        s = max_px / max(pil.size)
-        pil = pil.resize((max(1, round(pil.size[0] * s)), max(1, round(pil.size[1] * s))), Image.LANCZOS)
-    return png_bytes_uri(png_bytes(pil))
+        k = max_px / max(pil.size)
+        pil = pil.resize((max(1, round(pil.size[0] * k)), max(1, round(pil.size[1] * k))), Image.LANCZOS)
+    return pil
+
+
+def image_uri(img: np.ndarray, max_px: int | None = None) -> str:
+    """PNG data URI of an evidence image (see `to_uint8_image`); shrunk (Lanczos) to fit max_px × max_px."""
+    return png_bytes_uri(png_bytes(_fitted(img, max_px)))

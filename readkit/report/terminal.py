@@ -1,4 +1,4 @@
-"""What `readkit audit` prints: the verdict table (stdout) and progress while it works (stderr, TTY only).
+"""What `readkit audit` prints: the verdict table (stdout) and progress while it works (stderr).
 
 verdict_table(report) is plain text, one row per check id:
 
@@ -80,27 +80,38 @@ def verdict_table(report: dict, out_dir=None) -> str:
 
 
 class Progress:
-    """A progress callback for run_audit: one updating line on `stream` (stderr), only when it is a
-    TTY (or enabled=True). Call as progress(stage, done, total, label); close() ends the line."""
+    """A progress callback for run_audit: progress(stage, done, total, label); close() ends it.
 
-    def __init__(self, stream=None, enabled: bool | None = None):
+    On a terminal, one line on `stream` (stderr) updated in place. Elsewhere (a CI log, a pipe), one
+    line per stage as the stage starts ("readkit: render 1/72 scout red front"), so a long audit is
+    never silent but a log does not get a line per item. enabled=False prints nothing."""
+
+    def __init__(self, stream=None, enabled: bool | None = None, tty: bool | None = None):
         self.stream = stream if stream is not None else sys.stderr
-        if enabled is None:
+        if tty is None:
             isatty = getattr(self.stream, "isatty", None)
-            enabled = bool(isatty and isatty())
-        self.enabled = enabled
+            tty = bool(isatty and isatty())
+        self.tty = tty
+        self.enabled = True if enabled is None else enabled
         self._dirty = False
+        self._stage = None
 
     def __call__(self, stage: str, done: int, total: int, label: str = "") -> None:
         if not self.enabled:
             return
-        text = f"readkit: {stage} {done}/{total} {label}"[:100]
+        text = f"readkit: {stage} {done}/{total} {label}".rstrip()[:100]
+        if not self.tty:
+            if stage != self._stage:
+                self._stage = stage
+                self.stream.write(text + "\n")
+                self.stream.flush()
+            return
         self.stream.write("\r" + text.ljust(100))
         self.stream.flush()
         self._dirty = True
 
     def close(self) -> None:
-        if self.enabled and self._dirty:
+        if self.enabled and self.tty and self._dirty:
             self.stream.write("\r" + " " * 100 + "\r")
             self.stream.flush()
             self._dirty = False
