@@ -1,12 +1,16 @@
 """The HTML report in a real headless Chromium (Debian's `chromium`): a screenshot is
 not blank, the page makes no network request and logs no console message, every check id is visible,
-and a class named with markup is shown as text.
+and a class named with markup is shown as text. On the flawed example, at 1400 and 800 px: the
+verdict and the start of "Fix these first" are on the first screen without sideways scrolling, the
+list has one group per planted flaw (read from the roster's notes), no ring is green beside FAIL,
+the page stays under 2 MB, and a screenshot of each width is left in the test's temporary folder.
 
 Skipped when chromium is not installed, except under CI (environment variable CI set), where a
 missing browser is a failure: `.ci/run` installs it.
 """
 from __future__ import annotations
 
+import base64
 import fcntl
 import json
 import os
@@ -21,8 +25,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from assets import FLAWED
 from test_report_html import CHECK_IDS, EVIL, sample_result
 
+from readkit.inputs.roster import load_roster
 from readkit.report.html_report import CSP, render_html
 
 TIMEOUT_S = 60
@@ -273,3 +279,117 @@ def test_dump_dom_shows_every_check_id_and_the_markup_as_text(chromium, page, tm
     assert "<script" not in dom.lower()
     assert "Content-Security-Policy" in dom
     assert console == [], console
+
+
+# --------------------------------------------------------------------------------------------------
+# the flawed example as an art lead sees it: the first screen at 1400 and 800 px
+# --------------------------------------------------------------------------------------------------
+
+WIDTHS = (1400, 800)
+FOLD_PX = 900                      # the height of the first screen
+SIZE_BUDGET = 2_000_000            # bytes of index.html (issue 17)
+PLANTED = "planted flaw"           # how the flawed roster's notes mark a planted flaw
+
+
+def planted_flaws(roster_path) -> set[tuple[str, str]]:
+    """(class, check id) of every planted flaw: the class notes that start with "planted flaw"
+    (examples/tf2_roster_flawed/roster.toml; adding a flaw there is adding its note)."""
+    notes = load_roster(roster_path, check_meshes=False).notes.get("classes", {})
+    return {(cls, cid) for cls, own in notes.items() for cid, text in own.items()
+            if cid != "*" and text.lower().startswith(PLANTED)}
+
+
+@pytest.fixture(scope="module")
+def flawed_page(tmp_path_factory, chromium):
+    """The flawed example's report (every class and view at the roster's own quality; no accuracy run,
+    which changes no status) written where a person can open it."""
+    from readkit.audit import run_audit
+
+    d = tmp_path_factory.mktemp("flawed_report")
+    result = run_audit(FLAWED, accuracy=False)
+    path = d / "index.html"
+    path.write_text(render_html(result), encoding="utf-8")
+    return path, result
+
+
+FIRST_SCREEN_JS = """(() => {
+  const box = el => { const r = el.getBoundingClientRect(); return {top: r.top, bottom: r.bottom, left: r.left, right: r.right}; };
+  const verdict = document.querySelector('header.verdict');
+  const fix = document.querySelector('#fix-first');
+  const groups = Array.from(document.querySelectorAll('li.fix-group'));
+  const wide = el => Array.from(el.querySelectorAll('*')).concat([el])
+      .filter(e => e.scrollWidth > e.clientWidth + 1 && getComputedStyle(e).overflowX !== 'visible').length;
+  return {
+    inner: [window.innerWidth, window.innerHeight],
+    verdict: box(verdict), fix: box(fix), fixHeading: box(fix.querySelector('h2')),
+    first: groups.length ? box(groups[0]) : null,
+    scrollers: wide(verdict) + wide(fix),
+    groups: groups.map(g => ({classes: g.dataset.classes.split(' '), checks: g.dataset.checks.split(' '),
+                               text: g.innerText})),
+    rings: Array.from(document.querySelectorAll('tr.check-row')).map(r => ({
+      check: r.dataset.check, status: r.dataset.status,
+      badge: r.querySelector('.badge').innerText.trim().toLowerCase(),
+      stroke: (r.querySelector('.gauge .arc') ? getComputedStyle(r.querySelector('.gauge .arc')).stroke : null)})),
+    fail: getComputedStyle(document.documentElement).getPropertyValue('--fail').trim(),
+    pass: getComputedStyle(document.documentElement).getPropertyValue('--pass').trim(),
+  };
+})()"""
+
+
+def _rgb(css: str) -> tuple[int, int, int]:
+    """'rgb(1, 2, 3)' or '#010203' as a tuple."""
+    css = css.strip()
+    if css.startswith("#"):
+        return tuple(int(css[i:i + 2], 16) for i in (1, 3, 5))
+    return tuple(int(float(v)) for v in css[css.index("(") + 1:css.index(")")].split(",")[:3])
+
+
+def test_flawed_first_screen_at_1400_and_800_px(chromium, flawed_page, tmp_path):
+    path, result = flawed_page
+    size = path.stat().st_size
+    print(f"\nflawed example report: {size / 1e6:.2f} MB ({path})")
+    assert size <= SIZE_BUDGET, f"index.html is {size} bytes, over the {SIZE_BUDGET} budget"
+    planted = planted_flaws(FLAWED)
+    assert planted, "the flawed roster marks no planted flaw in its notes"
+    b = PipeBrowser(chromium, tmp_path / "profile-flawed")
+    shots = {}
+    try:
+        session = b.open(path.as_uri())
+        facts = {}
+        for w in WIDTHS:
+            b.send("Emulation.setDeviceMetricsOverride", {"width": w, "height": FOLD_PX, "deviceScaleFactor": 1,
+                                                          "mobile": False}, session=session)
+            facts[w] = b.evaluate(FIRST_SCREEN_JS, session)
+            png = b.send("Page.captureScreenshot", {"format": "png"}, session=session)["data"]
+            shots[w] = tmp_path / f"flawed_first_screen_{w}px.png"
+            shots[w].write_bytes(base64.b64decode(png))
+    finally:
+        b.close()
+    print("screenshots: " + ", ".join(str(p) for p in shots.values()))
+    assert external(b.requests(), path.as_uri()) == []
+    assert b.console() == [], b.console()
+    for w, f in facts.items():
+        assert f["inner"] == [w, FOLD_PX], f["inner"]
+        # the verdict and the start of the fix-first list (its heading and first group) on the first screen
+        assert 0 <= f["verdict"]["top"] and f["verdict"]["bottom"] <= FOLD_PX, (w, f["verdict"])
+        assert f["fixHeading"]["bottom"] <= FOLD_PX and f["first"]["bottom"] <= FOLD_PX, (w, f["first"])
+        # nothing in them scrolls sideways, and they fit the window
+        assert f["scrollers"] == 0, w
+        assert f["verdict"]["right"] <= w and f["fix"]["right"] <= w, (w, f["verdict"], f["fix"])
+        # one group per planted flaw, no more, no fewer: each flaw in exactly one group, one flaw per group
+        groups = f["groups"]
+        assert len(groups) == len(planted), (w, [g["text"].splitlines()[1] for g in groups], sorted(planted))
+        for cls, cid in planted:
+            hits = [g for g in groups if cls in g["classes"] and cid in g["checks"]]
+            assert len(hits) == 1, (cls, cid, [(g["classes"], g["checks"]) for g in groups])
+        # no ring green beside FAIL: a failing check's ring is drawn in the fail colour
+        for r in f["rings"]:
+            assert r["badge"] == (r["status"] if r["status"] != "none" else "no findings")
+            if r["status"] == "fail":
+                assert _rgb(r["stroke"]) == _rgb(f["fail"]) != _rgb(f["pass"]), r
+    # the screenshots are the page (not blank) and show the red FAIL badge
+    for w, p in shots.items():
+        img = np.asarray(Image.open(p).convert("RGB"))
+        assert img.shape[:2] == (FOLD_PX, w)
+        fail = np.all(np.abs(img.astype(int) - (0xC5, 0x22, 0x1F)) <= 6, axis=2)
+        assert fail.sum() > 500, w

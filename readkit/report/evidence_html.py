@@ -40,7 +40,7 @@ def format_number(v) -> str:
     return f"{f:.3g}"
 
 
-LOSSY_MIN_PX = 64       # pictures at least this large, shown unenlarged, are WebP; smaller ones PNG
+LOSSY_MIN_PX = 48       # pictures at least this large, shown unenlarged, are WebP; smaller ones PNG
 
 
 def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "", lossy: bool | None = None) -> dict:
@@ -57,7 +57,8 @@ def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "",
     if lossy is None:
         lossy = a.dtype != np.bool_ and f == 1 and max(h, w) >= LOSSY_MIN_PX
     uri = plots.webp_uri(a, max_px=max_px) if lossy else plots.image_uri(a, max_px=max_px)
-    return {"uri": uri, "w": int(w * f), "h": int(h * f), "pixelated": f > 1, "alt": alt}
+    # exact pixels (PNG) are shown pixelated: sharp game pixels on a 2x screen, never a blur
+    return {"uri": uri, "w": int(w * f), "h": int(h * f), "pixelated": f > 1 or not lossy, "alt": alt}
 
 
 def _picture(e: Picture) -> dict | None:
@@ -127,11 +128,17 @@ def _plot(e: PlotSeries) -> dict | None:
     return {"kind": "plot", **model, "caption": plot_caption("roster", e, e.threshold)} if model else None
 
 
+FOLDED_GRID_PX = 64     # a folded grid (opened on demand; e.g. every class, team and view under one preview)
+
+
 def grid_model(e: ImageGrid) -> dict:
-    """Rows of labelled cells, each cell its pictures fitted to max_px (or at their true size)."""
+    """Rows of labelled cells, each cell its pictures fitted to max_px (or at their true size); a
+    folded grid's pictures to at most FOLDED_GRID_PX (each opens larger on click)."""
+    px = min(e.max_px, FOLDED_GRID_PX) if e.folded and e.max_px else e.max_px
     return {"kind": "image_grid", "title": str(e.title), "note": str(e.note), "folded": e.folded,
             "cols": [str(c).split("\n") for c in e.col_labels],
-            "rows": [{"name": str(name), "cells": [[picture(p.image, e.max_px, e.max_px or 0, alt=str(p.caption))
+            "rows": [{"name": str(name), "cells": [[picture(p.image, px, px or 0, alt=str(p.caption),
+                                                            lossy=None if px else False)
                                                     for p in cell] for cell in row]}
                      for name, row in zip(e.row_labels, e.cells)]}
 

@@ -12,7 +12,9 @@ pictures, the advice, and the numbers (value, unit, threshold, accuracy and its 
 A check's ring shows the share of its findings that pass and takes the colour of its status
 (readkit.report.summary), so it never reads green beside FAIL. A check's title uses its failure
 wording only when its own findings fail, and the analyzer's failure title only when the metric
-that title speaks of (its first) is among them; an error elsewhere never changes it.
+that title speaks of (its first) is among them; an error elsewhere never changes it. The roster's
+notes (per class and check, per check) are shown beside the failure they explain; a check whose note
+for the class starts "side effect" does not head that class's fix-first group.
 
 Evidence is drawn by kind (readkit.analyzers.evidence, readkit.report.evidence_html), so no check id
 is named here. The page has no script and no external resource: images are data URIs (WebP for
@@ -45,9 +47,9 @@ CSP = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 RENDER_PX = 128          # longest side of a render in the grid (opens larger on click)
 FINDING_RENDER_PX = 128  # the renders shown with a finding that needs attention
 KEY_PICTURE_PX = 112     # a fix-first group's pictures
-CARD_PLOT_IN = (3.4, 2.1)   # a finding's own plot: 272 × 168 CSS px
+CARD_PLOT_IN = (3.3, 2.0)   # a finding's own plot: 264 × 160 CSS px
 FAIL_LINE = {"color": "#c5221f", "width": 2.0}
-PLANTED = "planted flaw"  # a roster note starting so marks a deliberately planted flaw (the flawed example)
+SIDE_EFFECT = "side effect"   # a roster note starting so: a failure that follows from another of the class's
 
 
 # --------------------------------------------------------------------------------------------------
@@ -105,7 +107,7 @@ def _json(obj) -> str:
         if isinstance(o, (np.floating, np.integer, np.bool_)):
             return o.item()
         return str(o)
-    return json.dumps(obj, indent=1, ensure_ascii=False, default=default)
+    return json.dumps(obj, ensure_ascii=False, default=default)      # one line: the <pre> wraps it
 
 
 def _roster_path(report: dict) -> str | None:
@@ -317,13 +319,14 @@ def _spans(e: PlotSeries) -> list:
 
 
 def _class_plots(findings: list[dict], classes: list[str]) -> list[dict]:
-    """One figure per subject that needs attention and position among its findings' PlotSeries,
-    overlaying that subject's findings (label: team view; failing ones thick in the fail colour),
-    subjects in roster order. The good and poor thresholds are drawn when the overlaid series agree
-    on one. (A subject whose findings all pass has no plot: nothing to compare, and the page stays
-    small.)"""
+    """One figure per subject that warns (or is incomplete) and position among its findings'
+    PlotSeries, overlaying that subject's findings (label: team view), subjects in roster order. The
+    good and poor thresholds are drawn when the overlaid series agree on one. A failing subject's
+    findings have a plot each in their card instead, and a subject whose findings all pass has none:
+    nothing to act on, and the page stays within its size budget."""
     styles = _line_styles(findings)
-    acting = {f["subject"] for f in findings if f["needs_action"]}
+    failing = {f["subject"] for f in findings if f["status"] == "fail"}
+    acting = {f["subject"] for f in findings if f["needs_action"]} - failing
     groups: dict = {}
     for f in findings:
         if f["subject"] not in acting:
@@ -534,7 +537,10 @@ def _fit(w: int, h: int, px: int) -> tuple[int, int]:
 def _fix_groups(result, checks, classes, found, rows_by_id, notes) -> list[dict]:
     out = []
     for rank, g in enumerate(fix_first.root_causes(checks, classes), start=1):
-        head = g.head
+        # a check the roster's own notes call a side effect of this class's problem does not head it
+        g.parts.sort(key=lambda p: any(n.lower().startswith(SIDE_EFFECT)
+                                       for n in notes_for(notes, list(g.classes), p.check_id)))
+        head = g.parts[0]
         worst = found.get(entry_key(head.worst)) or {}
         row = rows_by_id.get(head.check_id, {})
         a = result.analyzers.get(head.check_id)
@@ -548,8 +554,7 @@ def _fix_groups(result, checks, classes, found, rows_by_id, notes) -> list[dict]
             "sentence": worst.get("sentence", ""), "advice": worst.get("advice", ""),
             "pictures": _key_pictures(result, worst),
             "anchor": row.get("anchor", ""), "card": anchor(f"{head.check_id}-{head.worst.get('subject')}"),
-            "also": also, "notes": notes_for(notes, list(g.classes), head.check_id),
-            "planted": any(n.lower().startswith(PLANTED) for n in notes_for(notes, list(g.classes), head.check_id))})
+            "also": also, "notes": notes_for(notes, list(g.classes), head.check_id)})
     return out
 
 

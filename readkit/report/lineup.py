@@ -32,8 +32,8 @@ def _shrink(rgba: np.ndarray, height_px: int) -> np.ndarray:
     alpha = alpha[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
     h, w = alpha.shape
     width = max(1, round(w * height_px / h))
-    pre = np.dstack([a[..., :3].astype(np.float32) * (alpha[..., None] / 255.0), alpha.astype(np.float32)])
-    out = np.dstack([np.asarray(Image.fromarray(pre[..., k], mode="F").resize((width, height_px), Image.BOX))
+    pre = np.dstack([a[..., :3] * (alpha[..., None] / 255.0), alpha]).astype(np.float32)
+    out = np.dstack([np.asarray(Image.fromarray(np.ascontiguousarray(pre[..., k])).resize((width, height_px), Image.BOX))
                      for k in range(4)])
     cov = out[..., 3:4] / 255.0
     rgb = np.divide(out[..., :3], cov, out=np.zeros_like(out[..., :3]), where=cov > 1e-6)

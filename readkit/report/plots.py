@@ -47,6 +47,7 @@ PNG_METADATA = {"Software": None}
 # zlib level of every PNG (png_bytes): level 1 without row filters writes the report's ~700 images in
 # under half the time of Pillow's encoder at its default level 6 for ~8 % more bytes (lossless either way)
 PNG_COMPRESS_LEVEL = 1
+SMALL_PNG_PX = 64 * 64          # images up to this many pixels (thumbnails, masks) get level 9: as fast, smaller
 _PNG_COLOUR_TYPE = {1: 0, 3: 2, 4: 6}          # channels -> PNG colour type: grey, RGB, RGBA
 GRID_COLOUR = "#dddddd"
 ZERO_COLOUR = "#555555"          # the dashed y = 0 reference line
@@ -76,7 +77,8 @@ def png_bytes(img) -> bytes:
     raw[:, 1:] = a.reshape(h, w * ch)
     ihdr = struct.pack(">IIBBBBB", w, h, 8, _PNG_COLOUR_TYPE[ch], 0, 0, 0)
     return (b"\x89PNG\r\n\x1a\n" + _png_chunk(b"IHDR", ihdr)
-            + _png_chunk(b"IDAT", zlib.compress(raw.tobytes(), PNG_COMPRESS_LEVEL)) + _png_chunk(b"IEND", b""))
+            + _png_chunk(b"IDAT", zlib.compress(raw.tobytes(), PNG_COMPRESS_LEVEL if h * w > SMALL_PNG_PX else 9))
+            + _png_chunk(b"IEND", b""))
 
 
 def png_bytes_uri(data: bytes) -> str:
