@@ -15,7 +15,7 @@ from PIL import Image
 from readkit.analyzers import all_analyzers
 from readkit.analyzers import silhouette
 from readkit.analyzers.base import Frame, Inputs, Measurement, Threshold
-from readkit.analyzers.evidence import ImageGrid, MaskSheet, Picture, PictureRow
+from readkit.analyzers.evidence import ImageGrid, MaskSheet, Picture, PictureRow, PlotSeries
 from readkit.audit.result import AuditResult
 from readkit.report.json_report import SCHEMA
 from readkit.report.plots import (image_uri, plot_model, plot_uri, scalar_map_rgb, series_plot_uri,
@@ -498,7 +498,16 @@ def test_previews_compare_teams_side_by_side_per_class(sample, sample_context):
 def test_findings_that_need_action_carry_their_renders_and_plots_follow_roster_order(sample, sample_context):
     ctx = sample_context
     rim = ctx["sections"][CHECK_IDS.index("rim_highlight")]
-    assert [p["subject"] for p in rim["class_plots"]] == ["scout", "heavy", "sniper"]
+    # overview plots: the subjects that warn (a failing one has a plot per finding in its card instead)
+    statuses = {s: {f["status"] for f in rim["findings"] if f["subject"] == s} for s in ("scout", "heavy", "sniper")}
+    warn_only = [s for s, st in statuses.items() if st & {"warn", "incomplete"} and "fail" not in st]
+    assert [p["subject"] for p in rim["class_plots"]] == warn_only
+    # a failing finding with plot series has one small plot of its own; nothing else has one
+    series = {m.key: any(isinstance(e, PlotSeries) for e in m.evidence) for m in sample.measurements}
+    plotted = [(f["key"], len(f["plots"])) for sec in ctx["sections"] for f in sec["acting"]]
+    assert plotted and any(n for _, n in plotted)
+    assert plotted == [(f["key"], int(f["status"] == "fail" and f["subject"] != "roster" and series[f["key"]]))
+                       for sec in ctx["sections"] for f in sec["acting"]]
     f = rim["acting"][0]
     assert len(f["renders"]) == 1
     want = sample.renders[(f["subject"], f["team"], f["view"])]

@@ -40,7 +40,7 @@ def format_number(v) -> str:
     return f"{f:.3g}"
 
 
-LOSSY_MIN_PX = 48       # pictures at least this large, shown unenlarged, are WebP; smaller ones PNG
+LOSSY_MIN_PX = 64       # pictures at least this large, shown unenlarged, are WebP; smaller ones PNG
 
 
 def picture(img: np.ndarray, max_px: int | None, min_px: int = 0, alt: str = "", lossy: bool | None = None) -> dict:
