@@ -235,3 +235,17 @@ def test_cli_json_prints_the_summary_and_history_records_each_run(tmp_path, caps
     assert "pass share over the last 2 runs" in (out / "index.html").read_text(encoding="utf-8")
     code, stdout, _ = run_cli(capsys, "--version")
     assert code == 0 and stdout.startswith("readkit ")
+
+
+def test_band_spans_meet_halfway_between_band_medians():
+    from readkit.analyzers.bands import band_spans
+
+    frac = np.array([0.9, 0.7, 0.5, 0.3, 0.1])               # rows top to bottom
+    masks = {name: np.zeros((5, 2), bool) for name in ("feet", "legs", "waist", "chest", "head")}
+    masks["feet"][4] = True
+    masks["legs"][3] = True
+    masks["chest"][1:3] = True                                  # median of 0.7, 0.7, 0.5, 0.5 = 0.6
+    masks["head"][0] = True
+    assert band_spans(frac, masks) == ((0.0, 0.2, "feet"), (0.2, 0.45, "legs"), (0.45, 0.75, "chest"),
+                                       (0.75, 1.0, "head"))      # waist: no pixels, left out
+    assert band_spans(None, masks) == ()

@@ -93,6 +93,24 @@ def height_fraction_rows(mask: np.ndarray) -> np.ndarray | None:
     return (bottom + 0.5 - r) / float(bottom - top + 1)
 
 
+def band_spans(frac: np.ndarray | None, masks: dict[str, np.ndarray]) -> tuple:
+    """(start, end, band) along the height fraction, feet to head, for marking a height profile:
+    each band's median row height, the spans meeting halfway between neighbouring medians (labelled
+    bands overlap in height — arms beside the chest — so a span is where a band dominates, not all of
+    its pixels); bands without pixels are left out. () when `frac` is None."""
+    if frac is None:
+        return ()
+    med = []
+    for name in BAND_ORDER:
+        rows = np.flatnonzero(np.asarray(masks[name]).any(axis=1)) if name in masks else np.array([], int)
+        if rows.size:
+            weights = np.asarray(masks[name])[rows].sum(axis=1)
+            med.append((float(np.median(np.repeat(frac[rows], weights))), name))
+    med.sort()
+    cuts = [0.0] + [(a + b) / 2 for (a, _), (b, _) in zip(med[:-1], med[1:])] + [1.0]
+    return tuple((round(cuts[i], 4), round(cuts[i + 1], 4), name) for i, (_, name) in enumerate(med))
+
+
 def height_bands(mask: np.ndarray) -> dict[str, np.ndarray]:
     """Band masks from height fractions (HEIGHT_FRACTIONS) of the mask's bounding box."""
     f = height_fraction_rows(mask)

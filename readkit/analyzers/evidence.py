@@ -77,7 +77,8 @@ class Matrix:
 @dataclass(frozen=True)
 class PlotSeries:
     """y against x (numbers or categories; None is a gap). `threshold`: a value of y drawn as a
-    horizontal line (e.g. the pass point of the threshold the finding was graded with)."""
+    horizontal line (e.g. the pass point of the threshold the finding was graded with). `spans`:
+    labelled ranges of numeric x, drawn as dividers with their labels."""
 
     KIND: ClassVar[str] = "plot"
     x: tuple
@@ -85,6 +86,7 @@ class PlotSeries:
     xlabel: str
     ylabel: str
     threshold: float | None = None
+    spans: tuple = ()               # (x0, x1, label): ranges of x the report marks, e.g. body bands by height
 
 
 @dataclass(frozen=True)

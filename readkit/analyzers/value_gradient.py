@@ -20,7 +20,7 @@ from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
-                                     height_fraction_rows, perceptual_on_mask)
+                                     band_spans, height_fraction_rows, perceptual_on_mask)
 from readkit.analyzers.evidence import PlotSeries, Table
 from readkit.colour import SPACE_LABEL
 
@@ -103,7 +103,8 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     if bands.note:
         details["note"] = bands.note
     where = "part labels" if bands.method == "labels" else "height bands of the mask"
-    evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}"),
+    evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}",
+                           spans=band_spans(frac, bands.masks)),
                 band_table(f"Lightness J' {SPACE_LABEL[space]} by body region ({where})", stats,
                            {"mean": "mean", "std": "spread (std)"}, digits=1)]
     feet, chest = stats["feet"], stats["chest"]

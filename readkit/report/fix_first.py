@@ -37,7 +37,7 @@ def mentioned(text: str, classes) -> list[str]:
     return [c for c in classes if re.search(rf"(?<![\w-]){re.escape(c)}(?![\w-])", text)]
 
 
-def _score(check: dict) -> float:
+def severity_score(check: dict) -> float:
     """How bad a finding is, lower worse: its score, and below 0 where the clipped score hides how
     far beyond its threshold it is — 50 + 40 × (value − poor) / (good − poor), unclipped
     (base.Threshold.score without the clip); 0 when it has no value or threshold."""
@@ -57,11 +57,11 @@ class Part:
 
     @property
     def worst(self) -> dict:
-        return min(self.findings, key=lambda c: (_score(c), str(c.get("key"))))
+        return min(self.findings, key=lambda c: (severity_score(c), str(c.get("key"))))
 
     @property
     def severity(self) -> tuple:
-        return (_score(self.worst), -len(self.findings))
+        return (severity_score(self.worst), -len(self.findings))
 
 
 @dataclass
@@ -184,4 +184,4 @@ def extent(part: Part, all_checks: list[dict]) -> str:
     return f"{n} finding{'s' if n != 1 else ''}"
 
 
-__all__ = ["Group", "Part", "error_groups", "extent", "mentioned", "root_causes", "subject_classes"]
+__all__ = ["Group", "Part", "error_groups", "extent", "mentioned", "root_causes", "severity_score", "subject_classes"]

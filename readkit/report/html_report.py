@@ -359,13 +359,15 @@ def _plot_caption(subject, e: PlotSeries, graded: dict, failing: int = 0) -> str
     elif graded.get("threshold") is not None:
         tail = f"; dashed red line: threshold {format_number(graded['threshold'])}"
     bad = f"; thick red: the {failing} failing line{'s' if failing != 1 else ''}" if failing else ""
-    return f"{subject}: {e.ylabel} by {e.xlabel}{tail}{bad}"
+    bands = f"; dotted lines divide {', '.join(s[2] for s in _spans(e))}" if _spans(e) else ""
+    return f"{subject}: {e.ylabel} by {e.xlabel}{tail}{bad}{bands}"
 
 
-def _finding_plots(f: dict) -> list[dict]:
-    """A failing finding's own plot (its first series), its thresholds drawn, in the fail colour."""
+def _finding_plots(f: dict, always: bool = False) -> list[dict]:
+    """A failing finding's own plot (its first series; every series with `always`), its thresholds
+    drawn, in the fail colour when it fails."""
     out = []
-    for e in f["series"][:1] if f["status"] == "fail" else []:
+    for e in f["series"] if always else (f["series"][:1] if f["status"] == "fail" else []):
         graded = _graded(e, f["threshold"])
         style = {**FAIL_LINE} if f["status"] == "fail" else {"color": "#1f77b4"}
         model = plots.series_plot([("", list(e.x), list(e.y), {**style, "marker": "o"})], str(e.xlabel),
@@ -406,8 +408,8 @@ def _first_picture(evidence) -> Picture | None:
 
 
 def _card_order(c: dict) -> tuple:
-    """Worst first within a card: status, then score."""
-    return (-STATUS_RANK.get(c.get("status"), 1), c["score"] if isinstance(c.get("score"), (int, float)) else 101)
+    """Worst first within a card: status, then how far beyond its threshold (fix_first.severity_score)."""
+    return (-STATUS_RANK.get(c.get("status"), 1), fix_first.severity_score(c) if c.get("status") != "pass" else 101)
 
 
 def _leads(checks: list[dict]) -> set:
@@ -475,6 +477,18 @@ def _cards(findings: list[dict], classes: list[str], notes: dict, check_id: str)
     return cards
 
 
+def _roster_models(f: dict, evidence) -> list[dict]:
+    """A roster finding's evidence, its plots drawn like a finding's own (thresholds, fail colour)."""
+    out = []
+    for e in evidence:
+        if isinstance(e, PlotSeries):
+            out += [{"kind": "plot", **p} for p in _finding_plots({**f, "series": [e], "status": f["status"]},
+                                                                  always=True)]
+        else:
+            out += _models([e])
+    return out
+
+
 def _sections(result, ids, by_id, classes, notes, rows) -> list[dict]:
     index: dict = {}
     for m in result.measurements:
@@ -493,7 +507,7 @@ def _sections(result, ids, by_id, classes, notes, rows) -> list[dict]:
                 f["renders"] = _finding_renders(result, c)
                 f["plots"] = _finding_plots(f)
             findings.append(f)
-        roster_blocks = _models(e for f in findings for e in f.pop("roster_evidence"))
+        roster_blocks = [b for f in findings for b in _roster_models(f, f.pop("roster_evidence"))]
         class_plots = _class_plots(findings, classes)
         for f in findings:
             del f["series"]
