@@ -211,3 +211,19 @@ def test_recommendation_note_when_only_the_reference_qualifies():
     assert recommendation_note(rows, 0) == ("no run cheaper than the reference is within tolerance; the closest, "
                                             "height_px = 512 (30.0 s), is off by 6.0 score points on a")
     assert recommendation_note(rows, 1) == ""
+
+
+def test_a_quick_run_says_so_and_never_calls_its_base_the_roster_defaults(tiny_bench):
+    from readkit.audit.bench import bench_html, table
+
+    doc, _ = tiny_bench
+    full_text, full_page = table(doc), bench_html(doc)
+    assert "QUICK RUN" not in full_text and "the roster's defaults" in full_page
+    quick = {**doc, "quick": True}
+    text, page = table(quick), bench_html(quick)
+    first = text.splitlines()[0]
+    assert first.startswith("QUICK RUN") and "classes scout, heavy" in first and "quick run only" in first
+    assert all(line.endswith("[quick run only]") for line in text.splitlines()
+               if line.startswith("recommended for") and "none within" not in line)
+    assert "(quick run)</h1>" in page and "Recommended for this quick run only" in page
+    assert "the roster's defaults" not in page and "the quick run's reduced base" in page

@@ -249,3 +249,18 @@ def test_band_spans_meet_halfway_between_band_medians():
     assert band_spans(frac, masks) == ((0.0, 0.2, "feet"), (0.2, 0.45, "legs"), (0.45, 0.75, "chest"),
                                        (0.75, 1.0, "head"))      # waist: no pixels, left out
     assert band_spans(None, masks) == ()
+
+
+def test_render_writes_under_the_git_ignored_reports_folder_by_default():
+    import subprocess
+    from pathlib import Path
+
+    from readkit.commands import audit, render
+
+    assert render.RENDERS.parts[0] == audit.REPORTS.name == "reports"
+    root = Path(__file__).resolve().parents[1]
+    probe = render.RENDERS / "scene" / "scene.png"
+    res = subprocess.run(["git", "-C", str(root), "check-ignore", "-q", str(probe)], capture_output=True)
+    if res.returncode == 128:
+        pytest.skip("not a git work tree")
+    assert res.returncode == 0, f"{probe} is not ignored by .gitignore"

@@ -399,13 +399,31 @@ def _fmt_score(e: dict) -> str:
     return "n/a" if r is None else f"{r:.1f}"
 
 
+def quick_label(doc: dict) -> str:
+    """For a --quick document: what was reduced (classes, settings), so that nothing reads as the
+    roster's defaults; "" for a full run."""
+    if not doc.get("quick"):
+        return ""
+    return (f"QUICK RUN — a reduced sweep, not the roster's own settings: classes {', '.join(doc['classes'])}; "
+            f"base {describe(doc['base'])}; levels "
+            + "; ".join(f"{k} {', '.join(map(str, v))}" for k, v in doc["levels"].items())
+            + ". Its recommendation holds for this quick run only.")
+
+
+def _base_words(doc: dict) -> str:
+    return "the quick run's reduced base" if doc.get("quick") else "the roster's defaults"
+
+
 def table(doc: dict) -> str:
-    """The terminal table: one line per row — time, stage groups, per check max |Δ| / tolerance."""
+    """The terminal table: one line per row — time, stage groups, per check max |Δ| / tolerance;
+    a --quick run says so first."""
     checks = list(doc["tolerance"]["per_check"]) or sorted({c for r in doc["rows"] for c in r["errors"]})
     registry = all_analyzers()
     heads = [registry[c].label if c in registry else c[:8] for c in checks]
     lines = [f"{'setting':<18}{'value':>16}{'time_s':>8}{'vis':>6}{'shade':>6}{'anal':>6}  "
              + "".join(f"{h:>7}" for h in heads) + "  cover  ok"]
+    if doc.get("quick"):
+        lines.insert(0, quick_label(doc))
     rec = {v["row"]: k for k, v in doc["recommended"].items() if v}
     for i, r in enumerate(doc["rows"]):
         g = stage_groups(r["stages"])
@@ -421,6 +439,7 @@ def table(doc: dict) -> str:
     for k, v in doc["recommended"].items():
         if v:
             lines.append(f"recommended for {k}: {v['setting']} = {v['value']} -> {describe(v['config'])} ({v['time_s']:.1f} s)"
+                         + (" [quick run only]" if doc.get("quick") else "")
                          + (f"\n  note: {v['note']}" if v.get("note") else ""))
         else:
             lines.append(f"recommended for {k}: none within tolerance")
@@ -517,14 +536,15 @@ def bench_html(doc: dict) -> str:
 <style>body{{font:14px system-ui,sans-serif;margin:2em;max-width:75em}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}tr.ok td{{background:#eef8ee}}
 figure{{display:inline-block;margin:0.5em}}</style></head><body>
-<h1>What accuracy costs in time: {e(doc['roster'])}</h1>
-<p>Each row is one audit with one setting changed from the roster's defaults ({e(describe(doc['base']))}),
+<h1>What accuracy costs in time: {e(doc['roster'])}{' (quick run)' if doc.get('quick') else ''}</h1>
+{f'<p><strong>{e(quick_label(doc))}</strong></p>' if doc.get('quick') else ''}
+<p>Each row is one audit with one setting changed from {_base_words(doc)} ({e(describe(doc['base']))}),
 compared with a reference run at the highest settings ({e(describe(doc['reference']))}).
 Error = max |value − reference| over the findings of a check; in brackets that error over the finding's
 tolerance ({doc['tolerance']['fraction_of_good_minus_poor']:.0%} of |good − poor| of its threshold); then the
 largest score change in points (tolerance {doc['tolerance']['score_points']:g} points, the same 10 % through the
 clipped threshold curve). Green rows: every check within the score tolerance, every finding measured.</p>
-<h2>Recommended</h2><ul>{rec_items}</ul>
+<h2>Recommended{' for this quick run only' if doc.get('quick') else ''}</h2><ul>{rec_items}</ul>
 <p>CI: the fastest row within tolerance. Review: the most accurate row within {doc['review_time_factor']:g}× the CI time.</p>
 <h2>Settings</h2>
 <table><tr><th>setting</th><th>value</th><th>time (s)</th><th>visibility</th><th>shading</th><th>analyze</th>{head}<th>coverage</th></tr>

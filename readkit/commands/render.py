@@ -5,12 +5,12 @@ import sys
 from pathlib import Path
 
 HELP = "render a scene file with the reference shader; write the PNG and the AOVs asked for"
-RENDERS = Path("renders")            # the default DIR is RENDERS/<scene name>/
+RENDERS = Path("reports") / "renders"   # the default DIR is RENDERS/<scene name>/ (reports/ is git-ignored)
 
 
 def add_arguments(p) -> None:
     p.add_argument("scene", type=Path, help="scene TOML file")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: renders/<scene name>/)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: reports/renders/<scene name>/)")
     p.add_argument("--aov", action="append", default=[], metavar="NAME",
                    help="extra AOV to write (repeatable); adds to the scene's [output].aovs")
     p.add_argument("--threads", type=int, default=None, help="ray-casting threads (default: all cores)")
