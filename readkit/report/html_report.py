@@ -447,7 +447,7 @@ def _finding(check: dict, m, analyzer, pictures: bool = True) -> dict:
         "threshold": threshold, "expected": expected_text(threshold),
         "score": None if score is None else int(round(float(score))),
         "reason": str(check.get("reason") or ""), "metric": check.get("metric"),
-        "baseline": check.get("baseline"), "details_json": _json(details) if needs_action else "",
+        "baseline": check.get("baseline"), "details_json": _json(details) if needs_action and pictures else "",
         "pictures": _models(e for e in shown if isinstance(e, Picture)),
         "blocks": _models(e for e in shown if not isinstance(e, Picture)),
         "series": [] if roster_level else [e for e in evidence if isinstance(e, PlotSeries)],

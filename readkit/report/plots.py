@@ -32,6 +32,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 FIGSIZE_IN = (4.0, 2.6)         # inches; at DPI 80 → 320 × 208 px
 SERIES_FIGSIZE_IN = (5.0, 2.6)  # overlays of more than two lines, legend on the right: 400 × 208 px
+SMALL_LEFT_PX = 70              # left margin of a plot drawn at its own size_in (ticks and a 2-line y label)
 MAX_MARKED_POINTS = 20          # lines with more points are drawn without markers
 DPI = 80
 SUPERSAMPLE = 3                 # drawn at 3x, box-reduced: antialiased lines and text
@@ -85,7 +86,7 @@ def png_bytes_uri(data: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
 
 
-PLOT_COLOURS = 24                # palette of a plot PNG (antialiased lines on white need few)
+PLOT_COLOURS = 16                # palette of a plot PNG (antialiased lines on white need few)
 
 
 def _paletted_png(img: Image.Image) -> bytes:
@@ -129,8 +130,8 @@ def _finite_or_nan(v) -> float:
 
 
 def _label(text) -> str:
-    """Axis labels longer than 38 characters wrap onto two lines (so they fit the fixed figure)."""
-    return "\n".join(textwrap.wrap(str(text), 38)[:2]) if len(str(text)) > 38 else str(text)
+    """An axis label as text (_Canvas.labels wraps it to the figure)."""
+    return str(text)
 
 
 def _is_numeric(xs) -> bool:
@@ -360,8 +361,23 @@ class _Canvas:
         x0, y0, x1, y1 = self.box
         self.line([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], "black", 0.8)
 
+    def fit(self, text: str, length_px: float) -> str:
+        """`text` wrapped to lines of at most `length_px` (at TEXT_PT), two lines at most, the second
+        ending in "…" when the rest does not fit."""
+        text = " ".join(str(text).split())
+        font = _font(round(pt_px(TEXT_PT) * self.s))
+        if font.getlength(text) / self.s <= length_px:
+            return text
+        chars = max(8, int(len(text) * length_px / (font.getlength(text) / self.s)))
+        lines = textwrap.wrap(text, chars)
+        if len(lines) > 2:
+            lines = [lines[0], lines[1][:max(1, chars - 1)].rstrip() + "…"]
+        return "\n".join(lines)
+
     def labels(self, xlabel, ylabel, title, ylabel_colour="black", rotate_x=False, y2label=None, y2_colour=None):
         x0, y0, x1, y1 = self.box
+        xlabel, ylabel = self.fit(xlabel, self.w * 0.95), self.fit(ylabel, self.h * 0.95)
+        y2label = self.fit(y2label, self.h * 0.95) if y2label else y2label
         line = pt_px(TEXT_PT) * 1.2
         nx, ny = 1 + xlabel.count("\n"), 1 + ylabel.count("\n")
         below = y1 + pt_px(5.0) + self.tick_h + pt_px(2.0) + line * nx / 2
@@ -591,8 +607,9 @@ def series_plot(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
                     cats.append(str(x))
     outside = len(usable) > 2                        # many lines: the legend goes to the right
     rotate = len(cats) > 4
-    cv = _Canvas(size_in or (SERIES_FIGSIZE_IN if outside else FIGSIZE_IN), right=0.68 if outside else 0.97,
-                 bottom=0.32 if rotate else 0.2)
+    size = size_in or (SERIES_FIGSIZE_IN if outside else FIGSIZE_IN)
+    left = 0.17 if size_in is None else max(0.17, SMALL_LEFT_PX / (size[0] * DPI))   # a small plot: room for 2 lines
+    cv = _Canvas(size, left=left, right=0.68 if outside else 0.97, bottom=0.32 if rotate else 0.2)
     lines = []
     for label, xs, y, style in usable:
         pos = [float(x) for x in xs] if numeric else [float(cats.index(str(x))) for x in xs]
