@@ -15,7 +15,7 @@ import tomli_w
 from test_report_html import roster_evidence
 
 import readkit.audit.render as audit_render
-from assets import EXAMPLE, FLAWED, SCREENSHOTS, nonempty, run_cli
+from assets import EXAMPLE, FLAWED, SCREENSHOTS, assert_one_error_line, nonempty, run_cli
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.evidence import ImageGrid, MaskSheet
 from readkit.audit import run_audit
@@ -313,7 +313,7 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
         assert str(tmp_path) not in c["reason"]                 # paths relative to the roster file
     audited = {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}
     assert audited == {"scout", "spy"}
-    assert "meshes/heavy.glb" in err and err.count("\n") == 1     # one line, once
+    assert_one_error_line(err, "meshes/heavy.glb")                # one line, once (beside the progress lines)
     assert rep["status"] == "error"
 
 
@@ -362,7 +362,7 @@ def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, caps
 
 def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
     code, _, err = run_cli(capsys, "audit", small_roster, "--only", "bogus", "--out", tmp_path)
-    assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err
+    assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err     # refused before any progress line
     assert not (tmp_path / "report.json").exists()
     code, _, err = run_cli(capsys, "audit", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in err
@@ -479,5 +479,5 @@ def test_bad_roster_file_exit_2_names_the_key(tmp_path, capsys):
     bad.write_text(EXAMPLE.read_text(encoding="utf-8").replace("[quality]", "[quality]\nshininess = 3"),
                    encoding="utf-8")
     code, _, err = run_cli(capsys, "audit", bad, "--out", tmp_path / "out")
-    assert code == 2 and "quality.shininess" in err and err.count("\n") == 1
+    assert code == 2 and err.count("\n") == 1 and "quality.shininess" in err   # refused before any progress line
     assert not (tmp_path / "out").exists()

@@ -14,7 +14,7 @@ from readkit.report.plots import DENSITY, nice_ticks, plot_uri, series_plot_uri,
 
 
 def decode(uri):
-    assert uri.startswith("data:image/png;base64,")
+    assert uri.startswith("data:image/webp;base64,")             # lossless WebP (exact pixels)
     img = Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB")
     assert img.size[0] % DENSITY == 0 and img.size[1] % DENSITY == 0
     return np.asarray(img.reduce(DENSITY)).astype(int)

@@ -114,3 +114,13 @@ def test_rotated_text_is_the_rotated_tile_pasted():
         ref.paste(Image.new("RGB", rot.size, "#1f77b4"), pos, rot)
     np.testing.assert_array_equal(np.asarray(cv.img), np.asarray(ref))
     assert rot.height > rot.width                        # upright text turned on its side
+
+
+def test_plot_webp_is_lossless_and_white_stays_white():
+    cv = plots._Canvas(plots.FIGSIZE_IN)
+    cv.line([(20.0, 20.0), (300.0, 180.0)], "#c5221f", 1.4)
+    cv.text(160.0, 100.0, "J' by height")
+    want = np.asarray(plots._quantized(cv.img.reduce(plots.SUPERSAMPLE)))
+    got = np.asarray(Image.open(io.BytesIO(base64.b64decode(cv.uri().split(",", 1)[1]))).convert("RGB"))
+    np.testing.assert_array_equal(got, want)
+    assert (got[0, 0] == 255).all() and len(np.unique(got.reshape(-1, 3), axis=0)) <= plots.PLOT_COLOURS

@@ -264,3 +264,22 @@ def test_render_writes_under_the_git_ignored_reports_folder_by_default():
     if res.returncode == 128:
         pytest.skip("not a git work tree")
     assert res.returncode == 0, f"{probe} is not ignored by .gitignore"
+
+
+def test_overlay_tints_regions_outlines_one_and_enlarges_by_a_whole_factor():
+    from readkit.analyzers.evidence import Overlay
+    from readkit.report import evidence_html as eh
+
+    img = np.zeros((9, 9, 4), np.uint8)
+    img[..., :3], img[..., 3] = 200, 255
+    chest = np.zeros((9, 9), bool)
+    chest[2:7, 2:7] = True
+    out = eh.overlay_image(Overlay(img, (("chest", chest, ""),), "c", outline="chest"))
+    k = round(eh.OVERLAY_PX * 2 / 9)
+    assert out.shape[:2] == (9 * k, 9 * k)
+    px = out[::k, ::k].astype(float)
+    # outside: 0.35 grey + 0.35 * 128 + 0.3 colour = 0.35 * 200 + 44.8 + 60 = 174.8
+    np.testing.assert_allclose(px[0, 0], 174.8, atol=0.6)
+    assert (px[2, 2] == eh.OUTLINE_RGB).all() and (px[6, 4] == eh.OUTLINE_RGB).all()      # the edge
+    tint = np.asarray(eh.OVERLAY_TINTS[0], float)
+    np.testing.assert_allclose(px[4, 3], 0.55 * 174.8 + 0.45 * tint, atol=0.6)             # inside, off the label

@@ -158,6 +158,11 @@ IMG_SRC = re.compile(r'<img\b[^>]*\bsrc="([^"]*)"')
 ATTR_URL = re.compile(r'\b(?:src|href|action|poster|data)\s*=\s*["\']?([^"\'\s>]*)', re.I)
 
 
+def decode_any(uri: str) -> np.ndarray:
+    """A data: URI image (PNG or WebP) as an array."""
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))))
+
+
 def decode_png(uri: str) -> np.ndarray:
     assert uri.startswith("data:image/png;base64,"), uri[:40]
     return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))))
@@ -192,22 +197,22 @@ def test_nothing_external_no_script_and_the_csp(sample_html):
     urls = ATTR_URL.findall(sample_html)
     assert urls, "expected some src/href attributes"
     for u in urls:
-        assert u.startswith("data:image/png;base64,") or u.startswith("#"), u[:60]
+        assert u.startswith(("data:image/png;base64,", "data:image/webp;base64,", "#")), u[:60]
 
 
-def test_images_are_png_data_uris_that_decode(sample, sample_html):
+def test_images_are_png_or_webp_data_uris_that_decode(sample, sample_html):
     srcs = IMG_SRC.findall(sample_html)
     # at least: every render, every gameplay thumbnail (6), every mask of the silhouette sheet (3 classes x 2 sizes)
     (sheet,) = roster_evidence(sample, "silhouette_distinctiveness", MaskSheet)
     assert len(sheet.masks) == 6
     assert len(srcs) >= len(sample.renders) + 6 + len(sheet.masks)
     for s in set(srcs):
-        a = decode_png(s)
+        a = decode_any(s)
         assert a.ndim in (2, 3) and a.shape[0] > 0 and a.shape[1] > 0
 
 
 def test_renders_and_thumbnails_are_embedded_pixel_exact(sample, sample_html):
-    srcs = set(IMG_SRC.findall(sample_html))
+    srcs = {s for s in IMG_SRC.findall(sample_html) if s.startswith("data:image/png;")}   # the exact-pixel ones
     decoded = [decode_png(s) for s in srcs]
     for k, key in [(1, ("heavy", "red", "front")), (2, ("sniper", "blu", "front"))]:
         want = srgb8(character_frame(k, key[1], 24))               # 24 px: embedded as is, never resampled
@@ -446,13 +451,13 @@ def test_scalar_maps_signed_diverge_about_zero_and_positive_start_black():
 def test_plots_are_fixed_size_deterministic_and_skip_empty_data():
     p = {"x": [0.0, 0.5, 1.0], "y": [30.0, None, 42.0], "xlabel": "height", "ylabel": "J'"}
     a, b = plot_uri(p), plot_uri(dict(p))
-    assert a == b
-    assert decode_png(a).shape[:2] == (416, 640)                 # 4.0 x 2.6 in at 80 dpi, 2 px per CSS px
+    assert a == b and a.startswith("data:image/webp;base64,")    # lossless WebP
+    assert decode_any(a).shape[:2] == (416, 640)                 # 4.0 x 2.6 in at 80 dpi, 2 px per CSS px
     assert {k: v for k, v in plot_model(p).items() if k != "uri"} == {"w": 320, "h": 208}
     assert plot_uri({"x": ["a", "b"], "y": [None, float("nan")]}) is None
     assert plot_uri({"x": [], "y": []}) is None
     bars = plot_uri({"x": ["normal", "deutan"], "y": [10.0, 3.0], "kind": "bar", "y2": [1.0, 2.0]})
-    assert decode_png(bars).shape[:2] == (416, 640)
+    assert decode_any(bars).shape[:2] == (416, 640)
     lines = series_plot_uri([("red front", [0, 1], [1.0, 2.0], {"color": "#d62728"}),
                              ("blu front", ["a", "b"], [None, None])], "x", "y")
     assert lines is not None and series_plot_uri([("x", [0], [None])], "x", "y") is None

@@ -130,4 +130,17 @@ class Table:
     rows: tuple[tuple[str, ...], ...]
 
 
-KINDS = {k.KIND: k for k in (Picture, PictureRow, MaskSheet, Matrix, PlotSeries, ImageGrid, Table)}
+@dataclass(frozen=True, eq=False)
+class Overlay:
+    """Regions drawn over a picture: `image` uint8 (H,W,3|4); `regions` (label, bool (H,W) mask, text)
+    each tinted in its own colour with "label text" written on it (e.g. a body band and its mean J');
+    the region named `outline` is also outlined (e.g. the chest)."""
+
+    KIND: ClassVar[str] = "overlay"
+    image: np.ndarray
+    regions: tuple
+    caption: str
+    outline: str | None = None
+
+
+KINDS = {k.KIND: k for k in (Picture, PictureRow, MaskSheet, Matrix, PlotSeries, ImageGrid, Table, Overlay)}

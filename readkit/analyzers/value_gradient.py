@@ -21,8 +21,8 @@ from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, de
                                    measure)
 from readkit.analyzers.bands import (BAND_ORDER, band_table, body_bands, clean, figure_mask, finite_or_none,
                                      band_spans, height_fraction_rows, perceptual_on_mask)
-from readkit.analyzers.evidence import PlotSeries, Table
-from readkit.colour import SPACE_LABEL
+from readkit.analyzers.evidence import Overlay, PlotSeries, Table
+from readkit.colour import SPACE_LABEL, rgba8
 
 ID = "value_gradient"
 TORSO_BANDS = ("feet", "legs", "waist", "chest")
@@ -106,7 +106,12 @@ def measure_frame(frame, space: str, threshold: Threshold, key) -> Measurement:
     evidence = [PlotSeries(tuple(hx), tuple(hy), "height fraction (0 feet, 1 head)", f"mean J' {SPACE_LABEL[space]}",
                            spans=band_spans(frac, bands.masks)),
                 band_table(f"Lightness J' {SPACE_LABEL[space]} by body region ({where})", stats,
-                           {"mean": "mean", "std": "spread (std)"}, digits=1)]
+                           {"mean": "mean", "std": "spread (std)"}, digits=1),
+                Overlay(rgba8(frame.rgb, frame.alpha),
+                        tuple((name, bands.masks[name], "–" if stats[name]["mean"] is None else f"{stats[name]['mean']:.0f}")
+                              for name in BAND_ORDER if bands.masks[name].any()),
+                        f"body regions ({where}) with their mean J' {SPACE_LABEL[space]}; the chest outlined",
+                        outline="chest")]
     feet, chest = stats["feet"], stats["chest"]
     if feet["n"] < MIN_BAND_PIXELS or chest["n"] < MIN_BAND_PIXELS:
         return incomplete(ID, cls, team, view, unit, f"feet ({feet['n']} px) or chest ({chest['n']} px) "
@@ -141,6 +146,6 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "part"})),
     metrics=METRICS,
     run=run,
-    evidence=frozenset({PlotSeries.KIND, Table.KIND}),
+    evidence=frozenset({PlotSeries.KIND, Table.KIND, Overlay.KIND}),
     assumes=frozenset({"upright", "outward_normals"}),
 )

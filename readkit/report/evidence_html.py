@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from readkit.analyzers.evidence import (ImageGrid, MaskSheet, Matrix, Picture, PictureRow, PlotSeries,
-                                        Table)
+from readkit.analyzers.evidence import (ImageGrid, MaskSheet, Matrix, Overlay, Picture, PictureRow,
+                                        PlotSeries, Table)
 from readkit.report import plots
 
 EVIDENCE_PX = 200      # longest side of a finding's picture
@@ -148,8 +148,64 @@ def _table(e: Table) -> dict:
             "rows": [[str(v) for v in row] for row in e.rows]}
 
 
+OVERLAY_PX = 216        # an overlay is drawn this tall (CSS px), nearest-neighbour enlarged, at 2x density
+OVERLAY_TINTS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14), (23, 190, 207), (140, 86, 75))
+OVERLAY_ALPHA = 0.45
+OUTLINE_RGB = (255, 221, 0)
+
+
+def overlay_image(e: Overlay) -> np.ndarray:
+    """The picture dimmed to grey, each region tinted (OVERLAY_TINTS in turn), the `outline` region's
+    edge (its pixels with a 4-neighbour outside it) in OUTLINE_RGB, enlarged by a whole factor to about
+    OVERLAY_PX × plots.DENSITY tall, and each region's "label text" written at its centre."""
+    from PIL import Image, ImageDraw
+
+    a = plots.to_uint8_image(e.image)
+    rgb = a[..., :3].astype(np.float64) if a.ndim == 3 else np.repeat(a[..., None], 3, 2).astype(np.float64)
+    cover = (a[..., 3] >= 128) if a.ndim == 3 and a.shape[2] == 4 else np.ones(a.shape[:2], bool)
+    grey = rgb @ np.array([0.2126, 0.7152, 0.0722])
+    out = np.where(cover[..., None], (0.35 * grey + 0.35 * 128.0)[..., None] + 0.3 * rgb, 128.0)
+    labels = []
+    for i, (label, mask, text) in enumerate(e.regions):
+        m = np.asarray(mask, bool) & cover
+        if not m.any():
+            continue
+        tint = np.asarray(OVERLAY_TINTS[i % len(OVERLAY_TINTS)], np.float64)
+        out[m] = (1 - OVERLAY_ALPHA) * out[m] + OVERLAY_ALPHA * tint
+        if label == e.outline:
+            inner = m.copy()
+            inner[1:] &= m[:-1]
+            inner[:-1] &= m[1:]
+            inner[:, 1:] &= m[:, :-1]
+            inner[:, :-1] &= m[:, 1:]
+            out[m & ~inner] = OUTLINE_RGB
+        ys, xs = np.nonzero(m)
+        labels.append((f"{label} {text}".strip(), float(np.median(ys)), float(np.median(xs))))
+    h = a.shape[0]
+    k = max(1, round(OVERLAY_PX * plots.DENSITY / h))
+    img = Image.fromarray(np.clip(np.round(out), 0, 255).astype(np.uint8)).resize((a.shape[1] * k, h * k), Image.NEAREST)
+    draw = ImageDraw.Draw(img)
+    font = plots._font(round(11 * plots.DENSITY))
+    for text, y, x in labels:                    # centred on the region, kept inside the picture
+        half = font.getlength(text) / 2 + plots.DENSITY + 2
+        cx = min(max((x + 0.5) * k, half), img.width - half) if img.width > 2 * half else img.width / 2
+        draw.text((cx, (y + 0.5) * k), text, font=font, anchor="mm", fill="white",
+                  stroke_width=plots.DENSITY + 1, stroke_fill="black")
+    return np.asarray(img)
+
+
+def _overlay(e: Overlay) -> dict | None:
+    try:
+        img = overlay_image(e)
+    except ValueError:
+        return None
+    h, w = img.shape[:2]
+    return {"kind": "picture", "uri": plots.webp_uri(img, quality=80), "w": w // plots.DENSITY,
+            "h": h // plots.DENSITY, "pixelated": False, "alt": str(e.caption), "caption": str(e.caption)}
+
+
 RENDERERS = {Picture: _picture, PictureRow: _picture_row, MaskSheet: _mask_sheet, Matrix: _matrix,
-             PlotSeries: _plot, ImageGrid: grid_model, Table: _table}
+             PlotSeries: _plot, ImageGrid: grid_model, Table: _table, Overlay: _overlay}
 
 
 def render(e) -> dict | None:

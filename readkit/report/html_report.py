@@ -33,7 +33,7 @@ import jinja2
 import numpy as np
 
 from readkit.analyzers.base import STATUS_RANK, STATUSES, finding_key, score_band, worst_status  # noqa: F401
-from readkit.analyzers.evidence import ImageGrid, Picture, PictureRow, PlotSeries
+from readkit.analyzers.evidence import ImageGrid, Overlay, Picture, PictureRow, PlotSeries
 from readkit.audit.result import AuditResult
 from readkit.report import evidence_html, fix_first, lineup, plain, plots
 from readkit.report.evidence_html import format_number, picture
@@ -398,7 +398,11 @@ def _models(evidence) -> list[dict]:
     return [b for b in map(evidence_html.render, evidence) if b]
 
 
-def _first_picture(evidence) -> Picture | None:
+def _first_picture(evidence) -> Picture | Overlay | None:
+    """A finding's key picture: its overlay (regions on the character) if it has one, else its first picture."""
+    for e in evidence:
+        if isinstance(e, Overlay):
+            return e
     for e in evidence:
         if isinstance(e, Picture):
             return e
@@ -434,7 +438,7 @@ def _finding(check: dict, m, analyzer, pictures: bool = True) -> dict:
     needs_action = status in ("fail", "warn", "error", "incomplete")
     shown = [e for e in evidence if not isinstance(e, PlotSeries)] if needs_action and not roster_level else []
     if not pictures:          # a warning deep in a card: its table, not its pictures (page size)
-        shown = [e for e in shown if not isinstance(e, (Picture, PictureRow))]
+        shown = [e for e in shown if not isinstance(e, (Picture, PictureRow, Overlay))]
     threshold = check.get("threshold", m.threshold.to_dict() if m is not None and m.threshold else None)
     score = check.get("score", m.score if m is not None else None)
     return {
@@ -448,8 +452,8 @@ def _finding(check: dict, m, analyzer, pictures: bool = True) -> dict:
         "score": None if score is None else int(round(float(score))),
         "reason": str(check.get("reason") or ""), "metric": check.get("metric"),
         "baseline": check.get("baseline"), "details_json": _json(details) if needs_action and pictures else "",
-        "pictures": _models(e for e in shown if isinstance(e, Picture)),
-        "blocks": _models(e for e in shown if not isinstance(e, Picture)),
+        "pictures": _models(e for e in shown if isinstance(e, (Picture, Overlay))),
+        "blocks": _models(e for e in shown if not isinstance(e, (Picture, Overlay))),
         "series": [] if roster_level else [e for e in evidence if isinstance(e, PlotSeries)],
         "roster_evidence": evidence if roster_level else [],
         "key_picture": _first_picture(evidence),
@@ -535,7 +539,12 @@ def _key_pictures(result, f: dict) -> list[dict]:
     for p in out:
         p["w"], p["h"] = _fit(p["w"], p["h"], KEY_PICTURE_PX)
     e = f.get("key_picture")
-    if e is not None:
+    if isinstance(e, Overlay):
+        model = evidence_html.render(e)
+        if model:
+            model["w"], model["h"] = _fit(model["w"], model["h"], KEY_PICTURE_PX * 2)
+            out = [model]                      # the overlay is the render, annotated
+    elif e is not None:
         try:
             out.append(picture(e.image, KEY_PICTURE_PX, min_px=KEY_PICTURE_PX // 2, alt=str(e.caption)))
         except ValueError:

@@ -89,23 +89,28 @@ def png_bytes_uri(data: bytes) -> str:
 PLOT_COLOURS = 16                # palette of a plot PNG (antialiased lines on white need few)
 
 
-def _paletted_png(img: Image.Image) -> bytes:
-    """A plot as an 8-bit paletted PNG: octree-quantized to PLOT_COLOURS colours (near-white and near-black entries snapped to pure white and black), no dithering (flat
-    areas stay flat), Pillow's encoder at level 9; deterministic for the same pixels."""
+def _quantized(img: Image.Image) -> Image.Image:
+    """A plot octree-quantized to PLOT_COLOURS colours, no dithering (flat areas stay flat), its
+    near-white and near-black palette entries snapped to pure white and black (octree averages its
+    bins: white may come out 254). Deterministic for the same pixels."""
     q = img.convert("RGB").quantize(colors=PLOT_COLOURS, method=Image.Quantize.FASTOCTREE,
                                     dither=Image.Dither.NONE)
-    pal = np.asarray(q.getpalette()[:3 * PLOT_COLOURS], np.int16)   # octree averages bins: white may be 254
+    pal = np.asarray(q.getpalette()[:3 * PLOT_COLOURS], np.int16)
     q.putpalette(np.where(pal >= 250, 255, np.where(pal <= 5, 0, pal)).astype(np.uint8).tolist())
+    return q.convert("RGB")
+
+
+def _lossless_webp_uri(img: Image.Image) -> str:
     buf = io.BytesIO()
-    q.save(buf, format="PNG", compress_level=9)
-    return buf.getvalue()
+    img.save(buf, format="WEBP", lossless=True, quality=100, method=4, exact=True)
+    return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 WEBP_QUALITY = 72                # renders: lossy WebP (a fifth of the PNG; the figures read the same)
 NEUTRAL_RGB = (128, 128, 128)    # what a WebP picture's transparent pixels become: the page's grey behind pictures
 
 
-def webp_uri(img: np.ndarray, max_px: int | None = None) -> str:
+def webp_uri(img: np.ndarray, max_px: int | None = None, quality: int = WEBP_QUALITY) -> str:
     """WebP data URI of an evidence image (see `to_uint8_image`), shrunk (Lanczos) to fit max_px,
     lossy at WEBP_QUALITY; an alpha channel is composited over NEUTRAL_RGB (the grey the report
     shows pictures on), which halves the file again. For renders and pictures where a close
@@ -117,7 +122,7 @@ def webp_uri(img: np.ndarray, max_px: int | None = None) -> str:
         bg.paste(pil.convert("RGBA"), mask=pil.getchannel("A"))
         pil = bg
     buf = io.BytesIO()
-    pil.save(buf, format="WEBP", quality=WEBP_QUALITY, method=2)
+    pil.save(buf, format="WEBP", quality=quality, method=2)
     return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
@@ -421,10 +426,10 @@ class _Canvas:
             self.text(lx + sample + pt_px(4.0), yc, lab, size_pt=TEXT_PT, anchor="lm")
 
     def uri(self) -> str:
-        """The plot at DENSITY pixels per CSS pixel, as a paletted PNG (a few dozen colours of
-        antialiased lines on white: a quarter of the RGB file, the same look)."""
+        """The plot at DENSITY pixels per CSS pixel: quantized to PLOT_COLOURS colours (antialiased lines
+        on white need few) and stored as lossless WebP (a third smaller than the same pixels as PNG)."""
         img = self.img.reduce(SUPERSAMPLE) if SUPERSAMPLE > 1 else self.img
-        return png_bytes_uri(_paletted_png(img))
+        return _lossless_webp_uri(_quantized(img))
 
     def model(self) -> dict:
         """{uri, w, h}: the PNG and its size in CSS pixels (w × h; the PNG is DENSITY times that)."""
