@@ -3,6 +3,8 @@ evidence kinds it declares, and the report draws every kind, whichever analyzer 
 analyzer needs no change in readkit/report/."""
 from __future__ import annotations
 
+import base64
+import io
 import re
 
 import numpy as np
@@ -114,7 +116,7 @@ def demo_page(tmp_path, use_analyzers):
 
 def _section(page: str) -> str:
     start = page.index(f'id="check-{CHECK}"')
-    return page[start:page.index("</section>", start)]
+    return page[start:page.index("<footer", start)]
 
 
 def test_every_kind_is_drawn_in_the_section_of_an_unknown_analyzer(demo_page):
@@ -123,7 +125,7 @@ def test_every_kind_is_drawn_in_the_section_of_an_unknown_analyzer(demo_page):
     # roster-level evidence opens the section, each kind by its own renderer, markup as text
     for title in ("demo pair", "demo sheet", "demo matrix", "demo grid", "demo table"):
         assert f"<h3>{title} {shown}</h3>" in sec, title
-    assert f"demo scalar map {shown} (colour scale: blue −2 … white 0 … red +2)" in sec    # picture + legend
+    assert f"demo scalar map {shown} (colour scale: light blue −2 … black 0 … light red +2)" in sec    # picture + legend
     assert "demo row note" in sec and 'alt="left mask"' in sec and 'alt="right mask"' in sec   # picture row
     assert 'alt="heavy front 16 px"' in sec and "Sizes shown: 32, 16 px tall" in sec          # mask sheet
     # matrix: 7.5 is halfway from good 10 to poor 5 -> alpha 0.85 * 0.5; None is "–"; diagonal outlined
@@ -132,17 +134,22 @@ def test_every_kind_is_drawn_in_the_section_of_an_unknown_analyzer(demo_page):
     assert f"roster: demo y {shown} by demo x; dashed red line: threshold 7" in sec            # roster plot
     assert "demo grid note" in sec and "red<br>front" in sec and 'alt="heavy blu front"' in sec  # image grid
     assert f"<td>{shown}</td><td>2.5</td>" in sec                                              # table
-    # the class findings: their series overlaid per class, their pictures and tables with the finding
-    assert "scout: finding y by finding x; dashed red line: threshold 10" in sec
+    # the failing class findings: each its own plot with both threshold points, its pictures and tables
+    assert ("scout, front view, RED: finding y by finding x; green dashed line: pass (10), red dashed line: "
+            "fail (5)") in sec
     assert 'alt="finding mask heavy blu"' in sec and "<h3>finding table</h3>" in sec
     assert "<script" not in demo_page.lower()
 
 
-def test_every_picture_of_every_kind_is_an_embedded_png(demo_page):
+def test_every_picture_of_every_kind_is_an_embedded_image(demo_page):
     srcs = IMG_SRC.findall(_section(demo_page))
-    # 1 scalar map + 2 row + 4 sheet + 1 roster plot + 4 grid + per finding (4) a mask and the renders
-    # (one each) + 2 class plots
-    assert len(srcs) == 1 + 2 + 4 + 1 + 4 + 4 * 2 + 2
+    # 1 scalar map + 2 row + 4 sheet + 1 roster plot + 4 grid + per failing finding (4) a mask, the render
+    # and its own plot
+    assert len(srcs) == 1 + 2 + 4 + 1 + 4 + 4 * 3
     for s in srcs:
-        assert decode_png(s).size > 0
-    assert not re.search(r'src="(?!data:image/png;base64,)', demo_page)
+        if s.startswith("data:image/png;"):
+            assert decode_png(s).size > 0
+        else:                                          # the plots: lossless WebP
+            assert s.startswith("data:image/webp;base64,")
+            assert np.asarray(Image.open(io.BytesIO(base64.b64decode(s.split(",", 1)[1])))).size > 0
+    assert not re.search(r'src="(?!data:image/(png|webp);base64,)', demo_page)

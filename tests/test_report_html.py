@@ -437,9 +437,10 @@ def test_image_uri_round_trips_uint8_and_encodes_bool_masks():
 def test_scalar_maps_signed_diverge_about_zero_and_positive_start_black():
     import matplotlib
     signed = scalar_map_rgb(np.array([[-2.0, 0.0, 2.0, np.nan]]))
-    rdbu = matplotlib.colormaps["RdBu_r"]
+    berlin = matplotlib.colormaps["berlin"]
     for i, t in enumerate((0.0, 0.5, 1.0)):                     # −max → 0, 0 → middle, +max → 1
-        assert np.array_equal(signed[0, i], np.round(np.asarray(rdbu(t)[:3]) * 255).astype(np.uint8))
+        assert np.array_equal(signed[0, i], np.round(np.asarray(berlin(t)[:3]) * 255).astype(np.uint8))
+    assert signed[0, 1].max() < 40                              # 0 is dark: a mostly-zero map stays visible
     assert tuple(signed[0, 3]) == (128, 128, 128)
     pos = scalar_map_rgb(np.array([[0.0, 4.0]]))
     magma = matplotlib.colormaps["magma"]

@@ -51,6 +51,7 @@ PNG_COMPRESS_LEVEL = 1
 SMALL_PNG_PX = 64 * 64          # images up to this many pixels (thumbnails, masks) get level 9: as fast, smaller
 _PNG_COLOUR_TYPE = {1: 0, 3: 2, 4: 6}          # channels -> PNG colour type: grey, RGB, RGBA
 GRID_COLOUR = "#dddddd"
+SIGNED_CMAP = "berlin"           # signed maps: light blue, black at 0, light red (matplotlib >= 3.10)
 ZERO_COLOUR = "#555555"          # the dashed y = 0 reference line
 THRESHOLD_COLOUR = "#c5221f"     # the dashed threshold line (the report's "fail" red)
 MINUS = "\u2212"
@@ -654,7 +655,9 @@ def series_plot(series: list[tuple], xlabel: str, ylabel: str, title: str = "",
 
 def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
     """(H,W) float → (H,W,3) uint8 through a colour map: signed data on a diverging map symmetric about
-    0 (blue negative, red positive, "RdBu_r"), non-negative data on "magma" from 0 to its max.
+    0 with a dark middle (blue negative, black 0, red positive: "berlin", so that a map that is mostly
+    0 — an edge band on an empty field — stays visible, which white-middled "RdBu_r" is not), non-negative
+    data on "magma" from 0 to its max.
     Non-finite pixels are mid grey."""
     v = np.asarray(values, dtype=np.float64)
     finite = np.isfinite(v)
@@ -667,7 +670,7 @@ def scalar_map_rgb(values: np.ndarray) -> np.ndarray:
     if lo < 0.0:
         m = max(abs(lo), abs(hi)) or 1.0
         t = 0.5 + 0.5 * v / m
-        cmap = matplotlib.colormaps["RdBu_r"]
+        cmap = matplotlib.colormaps[SIGNED_CMAP]
     else:
         t = v / (hi or 1.0)
         cmap = matplotlib.colormaps["magma"]
@@ -685,7 +688,7 @@ def scalar_map_legend(values: np.ndarray) -> str:
     lo, hi = float(fin.min()), float(fin.max())
     if lo < 0.0:
         m = max(abs(lo), abs(hi))
-        return f"blue −{m:.3g} … white 0 … red +{m:.3g}"
+        return f"light blue −{m:.3g} … black 0 … light red +{m:.3g}"
     return f"black 0 … light yellow {hi:.3g}"
 
 
