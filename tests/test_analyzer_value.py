@@ -75,8 +75,17 @@ def test_dark_feet_light_chest_passes_with_known_difference():
     assert m.details["bands"]["legs"]["mean"] == pytest.approx(cam16_J([0.06] * 3), abs=1e-6)
     assert m.details["bands"]["chest"]["std"] == pytest.approx(0.0, abs=1e-9)
     assert m.accuracy == pytest.approx(0.0, abs=1e-9)
-    plot, table = m.evidence
+    plot, table, overlay = m.evidence
     x, y = plot.x, plot.y
+    # the plot marks the bands feet to head, meeting halfway between their median heights
+    assert [sp[2] for sp in plot.spans] == ["feet", "legs", "waist", "chest", "head"]
+    assert plot.spans[0][0] == 0.0 and plot.spans[-1][1] == 1.0
+    assert all(a[1] == b[0] for a, b in zip(plot.spans[:-1], plot.spans[1:]))
+    # the overlay: each band's own pixels, written with its mean J', the chest outlined
+    bands = height_bands(f.mask)
+    assert overlay.outline == "chest" and [r[0] for r in overlay.regions] == [sp[2] for sp in plot.spans]
+    for name, mask, text in overlay.regions:
+        assert np.array_equal(mask, bands[name]) and text == f"{m.details['bands'][name]['mean']:.0f}"
     assert len(x) == 80 and x[0] < x[-1]                              # feet first
     assert y[0] == pytest.approx(cam16_J([0.02] * 3), abs=1e-6)
     legs = dict((r[0], r) for r in table.rows)["legs"]          # the per-band table says the same

@@ -459,7 +459,7 @@ def _fake_result(roster="<b>tf2</b>"):
 def test_html_writer_error_gives_placeholder_and_a_warning(monkeypatch, capsys):
     from readkit.commands import audit as cmd
 
-    def broken(result):
+    def broken(result, **kw):
         raise KeyError("thumbnails")
     monkeypatch.setattr(cmd, "render_html", broken)
     page = cmd.page_html(_fake_result("tf2"))

@@ -542,8 +542,7 @@ def _key_pictures(result, f: dict) -> list[dict]:
     if isinstance(e, Overlay):
         model = evidence_html.render(e)
         if model:
-            model["w"], model["h"] = _fit(model["w"], model["h"], KEY_PICTURE_PX * 2)
-            out = [model]                      # the overlay is the render, annotated
+            out = [model]                      # the overlay is the render, annotated: at its size, to read its labels
     elif e is not None:
         try:
             out.append(picture(e.image, KEY_PICTURE_PX, min_px=KEY_PICTURE_PX // 2, alt=str(e.caption)))
