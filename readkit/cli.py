@@ -10,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from readkit import __version__
 from readkit.messages import one_line
 
 COMMANDS = {
@@ -27,6 +28,7 @@ def main(argv=None) -> int:
     numpy_huge_pages(False)    # no madvise(MADV_HUGEPAGE) stalls; NUMPY_MADVISE_HUGEPAGE overrides (benchmarks/README.md)
     parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--version", action="version", version=f"readkit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     modules = {}
     for name, module_name in COMMANDS.items():

@@ -15,7 +15,7 @@ import tomli_w
 from test_report_html import roster_evidence
 
 import readkit.audit.render as audit_render
-from assets import EXAMPLE, FLAWED, SCREENSHOTS, nonempty, run_cli
+from assets import EXAMPLE, FLAWED, SCREENSHOTS, assert_one_error_line, nonempty, run_cli
 from readkit.analyzers import all_analyzers
 from readkit.inputs.environments import default_checks
 from readkit.analyzers.evidence import ImageGrid, MaskSheet
@@ -336,7 +336,7 @@ def test_corrupt_mesh_exit_2_rest_audited(tmp_path, capsys):
         assert str(tmp_path) not in c["reason"]                 # paths relative to the roster file
     audited = {c["subject"] for c in rep["checks"] if c["id"] == "value_gradient" and c["status"] != "error"}
     assert audited == {"scout", "spy"}
-    assert "meshes/heavy.glb" in err and err.count("\n") == 1     # one line, once
+    assert_one_error_line(err, "meshes/heavy.glb")                # one line, once (beside the progress lines)
     assert rep["status"] == "error"
 
 
@@ -362,16 +362,18 @@ def test_cli_writes_both_files_and_prints_the_verdict(small_roster, tmp_path, ca
     assert stdout.splitlines()[0].split()[:6] == ["check", "pass", "warn", "fail", "inc", "err"]
     for cid in CHECK_IDS:
         assert any(line.startswith(cid) for line in stdout.splitlines())
-    assert "readkit: render" not in err                            # stderr is not a TTY: no progress
+    assert "readkit: render 1/" in err and "\r" not in err          # not a TTY: one line per stage
+    assert stdout.splitlines()[-1] == f"report: {out / 'index.html'}"
     code, stdout, _ = run_cli(capsys, "audit", small_roster, "--out", out, "--json", "--only", "value_gradient",
                            "--no-accuracy")
     assert code == 0
-    doc = json.loads(stdout)
-    assert "accuracy" not in doc["settings"] and "accuracy" in rep["settings"]
-    assert {c["id"] for c in doc["checks"]} == {"value_gradient"}
-    assert doc["settings"]["renders"]["silhouette"]["count"] == 0
-    assert doc["settings"]["renders"]["thumbnail"]["count"] == 0
-    assert load_report(out / "report.json")["checks"] == doc["checks"]
+    doc = json.loads(stdout)                                       # the summary, not every finding
+    assert "checks" not in doc and list(doc["summary"]["checks"]) == ["value_gradient"]
+    now = load_report(out / "report.json")
+    assert doc["summary"] == now["summary"] and doc["status"] == now["status"]
+    assert "accuracy" not in now["settings"] and "accuracy" in rep["settings"]
+    assert now["settings"]["renders"]["silhouette"]["count"] == 0
+    assert now["settings"]["renders"]["thumbnail"]["count"] == 0
     assert rep["roster"] == doc["roster"] == "tf2_example"
 
 
@@ -383,7 +385,7 @@ def test_cli_default_out_dir_is_reports_roster_name(small_roster, tmp_path, caps
 
 def test_cli_usage_errors_exit_2(small_roster, tmp_path, capsys):
     code, _, err = run_cli(capsys, "audit", small_roster, "--only", "bogus", "--out", tmp_path)
-    assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err
+    assert code == 2 and err.strip().count("\n") == 0 and "bogus" in err     # refused before any progress line
     assert not (tmp_path / "report.json").exists()
     code, _, err = run_cli(capsys, "audit", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in err
@@ -423,17 +425,22 @@ def test_interrupted_audit_keeps_the_previous_report(small_roster, tmp_path, cap
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before   # intact, no temporary files left
 
 
-def test_progress_only_on_a_tty():
+def test_progress_updates_a_tty_line_and_logs_one_line_per_stage_elsewhere():
     class Tty(io.StringIO):
         def isatty(self):
             return True
-    quiet, loud = io.StringIO(), Tty()
-    for stream in (quiet, loud):
+    log, tty = io.StringIO(), Tty()
+    for stream in (log, tty):
         p = Progress(stream)
-        p("render", 3, 12, "scout red front 96px")
+        p("render", 1, 12, "scout red front 96px")
+        p("render", 3, 12, "scout red side 96px")
+        p("analyze", 1, 6, "team_separation")
         p.close()
-    assert quiet.getvalue() == ""
-    assert "render 3/12 scout red front 96px" in loud.getvalue()
+    assert log.getvalue() == "readkit: render 1/12 scout red front 96px\nreadkit: analyze 1/6 team_separation\n"
+    assert "\rreadkit: render 3/12 scout red side 96px" in tty.getvalue() and "\n" not in tty.getvalue()
+    silent = io.StringIO()
+    Progress(silent, enabled=False)("render", 1, 1)
+    assert silent.getvalue() == ""
 
 
 def test_verdict_table_counts_and_worst():
@@ -476,7 +483,7 @@ def _fake_result(roster="<b>tf2</b>"):
 def test_html_writer_error_gives_placeholder_and_a_warning(monkeypatch, capsys):
     from readkit.commands import audit as cmd
 
-    def broken(result):
+    def broken(result, **kw):
         raise KeyError("thumbnails")
     monkeypatch.setattr(cmd, "render_html", broken)
     page = cmd.page_html(_fake_result("tf2"))
@@ -496,5 +503,5 @@ def test_bad_roster_file_exit_2_names_the_key(tmp_path, capsys):
     bad.write_text(EXAMPLE.read_text(encoding="utf-8").replace("[quality]", "[quality]\nshininess = 3"),
                    encoding="utf-8")
     code, _, err = run_cli(capsys, "audit", bad, "--out", tmp_path / "out")
-    assert code == 2 and "quality.shininess" in err and err.count("\n") == 1
+    assert code == 2 and err.count("\n") == 1 and "quality.shininess" in err   # refused before any progress line
     assert not (tmp_path / "out").exists()

@@ -77,7 +77,8 @@ class Matrix:
 @dataclass(frozen=True)
 class PlotSeries:
     """y against x (numbers or categories; None is a gap). `threshold`: a value of y drawn as a
-    horizontal line (e.g. the pass point of the threshold the finding was graded with)."""
+    horizontal line (e.g. the pass point of the threshold the finding was graded with). `spans`:
+    labelled ranges of numeric x, drawn as dividers with their labels."""
 
     KIND: ClassVar[str] = "plot"
     x: tuple
@@ -85,6 +86,7 @@ class PlotSeries:
     xlabel: str
     ylabel: str
     threshold: float | None = None
+    spans: tuple = ()               # (x0, x1, label): ranges of x the report marks, e.g. body bands by height
 
 
 @dataclass(frozen=True)
@@ -128,4 +130,17 @@ class Table:
     rows: tuple[tuple[str, ...], ...]
 
 
-KINDS = {k.KIND: k for k in (Picture, PictureRow, MaskSheet, Matrix, PlotSeries, ImageGrid, Table)}
+@dataclass(frozen=True, eq=False)
+class Overlay:
+    """Regions drawn over a picture: `image` uint8 (H,W,3|4); `regions` (label, bool (H,W) mask, text)
+    each tinted in its own colour with "label text" written on it (e.g. a body band and its mean J');
+    the region named `outline` is also outlined (e.g. the chest)."""
+
+    KIND: ClassVar[str] = "overlay"
+    image: np.ndarray
+    regions: tuple
+    caption: str
+    outline: str | None = None
+
+
+KINDS = {k.KIND: k for k in (Picture, PictureRow, MaskSheet, Matrix, PlotSeries, ImageGrid, Table, Overlay)}
