@@ -27,3 +27,17 @@ def all_analyzers() -> dict:
             raise ValueError(f"analyzer id {a.id!r} is declared by two registered modules ({name})")
         out[a.id] = a
     return out
+
+# The item checks (readkit items): run only in the items audit, never by a roster audit.
+ITEM_MODULES = (
+    "readkit.analyzers.item_silhouette",
+    "readkit.analyzers.item_team",
+    "readkit.analyzers.item_palette",
+    "readkit.analyzers.item_noise",
+    "readkit.analyzers.item_technical",
+)
+
+
+def item_analyzers() -> dict:
+    """id -> Analyzer of every registered item check (ITEM_MODULES order)."""
+    return {a.id: a for a in (importlib.import_module(n).ANALYZER for n in ITEM_MODULES)}

@@ -1,0 +1,184 @@
+"""The unit of work of the items audit: one class (bare, or wearing one item) for one team, rendered
+in every view, plus its silhouettes for the first team. A Job carries everything it needs (geometry,
+materials, rig, quality) so that it can run on a worker that does not share the client's files;
+run_job is a pure function of it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from readkit.analyzers.items_base import ITEM_PART, ItemFacts
+from readkit.audit.render import frame_from_render, key_light_index
+from readkit.colour import rgba8
+from reference_shading.plan import COVERAGE_ONLY, Needs
+from reference_shading.scene import VIEW_YAW, Material, Scene
+
+NEEDS = Needs(shading=True, aovs=frozenset({"coverage", "part", "albedo"}))
+
+
+@dataclass
+class Job:
+    cls: str
+    team: str
+    item: str | None                 # None: the bare class
+    geometry: object                 # Geometry (class + item, materials assigned)
+    materials: list
+    lights_by_view: dict             # view -> lights
+    ambient: object
+    roles: dict
+    views: list                      # views of the shaded frames
+    sizes: list                      # silhouette sizes (empty: no silhouettes in this job)
+    silhouette_views: list
+    height_px: int
+    spp: int
+    facts: ItemFacts | None = None
+
+    @property
+    def subject(self) -> str:
+        return self.cls if self.item is None else f"{self.item}::{self.cls}"
+
+
+def run_job(job: Job) -> dict:
+    """{"frames": {(subject, team, view): Frame}, "silhouettes": {(subject, view, size): mask},
+    "renders": {(subject, team, view): RGBA8}, "facts": ItemFacts | None} (single-threaded render)."""
+    from reference_shading.camera import orbit_camera
+    from reference_shading.render import render
+    from reference_shading.visibility import Visibility
+
+    out = {"frames": {}, "silhouettes": {}, "renders": {}, "facts": job.facts}
+    vis = Visibility(job.geometry, threads=1)
+    try:
+        renders = [(v, job.height_px, NEEDS) for v in job.views]
+        renders += [(v, s, COVERAGE_ONLY) for v in job.silhouette_views for s in sorted(job.sizes, reverse=True)]
+        for view, size, needs in renders:
+            camera = orbit_camera(job.geometry.bounds, view=view, projection="orthographic",
+                                  height_px=int(size), spp=int(job.spp))
+            scene = Scene(geometry=job.geometry, materials=job.materials, lights=job.lights_by_view[view],
+                          ambient=job.ambient, camera=camera, name=f"{job.subject}/{job.team}/{view}")
+            rnd = render(scene, needs, visibility=vis, threads=1)
+            if needs is NEEDS:
+                fr = frame_from_render(rnd, job.roles, key_light_index(scene.lights))
+                out["frames"][(job.subject, job.team, view)] = fr
+                out["renders"][(job.subject, job.team, view)] = rgba8(fr.rgb, fr.alpha)
+            else:
+                out["silhouettes"][(job.subject, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+    finally:
+        vis.close()
+    return out
+
+
+# ------------------------------------------------------------------------------- building jobs
+
+def _triangle_areas(vertices, faces) -> np.ndarray:
+    t = np.asarray(vertices, float)[np.asarray(faces)]
+    if t.shape[-1] == 2:
+        t = np.concatenate([t, np.zeros(t.shape[:-1] + (1,))], axis=-1)
+    return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+
+
+def texel_density(geom, faces_mask, texture) -> float | None:
+    """sqrt(texels the UVs cover / surface area) for the masked faces (texels per model unit):
+    the UV area is clipped to the whole texture once."""
+    if texture is None or geom.uv is None or not np.any(faces_mask):
+        return None
+    faces = np.asarray(geom.faces)[faces_mask]
+    area = _triangle_areas(geom.vertices, faces).sum()
+    uv_area = min(float(_triangle_areas(geom.uv, faces).sum()), 1.0)
+    if not area > 0 or not uv_area > 0:
+        return None
+    return float(np.sqrt(texture.shape[0] * texture.shape[1] * uv_area / area))
+
+
+def class_density(geom, materials) -> float | None:
+    """The class's texel density over the faces of its textured materials (None: untextured)."""
+    found = [(i, m.albedo_texture) for i, m in enumerate(materials) if getattr(m, "albedo_texture", None) is not None]
+    if not found:
+        return None
+    i, tex = max(found, key=lambda x: x[1].shape[0] * x[1].shape[1])
+    return texel_density(geom, np.asarray(geom.face_material) == i, tex)
+
+
+def class_texture_energy(materials, space) -> float:
+    """The largest fine-detail energy of the class's albedo textures (0 when it has none)."""
+    from readkit.analyzers.item_noise import texture_energy
+
+    textures = [m.albedo_texture for m in materials if getattr(m, "albedo_texture", None) is not None]
+    return max((texture_energy(t[..., :3], space) for t in textures), default=0.0)
+
+
+def item_material(item, variant, library) -> Material:
+    """The item's Material for one team: the roster material it names (the team's version), or a
+    plain one, with the variant's texture and tint (tint multiplies the albedo: TF2's paint)."""
+    template = library[item.material] if item.material else Material()
+    tint = np.asarray(variant.tint if variant.tint is not None else (1.0, 1.0, 1.0), np.float32)
+    kw = {"name": f"item:{item.name}"}
+    if variant.texture is not None:
+        kw["albedo_texture"] = (variant.texture * tint).astype(np.float32)
+    elif variant.tint is not None:
+        kw["albedo"] = tuple(float(a * t) for a, t in zip(template.albedo, tint))
+    return dataclasses.replace(template, **kw)
+
+
+def worn_geometry(class_geom, n_materials: int, item_geom, drop_parts=()):
+    """The class geometry (without the parts in drop_parts: a weapon replaces the stock weapon)
+    and the item's faces as part "item" with material index n_materials."""
+    from reference_shading.scene import Geometry
+
+    keep_part = np.array([p not in drop_parts for p in class_geom.part_names], bool)
+    keep = keep_part[np.asarray(class_geom.face_part)] if len(class_geom.part_names) else np.ones(len(class_geom.faces), bool)
+    nv = len(class_geom.vertices)
+    part_names = list(class_geom.part_names) + [ITEM_PART]
+
+    def uv(g):
+        return np.zeros((len(g.vertices), 2)) if g.uv is None else np.asarray(g.uv, float)
+
+    return Geometry(
+        vertices=np.concatenate([class_geom.vertices, item_geom.vertices]),
+        faces=np.concatenate([np.asarray(class_geom.faces)[keep], np.asarray(item_geom.faces) + nv]),
+        vertex_normals=np.concatenate([class_geom.vertex_normals, item_geom.vertex_normals]),
+        uv=np.concatenate([uv(class_geom), uv(item_geom)]),
+        face_part=np.concatenate([np.asarray(class_geom.face_part)[keep],
+                                  np.full(len(item_geom.faces), len(part_names) - 1)]).astype(np.int32),
+        part_names=part_names,
+        face_material=np.concatenate([np.asarray(class_geom.face_material)[keep],
+                                      np.full(len(item_geom.faces), n_materials)]).astype(np.int32),
+        material_names=list(class_geom.material_names) + [ITEM_PART])
+
+
+def class_job(roster, cls: str, team: str, views, sizes, silhouette_views=None) -> Job:
+    geom, materials = roster.materials_for(cls, team)
+    spec = roster.classes[cls]
+    q = roster.quality
+    return Job(cls=cls, team=team, item=None, geometry=geom, materials=list(materials),
+               lights_by_view={v: roster.rig.lights_for_view(v, spec.lights) for v in VIEW_YAW},
+               ambient=spec.ambient if spec.ambient is not None else roster.rig.ambient,
+               roles=roster.part_roles(cls), views=list(views), sizes=list(sizes),
+               silhouette_views=list(views if silhouette_views is None else silhouette_views), height_px=q.height_px, spp=q.spp)
+
+
+def item_job(roster, item, cls: str, team: str, views, sizes) -> Job:
+    """The job of `item` worn by `cls` for `team` (readkit.inputs.items.placed puts it in the
+    class's model space)."""
+    from readkit.inputs.items import placed
+
+    job = class_job(roster, cls, team, views, sizes)
+    spec = roster.classes[cls]
+    library = spec.materials.get(team) or roster.teams[team].materials
+    variant = item.variants[team]
+    mat = item_material(item, variant, library)
+    ig = placed(item, spec)
+    drop = roster.part_roles(cls).get("weapon", []) if item.kind == "weapon" else []
+    geom = worn_geometry(job.geometry, len(job.materials), ig, drop)
+    roles = {**job.roles, ITEM_PART: [ITEM_PART]}
+    item_faces = np.asarray(geom.face_part) == len(geom.part_names) - 1
+    facts = ItemFacts(kind=item.kind, limits=dict(item.limits), triangles=int(len(item.geometry.faces)),
+                      textures={team: mat.albedo_texture} if mat.albedo_texture is not None else {},
+                      texture_refs={team: variant.texture_ref} if variant.texture_ref else {},
+                      texel_density=texel_density(geom, item_faces, mat.albedo_texture),
+                      class_texel_density=class_density(job.geometry, job.materials),
+                      class_texture_energy=class_texture_energy(job.materials, roster.quality.colour_space))
+    return dataclasses.replace(job, item=item.name, geometry=geom, materials=job.materials + [mat], roles=roles,
+                               facts=facts)
