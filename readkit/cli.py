@@ -17,6 +17,7 @@ COMMANDS = {
     "audit": "readkit.commands.audit",
     "bench": "readkit.commands.bench",
     "init": "readkit.commands.init",
+    "items": "readkit.commands.items",
 }
 
 

@@ -182,3 +182,11 @@ def item_job(roster, item, cls: str, team: str, views, sizes) -> Job:
                       class_texture_energy=class_texture_energy(job.materials, roster.quality.colour_space))
     return dataclasses.replace(job, item=item.name, geometry=geom, materials=job.materials + [mat], roles=roles,
                                facts=facts)
+
+
+def eta_label(done: int, total: int, started: float, label: str, now: float) -> str:
+    """"<label> · R jobs/s · ~T s left" for progress lines (rate over the run so far)."""
+    elapsed = max(now - started, 1e-9)
+    rate = done / elapsed
+    left = (total - done) / rate if rate > 0 else float("inf")
+    return f"{label} · {rate:.2f} jobs/s · ~{left:.0f} s left"

@@ -20,7 +20,7 @@ from readkit.analyzers import item_analyzers
 from readkit.analyzers.base import Measurement
 from readkit.analyzers.items_base import ItemInputs, subject
 from readkit.audit.analyze import error_finding, run_analyzer
-from readkit.audit.item_jobs import class_job, item_job, run_job
+from readkit.audit.item_jobs import class_job, eta_label, item_job, run_job
 from readkit.audit.result import AuditResult
 from readkit.inputs.items import load_items
 from readkit.inputs.roster import load_roster
@@ -64,6 +64,7 @@ def plan_jobs(roster, item_file) -> tuple[list, dict]:
 def run_jobs_in_process(jobs, progress=None) -> tuple[list, dict]:
     """(results, failures index -> reason), one job after another."""
     results, failures = [None] * len(jobs), {}
+    t0 = time.perf_counter()
     for i, job in enumerate(jobs):
         try:
             results[i] = run_job(job)
@@ -72,7 +73,7 @@ def run_jobs_in_process(jobs, progress=None) -> tuple[list, dict]:
         except Exception as exc:
             failures[i] = f"{type(exc).__name__}: {one_line(exc)}"
         if progress:
-            progress("render", i + 1, len(jobs), job.subject)
+            progress("render", i + 1, len(jobs), eta_label(i + 1, len(jobs), t0, job.subject, time.perf_counter()))
     return results, failures
 
 
