@@ -70,8 +70,8 @@ def fine_detail_energy(lightness: np.ndarray, mask: np.ndarray | None = None, si
     energy of detail finer than ~2 px, the outline left out. NaN when no pixel qualifies."""
     J = np.asarray(lightness, np.float64)
     m = np.ones(J.shape, bool) if mask is None else np.asarray(mask, bool)
-    w = ndimage.gaussian_filter(m.astype(np.float64), sigma, mode="nearest")
-    blur = ndimage.gaussian_filter(np.where(m, J, 0.0), sigma, mode="nearest") / np.maximum(w, 1e-9)
+    w = ndimage.gaussian_filter(m.astype(np.float64), sigma, mode="wrap")     # textures tile
+    blur = ndimage.gaussian_filter(np.where(m, J, 0.0), sigma, mode="wrap") / np.maximum(w, 1e-9)
     inner = ndimage.binary_erosion(m, np.ones((5, 5), bool), border_value=1)
     if not inner.any():
         return float("nan")
