@@ -44,7 +44,7 @@ def run(inputs: ItemInputs, thresholds) -> list:
                 "texel_density": (f"texel density {facts.texel_density or 0:.0f}/m vs the class's "
                                   f"{facts.class_texel_density or 0:.0f}/m (factor "
                                   f"{facts.limits['texel_density_factor']:g} allowed)")}
-        details = {"ratios": {k: round(v, 4) for k, v in sorted(r.items())}, "kind": facts.kind,
+        details = {"ratios": dict(sorted(r.items())), "kind": facts.kind,
                    "triangles": facts.triangles, "textures": sizes, "limits": dict(facts.limits),
                    "texel_density": facts.texel_density, "class_texel_density": facts.class_texel_density}
         if facts.class_texel_density is None:

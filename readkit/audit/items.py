@@ -78,9 +78,10 @@ def run_jobs_in_process(jobs, progress=None) -> tuple[list, dict]:
 
 
 def run_items(items_path, roster_path, *, scheduler=None, workers: int | None = None, in_process: bool = False,
-              baseline=None, progress=None) -> AuditResult:
+              baseline=None, progress=None, client=None) -> AuditResult:
     """Audit an item file on a roster (module docstring). scheduler: a dask scheduler address;
-    workers: LocalCluster worker processes (default: one per core); in_process: no Dask."""
+    workers: LocalCluster worker processes (default: one per core); client: an open
+    dask.distributed Client to use instead; in_process: no Dask."""
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     roster_path, items_path = Path(roster_path), Path(items_path)
@@ -96,7 +97,8 @@ def run_items(items_path, roster_path, *, scheduler=None, workers: int | None = 
         results, failures = run_jobs_in_process(jobs, progress)
     else:
         from readkit.audit.item_cluster import run_jobs_on_dask
-        results, failures = run_jobs_on_dask(jobs, scheduler=scheduler, workers=workers, progress=progress)
+        results, failures = run_jobs_on_dask(jobs, scheduler=scheduler, workers=workers, progress=progress,
+                                              client=client)
     timings["render"] = time.perf_counter() - t
     for i, reason in failures.items():
         errors.setdefault((jobs[i].item, jobs[i].cls), reason)
@@ -116,7 +118,7 @@ def run_items(items_path, roster_path, *, scheduler=None, workers: int | None = 
                 "limits": item_file.limits, "quality": roster.quality.to_dict(), "readkit_version": __version__,
                 "jobs": len(jobs)}
     report = build_report(item_file.name, items_path.name, measurements, timings, settings, base_doc)
-    report["source"] = "items"
+    # settings.source says "items"; the schema's top-level `source` enum (roster, images) has no "items" yet
     timings["total"] = time.perf_counter() - t0
     report["timings"] = json_clean(timings, 4)
     renders = {k: v for r in results if r for k, v in r["renders"].items()}

@@ -1,0 +1,122 @@
+"""readkit items end to end on a one-class mini roster: keys item::class::team::view::id, an unreadable
+item as its error entries (exit 2), the Source path (SMD + VMT + VTF); the same report from a
+2-worker LocalCluster as in-process, also when a worker process is killed mid-run."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+import trimesh
+
+from assets import mini_roster, run_cli, write_roster
+from readkit.analyzers import item_analyzers
+from readkit.audit.items import run_items
+from readkit.examples.source_files import write_smd, write_vmt, write_vtf
+from readkit.report.json_report import strip_timings, validate_report
+
+ITEMS = """\
+views = ["front", "side"]
+[items.cap]
+mesh = "cap.smd"
+kind = "hat"
+material = "cloth"
+vmt = "cap.vmt"
+[items.visor]
+mesh = "visor.smd"
+kind = "hat"
+material = "cloth"
+[items.visor.teams.red]
+tint = "#FF8080"
+[items.broken]
+mesh = "missing.obj"
+kind = "hat"
+material = "cloth"
+"""
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    d = tmp_path_factory.mktemp("items")
+    write_roster(d, mini_roster(views=("front", "side"), silhouette_sizes=(48, 24), height_px=48, spp=2))
+    cap = trimesh.creation.box(extents=(0.3, 0.06, 0.2))
+    cap.apply_translation((0, 0.83, 0))
+    write_smd(d / "cap.smd", cap.vertices, cap.faces, "cap", cap.vertex_normals, cap.vertices[:, :2] + 0.5)
+    visor = trimesh.creation.box(extents=(0.2, 0.02, 0.1))
+    visor.apply_translation((0, 0.7, 0.2))
+    write_smd(d / "visor.smd", visor.vertices, visor.faces, "visor", visor.vertex_normals)
+    write_vtf(d / "cap.vtf", np.full((16, 16, 3), (150, 140, 130), np.uint8))
+    write_vmt(d / "cap.vmt", "cap")
+    (d / "items.toml").write_text(ITEMS)
+    return d
+
+
+@pytest.fixture(scope="module")
+def in_process(folder):
+    return run_items(folder / "items.toml", folder / "roster.toml", in_process=True)
+
+
+def test_keys_subjects_and_error_entries(in_process):
+    report = in_process.report
+    validate_report(report)
+    keys = {c["key"]: c for c in report["checks"]}
+    for cid in item_analyzers():
+        err = keys[f"broken::box::-::-::{cid}"]
+        assert err["status"] == "error" and "items.broken.mesh" in err["reason"] and "file not found" in err["reason"]
+    tech = keys["cap::box::-::-::item_technical"]
+    assert tech["details"]["ratios"] == {"triangles": pytest.approx(12 / 1000), "texture_px": pytest.approx(16 / 512)}
+    assert tech["value"] == pytest.approx(16 / 512)            # the largest ratio
+    assert keys["cap::box::-::-::item_technical"]["details"]["textures"] == ["16x16"]
+    for view in ("front", "side"):
+        assert keys[f"cap::box::-::{view}::item_team"]["status"] == "pass"
+    assert {c["subject"] for c in report["checks"]} == {"cap::box", "visor::box", "broken::box"}
+    assert in_process.exit_code() == 2
+
+
+def test_cli_writes_the_report(folder, capsys, tmp_path):
+    code, out, err = run_cli(capsys, "items", folder / "items.toml", "--roster", folder / "roster.toml",
+                             "--out", tmp_path, "--in-process")
+    assert code == 2 and "items.broken.mesh" in err
+    doc = json.loads((tmp_path / "report.json").read_text())
+    assert doc["settings"]["source"] == "items" and (tmp_path / "index.html").stat().st_size > 1000
+
+
+def test_bad_item_file_is_one_line_exit_2(folder, capsys, tmp_path):
+    (tmp_path / "items.toml").write_text('[items.x]\nmesh = "a.smd"\nkind = "hat"\nmaterial = "silk"\n')
+    code, _, err = run_cli(capsys, "items", tmp_path / "items.toml", "--roster", folder / "roster.toml",
+                           "--out", tmp_path / "out", "--in-process")
+    assert code == 2 and "items.x.material: expected a roster material" in err
+
+
+def same(a, b):
+    return json.dumps(strip_timings(a), sort_keys=True) == json.dumps(strip_timings(b), sort_keys=True)
+
+
+def test_two_worker_cluster_equals_in_process(folder, in_process):
+    from dask.distributed import Client
+
+    from readkit.audit.item_cluster import local_cluster
+
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        result = run_items(folder / "items.toml", folder / "roster.toml", client=client)
+    assert same(result.report, in_process.report)
+
+
+def test_killed_worker_reruns_and_report_is_complete(folder, in_process):
+    from dask.distributed import Client
+
+    from readkit.audit.item_cluster import local_cluster
+
+    killed = []
+    with local_cluster(2) as cluster, Client(cluster) as client:
+        def kill_one(stage, done, total, label):
+            if not killed and done == 1 and total > 2:
+                pid = sorted(client.run(os.getpid).values())[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        result = run_items(folder / "items.toml", folder / "roster.toml", client=client, progress=kill_one)
+    assert killed, "no worker was killed: the test checked nothing"
+    assert same(result.report, in_process.report)
