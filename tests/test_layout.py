@@ -8,7 +8,7 @@ import ast
 import importlib
 from pathlib import Path
 
-from readkit.analyzers import MODULES, all_analyzers
+from readkit.analyzers import ITEM_MODULES, MODULES, all_analyzers, item_analyzers
 
 from assets import ROOT
 
@@ -24,16 +24,17 @@ def package_files():
 
 
 def test_a_check_id_is_named_only_by_its_own_analyzer_module():
+    modules = MODULES + ITEM_MODULES             # the roster's checks and the items audit's
     owner = {a.id: Path(importlib.import_module(m).__file__).resolve()
-             for m, a in zip(MODULES, all_analyzers().values())}
-    assert len(owner) == len(MODULES) >= 6
+             for m, a in zip(modules, [*all_analyzers().values(), *item_analyzers().values()])}
+    assert len(owner) == len(modules) >= 11
     files = list(package_files())
     assert len(files) > 40
     registry = Path(importlib.import_module("readkit.analyzers").__file__).resolve()
 
     def text(p):        # the registration lines name the modules, which may be named like their ids
         t = p.read_text(encoding="utf-8")
-        return _without(t, MODULES) if p.resolve() == registry else t
+        return _without(t, modules) if p.resolve() == registry else t
 
     stray = [(cid, p.relative_to(ROOT).as_posix()) for p in files for cid, home in owner.items()
              if p.resolve() != home and cid in text(p)]

@@ -13,22 +13,15 @@ import numpy as np
 
 from reference_shading.plan import Needs
 from readkit.analyzers.base import Analyzer, Grading, Metric, Threshold, defaults_of, measure
-from readkit.analyzers.items_base import ItemInputs, albedo_of, fine_detail_energy, grouped, item_mask, split_subject
+from readkit.analyzers.items_base import (ItemInputs, albedo_of, fine_detail_energy, grouped, item_mask, split_subject,
+                                         texture_energy)
 from readkit.colour import to_perceptual
 
 ID = "item_noise"
 UNIT = "ΔJ' RMS fine detail over the class's"
-MAX_TEXELS = 512          # a texture is measured at most this many texels on a side (box-reduced)
 METRICS = {"fine_detail": Metric(UNIT, Threshold(good=2.0, poor=4.0),
                                  "fine-detail energy of the item's albedo above the class's own")}
 THRESHOLDS = defaults_of(METRICS)
-
-
-def texture_energy(tex: np.ndarray, space) -> float:
-    step = max(1, int(np.ceil(max(tex.shape[:2]) / MAX_TEXELS)))
-    h, w = (tex.shape[0] // step) * step, (tex.shape[1] // step) * step
-    t = tex[:h, :w].reshape(h // step, step, w // step, step, 3).mean(axis=(1, 3))
-    return fine_detail_energy(to_perceptual(t, space)[..., 0])
 
 
 def render_energy(frame, mask, space) -> float:

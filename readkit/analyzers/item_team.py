@@ -67,7 +67,7 @@ def run(inputs: ItemInputs, thresholds) -> list:
                              "chromatic_share": round(share, 4)}
         th = grading.for_subject(subj)["hue_error"]
         separation, why = _separation(inputs, subj, cls, view, keys)
-        details["team_separation"] = separation
+        details["separation"] = separation
         value = max(errors.values()) if errors else float("nan")
         worst = max(errors, key=lambda t: (errors[t], t)) if errors else None
         reason = (f"the {worst} variant of {item} on {cls} ({view}) is {value:.0f}° from {worst}'s hue"

@@ -78,6 +78,19 @@ def fine_detail_energy(lightness: np.ndarray, mask: np.ndarray | None = None, si
     return float(np.sqrt(np.mean((J - blur)[inner] ** 2)))
 
 
+MAX_TEXELS = 512          # a texture is measured at most this many texels on a side (box-reduced)
+
+
+def texture_energy(tex: np.ndarray, space) -> float:
+    """fine_detail_energy of a texture's lightness J' (box-reduced to at most MAX_TEXELS a side)."""
+    from readkit.colour import to_perceptual
+
+    step = max(1, int(np.ceil(max(tex.shape[:2]) / MAX_TEXELS)))
+    h, w = (tex.shape[0] // step) * step, (tex.shape[1] // step) * step
+    t = np.asarray(tex[:h, :w, :3], float).reshape(h // step, step, w // step, step, 3).mean(axis=(1, 3))
+    return fine_detail_energy(to_perceptual(t, space)[..., 0])
+
+
 def grouped(keys, by) -> dict:
     """key tuples grouped by by(key), groups and members in sorted order."""
     out: dict = {}

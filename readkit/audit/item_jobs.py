@@ -103,7 +103,7 @@ def class_density(geom, materials) -> float | None:
 
 def class_texture_energy(materials, space) -> float:
     """The largest fine-detail energy of the class's albedo textures (0 when it has none)."""
-    from readkit.analyzers.item_noise import texture_energy
+    from readkit.analyzers.items_base import texture_energy
 
     textures = [m.albedo_texture for m in materials if getattr(m, "albedo_texture", None) is not None]
     return max((texture_energy(t[..., :3], space) for t in textures), default=0.0)

@@ -7,7 +7,7 @@
 3. run      in-process, or on dask.distributed (readkit.audit.item_cluster); a job that fails is
             that item's (or class's) error entry, the others go on.
 4. analyze  the item checks (readkit.analyzers.item_analyzers) over ItemInputs, graded with their
-            defaults (the team check inside item_team with the roster's grading).
+            defaults (the roster's team check, run inside the item team check, with the roster's grading).
 5. report   readkit.report.json_report.build_report: keys item::class::team::view::id.
 """
 from __future__ import annotations
