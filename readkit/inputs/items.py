@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from readkit.inputs.roster import _string, _string_list, _table, _unique
 from readkit.inputs.source_formats import Refused, confined, read_mesh, read_texture, read_vmt
 from reference_shading.scene import VIEW_YAW
 from reference_shading.textures import UnreadableImage
@@ -224,24 +225,11 @@ def placed(item: Item, spec) -> object:
     return dataclasses.replace(g, vertices=V, vertex_normals=N)
 
 
-def _table(value, where) -> dict:
-    if not isinstance(value, dict):
-        raise ValueError(f"{where}: expected a table, found {type(value).__name__} {value!r}")
-    return value
-
-
-def _string(value, where) -> str:
-    if not isinstance(value, str) or not value:
-        raise ValueError(f"{where}: expected a non-empty string, found {value!r}")
-    return value
-
-
 def _strings(value, where, nonempty=True) -> list[str]:
-    if not isinstance(value, list) or not all(isinstance(x, str) and x for x in value) or (nonempty and not value):
-        raise ValueError(f"{where}: expected a {'non-empty ' if nonempty else ''}list of strings, found {value!r}")
-    if len(set(value)) != len(value):
-        raise ValueError(f"{where}: expected distinct entries, found {value!r}")
-    return list(value)
+    """A list of distinct non-empty strings (roster.py's readers; may be empty unless nonempty)."""
+    out = _string_list(value, where, nonempty=nonempty)
+    _unique(out, where)
+    return out
 
 
 __all__ = ["Item", "ItemFile", "KINDS", "LIMITS", "Variant", "load_items", "placed"]
