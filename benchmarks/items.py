@@ -65,6 +65,9 @@ def embreex_scaling(n_rays: int = 2_000_000) -> float:
 
 
 def main() -> None:
+    from reference_shading.memory import keep_freed_memory
+
+    keep_freed_memory()             # as the readkit command does (the workers do it themselves)
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}  cores: {os.cpu_count()}")
     from readkit.inputs.items import load_items
     from readkit.inputs.roster import load_roster

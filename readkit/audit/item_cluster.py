@@ -18,6 +18,16 @@ import warnings
 from readkit.audit.item_jobs import eta_label, run_job
 from readkit.messages import one_line
 
+def run_job_on_worker(job):
+    """run_job in a worker process, with freed memory kept for reuse (reference_shading.memory: the
+    nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which makes every shading pass take fresh
+    pages from the kernel; the readkit command sets the same for itself)."""
+    from reference_shading.memory import keep_freed_memory
+
+    keep_freed_memory()
+    return run_job(job)
+
+
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -46,7 +56,7 @@ def run_jobs_on_dask(jobs, *, scheduler: str | None = None, workers: int | None 
     try:
         with warnings.catch_warnings():   # jobs travel inside the graph on purpose: a dead worker's jobs re-run
             warnings.filterwarnings("ignore", message=".*large graph.*")
-            futures = client.map(run_job, jobs, key=[f"readkit-items-{i}-{j.subject}-{j.team}" for i, j in enumerate(jobs)],
+            futures = client.map(run_job_on_worker, jobs, key=[f"readkit-items-{i}-{j.subject}-{j.team}" for i, j in enumerate(jobs)],
                                  pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results, failures = [None] * len(jobs), {}
