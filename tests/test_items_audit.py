@@ -120,3 +120,10 @@ def test_killed_worker_reruns_and_report_is_complete(folder, in_process):
         result = run_items(folder / "items.toml", folder / "roster.toml", client=client, progress=kill_one)
     assert killed, "no worker was killed: the test checked nothing"
     assert same(result.report, in_process.report)
+
+
+def test_baseline_marks_findings(folder, in_process):
+    again = run_items(folder / "items.toml", folder / "roster.toml", in_process=True, baseline=in_process.report)
+    marks = {c.get("baseline") for c in again.report["checks"]}
+    assert marks == {"unchanged"}
+    assert again.exit_code("new") == 2          # the unreadable item is still an input error
