@@ -18,6 +18,7 @@ COMMANDS = {
     "audit": "readkit.commands.audit",
     "bench": "readkit.commands.bench",
     "init": "readkit.commands.init",
+    "items": "readkit.commands.items",
 }
 
 
