@@ -205,3 +205,17 @@ def test_shaded_figure_without_rim_still_fails():
     f.rgb[DISK] = (0.05 + 0.5 * np.clip(1.0 - _c / 80.0, 0, 1))[DISK][:, None]
     m = run1(f)
     assert m.status == "fail" and m.details["shading_spread"] > rim.FLAT_SPREAD
+
+
+def test_rim_and_outline_pixels_are_drawn_on_the_character():
+    # the top half of the edge bright, the bottom half dark: the overlay's regions are exactly those pixels
+    from readkit.analyzers.evidence import Overlay
+    top = _r < 40
+    f = figure(0.8, where=top)
+    f.rgb[EDGE & ~top] = 0.02
+    m = run1(f)
+    (ov,) = [e for e in m.evidence if isinstance(e, Overlay)]
+    regions = {label: mask for label, mask, _ in ov.regions}
+    np.testing.assert_array_equal(regions["rim"], EDGE & top)
+    np.testing.assert_array_equal(regions["outline"], EDGE & ~top)
+    assert ov.image.shape == (S, S, 4)

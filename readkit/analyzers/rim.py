@@ -39,8 +39,8 @@ from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, de
                                    measure)
 from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask,
                                     shading_spread)
-from readkit.analyzers.evidence import Picture, PlotSeries
-from readkit.colour import SPACE_LABEL
+from readkit.analyzers.evidence import Overlay, Picture, PlotSeries
+from readkit.colour import SPACE_LABEL, rgba8
 
 ID = "rim_highlight"
 DELTA = 1.8            # J' units: brighter/darker than this counts as rim/outline (2 ×0.907, viewing conditions)
@@ -199,7 +199,12 @@ def measure_frame(frame, space, threshold, key) -> Measurement:
     px, py = a.pop("profile_x"), a.pop("profile_y")
     details = dict(a, colour_space=space)
     details.pop("value")
-    evidence = [Picture(diff.astype(np.float32), "edge band minus interior lightness ΔJ' (red: edge brighter = "
+    evidence = [Overlay(rgba8(frame.rgb, frame.alpha),
+                        (("rim", diff > DELTA, f"{a['rim_fraction']:.0%}"),
+                         ("outline", diff < -DELTA, f"{a['outline_fraction']:.0%}")),
+                        f"edge pixels on the character: rim-lit (brighter than the interior beside them by "
+                        f"> {DELTA:g} J') and outline (darker by > {DELTA:g} J'), with their share of the edge"),
+                Picture(diff.astype(np.float32), "edge band minus interior lightness ΔJ' (red: edge brighter = "
                         "rim; blue: darker = outline)"),
                 PlotSeries(tuple(px), tuple(py), "outward direction of the edge (degrees, 90 = up)",
                            f"edge minus interior J' {SPACE_LABEL[space]}")]
@@ -239,6 +244,6 @@ ANALYZER = Analyzer(
     needs=Needs(shading=True, aovs=frozenset({"coverage", "normal"})),
     metrics=METRICS,
     run=run,
-    evidence=frozenset({Picture.KIND, PlotSeries.KIND}),
+    evidence=frozenset({Picture.KIND, PlotSeries.KIND, Overlay.KIND}),
     assumes=frozenset({"upright", "outward_normals"}),
 )
