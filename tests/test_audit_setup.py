@@ -109,7 +109,9 @@ def test_no_html_writes_report_json_alone_and_removes_a_stale_page(tmp_path, cap
         assert not (out / "index.html").exists()
         after = json.loads((out / "report.json").read_text(encoding="utf-8"))
         assert after["checks"] == before["checks"]
-    assert json.loads(stdout)["checks"] == before["checks"]            # --json printed the report
+    printed = json.loads(stdout)                                        # --json printed the summary
+    assert printed["status"] == before["status"] and printed["summary"] == before["summary"]
+    assert "checks" not in printed
 
 
 def test_a_values_only_audit_imports_no_page_machinery(tmp_path):
