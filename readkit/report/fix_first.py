@@ -5,12 +5,15 @@ roster-wide closest pair: a dozen findings, one thing to fix. The grouping (no c
 
 1. Within one check, failing findings are joined into one group when they name the same classes:
    a finding names its subject's classes ("sniper|spy" names both) and the roster classes its
-   reason mentions by name ("sniper's silhouette is 0.000 from spy's" names sniper and spy).
+   reason mentions by name ("sniper's silhouette is 0.000 from spy's" names sniper and spy). The
+   same set, not a chain: "scout (taunt) is 0.000 from sniper" and "sniper is 0.000 from spy" are
+   two problems (a pose and a mesh) though both name sniper, as a root cause is class × problem.
 2. A roster-level finding (subject "roster") joins the group of that check holding the worst failure
    among the classes its reason names; it is a group of its own only when none of them fails.
 3. Groups of different checks naming exactly the same classes merge: one asset, several symptoms
    (the demoman's black shadows also flatten its chest contrast). The check with the most severe
-   failure heads the group.
+   failure heads the group. Groups naming no class (the roster as a whole: a base painted the
+   wrong warmth, a world's stray hues) name no shared asset, so they stay one per check.
 4. Severity: the lowest score among a group's failures (unclipped, so that of two findings at
    score 0 the one further beyond its threshold counts as worse; unscored counts as 0), then the
    number of failures, then the classes' roster order.
@@ -86,38 +89,15 @@ class Group:
         return min(self.parts, key=lambda p: p.severity)
 
 
-def _union_find(classes):
-    parent = {c: c for c in classes}
-
-    def find(c):
-        while parent[c] != c:
-            parent[c] = parent[parent[c]]
-            c = parent[c]
-        return c
-
-    def union(a, b):
-        parent[find(a)] = find(b)
-    return find, union
-
-
 def _check_groups(check_id: str, failing: list[dict], classes: list[str]) -> list[Group]:
     own = [c for c in failing if subject_classes(c.get("subject"))]
     roster = [c for c in failing if not subject_classes(c.get("subject"))]
     names = list(dict.fromkeys([*classes, *(s for c in own for s in subject_classes(c.get("subject")))]))
-    find, union = _union_find(names)
-    named = {}
+    by_set: dict = {}
     for c in own:
-        n = list(dict.fromkeys([*subject_classes(c.get("subject")), *mentioned(c.get("reason"), names)]))
-        named[id(c)] = n
-        for other in n[1:]:
-            union(n[0], other)
-    comps: dict = {}
-    for c in own:
-        comps.setdefault(find(named[id(c)][0]), []).append(c)
-    groups = []
-    for root, cs in comps.items():
-        members = tuple(n for n in names if find(n) == root and any(n in named[id(c)] for c in cs))
-        groups.append(Group(members, [Part(check_id, cs)]))
+        named = {*subject_classes(c.get("subject")), *mentioned(c.get("reason"), names)}
+        by_set.setdefault(frozenset(named), []).append(c)
+    groups = [Group(tuple(n for n in names if n in key), [Part(check_id, cs)]) for key, cs in by_set.items()]
     for c in roster:
         hits = [g for g in groups if set(mentioned(c.get("reason"), names)) & set(g.classes)]
         if hits:
@@ -139,7 +119,7 @@ def root_causes(checks: list[dict], classes=(), status: str = "fail") -> list[Gr
     merged: dict = {}
     for cid, failing in by_id.items():
         for g in _check_groups(cid, failing, classes):
-            key = frozenset(g.classes)
+            key = frozenset(g.classes) if g.classes else ("roster", cid)
             if key in merged:
                 merged[key].parts.extend(g.parts)
             else:
