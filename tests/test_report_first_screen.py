@@ -113,6 +113,21 @@ def test_a_roster_finding_naming_no_failing_class_is_its_own_group_and_errors_ar
                                                "checks": ["rim", "team"]}]
 
 
+def test_two_problems_sharing_a_class_and_two_roster_wide_checks_are_four_groups():
+    """A root cause is class × problem: scout's pose ≈ sniper and spy's mesh ≈ sniper are two groups
+    (the same class set joins, a chain through sniper does not); roster-wide failures of two checks
+    name no shared asset and stay apart."""
+    checks = [entry("silh", "scout", "fail", value=0.0, reason="scout (taunt)'s silhouette is 0.000 from sniper's"),
+              entry("silh", "sniper", "fail", value=0.0, reason="sniper's silhouette is 0.000 from spy's"),
+              entry("silh", "spy", "fail", value=0.0, reason="spy's silhouette is 0.000 from sniper's"),
+              entry("bases", "roster", "fail", value=1.0, reason="blu's base is warm"),
+              entry("palette", "roster", "fail", value=2.0, reason="stray hues")]
+    groups = fix_first.root_causes(checks, CLASSES)
+    assert sorted((g.classes, tuple(p.check_id for p in g.parts), len(g.findings)) for g in groups) == [
+        ((), ("bases",), 1), ((), ("palette",), 1),
+        (("scout", "sniper"), ("silh",), 1), (("sniper", "spy"), ("silh",), 2)]
+
+
 def test_class_names_match_whole_words_only():
     assert fix_first.mentioned("the spy's hat; a spyglass; not-spy", ["spy", "sniper"]) == ["spy"]
     assert fix_first.mentioned("scout-like sniper", ["scout", "sniper"]) == ["sniper"]
