@@ -152,6 +152,7 @@ OVERLAY_PX = 216        # an overlay is drawn this tall (CSS px), nearest-neighb
 OVERLAY_TINTS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14), (23, 190, 207), (140, 86, 75))
 OVERLAY_ALPHA = 0.45
 OUTLINE_RGB = (255, 221, 0)
+OVERLAY_QUALITY = 70    # WebP quality of an overlay: above the renders' (its written labels stay crisp)
 
 
 def overlay_image(e: Overlay) -> np.ndarray:
@@ -200,7 +201,7 @@ def _overlay(e: Overlay) -> dict | None:
     except ValueError:
         return None
     h, w = img.shape[:2]
-    return {"kind": "picture", "uri": plots.webp_uri(img, quality=80), "w": w // plots.DENSITY,
+    return {"kind": "picture", "uri": plots.webp_uri(img, quality=OVERLAY_QUALITY), "w": w // plots.DENSITY,
             "h": h // plots.DENSITY, "pixelated": False, "alt": str(e.caption), "caption": str(e.caption)}
 
 

@@ -24,12 +24,14 @@ jinja2's autoescape. The same AuditResult gives the same string (no clock; only 
 """
 from __future__ import annotations
 
+import html
 import json
 import math
 import re
 from pathlib import Path
 
 import jinja2
+from markupsafe import Markup
 import numpy as np
 
 from readkit.analyzers.base import STATUS_RANK, STATUSES, finding_key, score_band, worst_status  # noqa: F401
@@ -108,6 +110,23 @@ def _json(obj) -> str:
             return o.item()
         return str(o)
     return json.dumps(obj, ensure_ascii=False, default=default)      # one line: the <pre> wraps it
+
+
+def _pre_text(text: str) -> Markup:
+    """Text for a <pre>'s content, escaped for element content only (& < >): quotes need no escape
+    there, and a finding's JSON is mostly quotes (autoescape's &#34; made it 40 % larger)."""
+    return Markup(html.escape(text, quote=False))
+
+
+DETAILS_JSON_MAX = 2500    # characters of a finding's details shown on the page; longer ones (whole
+#                            matrices, per-view tables) are left to report.json, under the finding's key
+
+
+def _details_text(details) -> Markup | str:
+    """A finding's details as one line of JSON for its "all of it" disclosure, or "" (the page then
+    points at report.json) when longer than DETAILS_JSON_MAX: they are numbers for a tool, not a person."""
+    text = _json(details)
+    return _pre_text(text) if len(text) <= DETAILS_JSON_MAX else ""
 
 
 def _roster_path(report: dict) -> str | None:
@@ -451,7 +470,7 @@ def _finding(check: dict, m, analyzer, pictures: bool = True) -> dict:
         "threshold": threshold, "expected": expected_text(threshold),
         "score": None if score is None else int(round(float(score))),
         "reason": str(check.get("reason") or ""), "metric": check.get("metric"),
-        "baseline": check.get("baseline"), "details_json": _json(details) if needs_action and pictures else "",
+        "baseline": check.get("baseline"), "details_json": _details_text(details) if needs_action and pictures else "",
         "pictures": _models(e for e in shown if isinstance(e, (Picture, Overlay))),
         "blocks": _models(e for e in shown if not isinstance(e, (Picture, Overlay))),
         "series": [] if roster_level else [e for e in evidence if isinstance(e, PlotSeries)],

@@ -107,7 +107,8 @@ def _lossless_webp_uri(img: Image.Image) -> str:
     return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-WEBP_QUALITY = 72                # renders: lossy WebP (a fifth of the PNG; the figures read the same)
+WEBP_QUALITY = 60                # renders: lossy WebP (a fifth of the PNG; the figures read the same)
+WEBP_METHOD = 6                  # libwebp's slowest, smallest encoding (~8 % smaller than 2 at the same quality)
 NEUTRAL_RGB = (128, 128, 128)    # what a WebP picture's transparent pixels become: the page's grey behind pictures
 
 
@@ -123,7 +124,7 @@ def webp_uri(img: np.ndarray, max_px: int | None = None, quality: int = WEBP_QUA
         bg.paste(pil.convert("RGBA"), mask=pil.getchannel("A"))
         pil = bg
     buf = io.BytesIO()
-    pil.save(buf, format="WEBP", quality=quality, method=2)
+    pil.save(buf, format="WEBP", quality=quality, method=WEBP_METHOD)
     return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
