@@ -247,7 +247,11 @@ def test_cli_json_prints_the_summary_and_history_records_each_run(tmp_path, caps
     rep = json.loads((out / "report.json").read_text(encoding="utf-8"))
     assert doc == summary_document(rep) and "checks" not in doc
     assert [r["run"] for r in history.load_history(hist)] == [1, 2]
-    assert "pass share over the last 2 runs" in (out / "index.html").read_text(encoding="utf-8")
+    assert not (out / "index.html").exists()            # --json, like --no-html, builds no page
+    code, _, _ = run_cli(capsys, "audit", roster, "--out", out, "--only", "value_gradient", "--no-accuracy",
+                         "--history", hist)
+    assert code == 0
+    assert "pass share over the last 3 runs" in (out / "index.html").read_text(encoding="utf-8")
     code, stdout, _ = run_cli(capsys, "--version")
     assert code == 0 and stdout.startswith("readkit ")
 
