@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from readkit.inputs.roster import _string, _string_list, _table, _unique
+from readkit.inputs.roster import _string, _string_list, _table, _unique, name_and_generator
 from readkit.inputs.source_formats import Refused, confined, read_mesh, read_texture, read_vmt
 from reference_shading.scene import VIEW_YAW
 from reference_shading.textures import UnreadableImage
@@ -38,7 +38,6 @@ KINDS = ("hat", "misc", "weapon")
 LIMITS = {"hat": {"triangles": 1000, "texture_px": 512, "texel_density_factor": 2.0},
           "misc": {"triangles": 2000, "texture_px": 512, "texel_density_factor": 2.0},
           "weapon": {"triangles": 6500, "texture_px": 512, "texel_density_factor": 2.0}}
-GENERATOR_PREFIX = "readkit.examples."
 _TOP_KEYS = {"name", "generate", "views", "palette", "limits", "items"}
 _LIMIT_KEYS = {"triangles", "texture_px", "texel_density_factor"}
 _ITEM_KEYS = {"mesh", "kind", "classes", "material", "vmt", "texture", "tint", "offset", "rotation",
@@ -91,12 +90,7 @@ def load_items(path, roster) -> ItemFile:
     f = str(path)
     doc = read_toml(path, _TOP_KEYS)
     base = path.parent
-    name = _string(doc.get("name", path.parent.name or path.stem), f"{f}: name")
-    generate = doc.get("generate")
-    if generate is not None:
-        generate = _string(generate, f"{f}: generate")
-        if not generate.startswith(GENERATOR_PREFIX) or generate == GENERATOR_PREFIX:
-            raise ValueError(f"{f}: generate: expected a module under {GENERATOR_PREFIX}, found {generate!r}")
+    name, generate = name_and_generator(doc, path)
     views = _strings(doc.get("views", list(roster.views)), f"{f}: views")
     for i, v in enumerate(views):
         parse_choice(v, f"{f}: views[{i}]", tuple(VIEW_YAW))

@@ -331,12 +331,7 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     f = str(path)
     base = path.parent
 
-    name = _string(doc.get("name", path.parent.name or path.stem), f"{f}: name")
-    generate = doc.get("generate")
-    if generate is not None:
-        generate = _string(generate, f"{f}: generate")
-        if not generate.startswith(GENERATOR_PREFIX) or generate == GENERATOR_PREFIX:
-            raise ValueError(f"{f}: generate: expected a module under {GENERATOR_PREFIX}, found {generate!r}")
+    name, generate = name_and_generator(doc, path)
 
     views = _string_list(doc.get("views", list(DEFAULT_VIEWS)), f"{f}: views", nonempty=True)
     for i, v in enumerate(views):
@@ -708,6 +703,19 @@ def _table(value, where) -> dict:
     if not isinstance(value, dict):
         raise ValueError(f"{where}: expected a table, found {type(value).__name__} {value!r}")
     return value
+
+
+def name_and_generator(doc: dict, path: Path) -> tuple[str, str | None]:
+    """A roster's or item file's `name` (default: its folder's name, or the file's stem) and
+    `generate` (a module under readkit.examples., or None), validated."""
+    f = str(path)
+    name = _string(doc.get("name", path.parent.name or path.stem), f"{f}: name")
+    generate = doc.get("generate")
+    if generate is not None:
+        generate = _string(generate, f"{f}: generate")
+        if not generate.startswith(GENERATOR_PREFIX) or generate == GENERATOR_PREFIX:
+            raise ValueError(f"{f}: generate: expected a module under {GENERATOR_PREFIX}, found {generate!r}")
+    return name, generate
 
 
 def _string(value, where) -> str:
