@@ -207,6 +207,28 @@ def test_lineup_shrinks_by_area_average_and_composites_over_the_background():
     mixed = lineup.lineup_image({("a", "red", "front"): half}, ["a"], "red", "front", 4, background=bg)
     np.testing.assert_allclose(mixed[lineup.GAP_PX + 1, lineup.GAP_PX], (100, 50, 127), atol=1.5)
     assert lineup.lineup_image(renders, ["c"], "red", "front", 4) is None
+    # the report's lineups: the neutral one, then one per named environment (a screenshot: lossy WebP)
+    models = lineup.lineups(renders, ["a", "b"], 4, {"blu base": bg})
+    assert [(m["team"], m["on"]) for m in models] == [("red", ""), ("red", "blu base")]
+    assert models[0]["uri"].startswith("data:image/webp") and models[1]["uri"].startswith("data:image/webp")
+    import base64, io
+    from PIL import Image
+    exact = np.asarray(Image.open(io.BytesIO(base64.b64decode(models[0]["uri"].split(",", 1)[1]))).convert("RGB"))
+    np.testing.assert_array_equal(exact, lineup.lineup_image(renders, ["a", "b"], "red", "front", 4))   # lossless
+    assert "in blu base" in models[1]["alt"]
+
+
+def test_the_report_stands_the_lineup_in_the_roster_environments(tmp_path):
+    from readkit.audit.result import AuditResult
+    from readkit.report.html_report import render_html
+
+    fig = np.zeros((8, 4, 4), np.uint8)
+    fig[..., :3], fig[..., 3] = (200, 100, 0), 255
+    report = {"schema": SCHEMA, "roster": "r", "status": "pass", "checks": [], "settings": {"thumbnail_px": 8},
+              "summary": build_summary([], "pass")}
+    page = render_html(AuditResult(report=report, measurements=[], renders={("a", "red", "front"): fig},
+                                   backgrounds={"the barn": np.full((6, 6, 3), 90, np.uint8)}))
+    assert "red in the barn" in page and "red lineup in the barn" in page
 
 
 # --------------------------------------------------------------------------------------------------

@@ -18,6 +18,7 @@ class AuditResult:
     measurements: list[Measurement]                # every finding, with its evidence
     renders: dict[tuple[str, str, str], np.ndarray] = field(default_factory=dict)      # (class, team, view) -> RGBA uint8 sRGB
     analyzers: dict = field(default_factory=dict)             # id -> Analyzer (titles, explanations) for the report
+    backgrounds: dict[str, np.ndarray] = field(default_factory=dict)   # environment name -> (H,W,3) uint8 sRGB
 
     @property
     def status(self) -> str:

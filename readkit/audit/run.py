@@ -15,6 +15,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from readkit import __version__
 from readkit.analyzers import all_analyzers
 from readkit.analyzers.base import Inputs, Measurement, settle
@@ -109,7 +111,16 @@ def run_audit(roster_path, *, only=None, baseline=None, progress: Progress | Non
     report["timings"] = json_clean(timings, 4)
     if progress:
         progress("report", 1, 1, roster.name)
-    return AuditResult(report=report, measurements=measurements, renders=rendered.renders, analyzers=analyzers)
+    return AuditResult(report=report, measurements=measurements, renders=rendered.renders, analyzers=analyzers,
+                       backgrounds=_backgrounds(inputs.environments))
+
+
+def _backgrounds(environments: dict) -> dict:
+    """The loaded environments as sRGB pictures (the report's lineup stands the classes in them)."""
+    from reference_shading.colour import linear_to_srgb8
+
+    return {name: linear_to_srgb8(np.nan_to_num(np.asarray(env.rgb, np.float64)))
+            for name, env in environments.items() if getattr(env, "rgb", None) is not None}
 
 
 def settle_report(report: dict, measurements: list[Measurement], baseline: dict | None = None) -> None:

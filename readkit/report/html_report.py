@@ -648,7 +648,7 @@ def build_context(result: AuditResult, history: list[dict] | None = None) -> dic
         "warn_groups": _warn_groups(checks, classes, groups, rows_by_id, result.analyzers),
         "check_ids": ids, "roster_notes": [f"{k}: {v}" for k, v in (notes.get("roster") or {}).items()],
         "class_rows": _class_rows(result, ids, by_id, classes, notes),
-        "lineup": lineup.lineup_models(result.renders, classes, settings.get("thumbnail_px")),
+        "lineup": lineup.lineups(result.renders, classes, settings.get("thumbnail_px"), result.backgrounds),
         "renders": (evidence_html.grid_model(ImageGrid.by_class(result.renders, "Renders per class and team",
                                                                 max_px=RENDER_PX))
                     if result.renders else None),

@@ -66,8 +66,11 @@ def lineup_image(renders: dict, classes, team: str, view: str, height_px: int, b
     return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
 
-def lineup_models(renders: dict, classes, height_px=None, view: str | None = None, background=None) -> list[dict]:
-    """Per team, the lineup strip as a picture for the template: {team, uri, w, h, alt, view}."""
+def lineup_models(renders: dict, classes, height_px=None, view: str | None = None, background=None,
+                  on: str = "") -> list[dict]:
+    """Per team, the lineup strip as a picture for the template: {team, uri, w, h, alt, view, on}; `on`
+    names the background (an environment; "" for the neutral grey, drawn as exact pixels in lossless
+    WebP — over a screenshot the strip is a photograph and goes as lossy WebP)."""
     if not renders:
         return []
     height_px = int(height_px or DEFAULT_HEIGHT_PX)
@@ -77,9 +80,19 @@ def lineup_models(renders: dict, classes, height_px=None, view: str | None = Non
     for team in dict.fromkeys(k[1] for k in renders):
         img = lineup_image(renders, list(classes), team, view, height_px, background)
         if img is not None:
-            out.append({"team": team, "view": view, "uri": plots.image_uri(img), "w": img.shape[1] * SHOW_SCALE,
-                        "h": img.shape[0] * SHOW_SCALE, "alt": f"{team} lineup, {view} view, {height_px} px tall"})
+            where = f" in {on}" if on else ""
+            uri = plots.lossless_webp_uri(img) if background is None else plots.webp_uri(img)
+            out.append({"team": team, "view": view, "uri": uri, "w": img.shape[1] * SHOW_SCALE, "on": on,
+                        "h": img.shape[0] * SHOW_SCALE, "alt": f"{team} lineup{where}, {view} view, {height_px} px tall"})
     return out
 
 
-__all__ = ["NEUTRAL", "lineup_image", "lineup_models"]
+def lineups(renders: dict, classes, height_px=None, backgrounds: dict | None = None) -> list[dict]:
+    """The neutral lineup, then the same lineup standing in each named background (environment)."""
+    out = lineup_models(renders, classes, height_px)
+    for name, img in (backgrounds or {}).items():
+        out += lineup_models(renders, classes, height_px, background=img, on=name)
+    return out
+
+
+__all__ = ["NEUTRAL", "lineup_image", "lineup_models", "lineups"]

@@ -717,6 +717,11 @@ def _fitted(img: np.ndarray, max_px: int | None) -> Image.Image:
     return pil
 
 
+def lossless_webp_uri(img: np.ndarray) -> str:
+    """Lossless WebP data URI of an evidence image (exact pixels, typically ~half the PNG's bytes)."""
+    return _lossless_webp_uri(Image.fromarray(to_uint8_image(img)))
+
+
 def image_uri(img: np.ndarray, max_px: int | None = None) -> str:
     """PNG data URI of an evidence image (see `to_uint8_image`); shrunk (Lanczos) to fit max_px × max_px."""
     return png_bytes_uri(png_bytes(_fitted(img, max_px)))
