@@ -411,6 +411,9 @@ def albedo_regions(jab, mask, labels=None) -> np.ndarray:
     return region
 
 
+FLAT_SPREAD = 1.8     # J' (2 ×0.907 with the viewing conditions): less lightness variation than this is no shading
+
+
 def shading_spread(frame: Frame, space) -> float:
     """How much lightness varies inside one paint: the largest 20-80 % quantile spread of J' within an
     albedo region (albedo_regions) of the figure; ~0 for flat-colour art or an unlit render."""

@@ -37,8 +37,8 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
-from readkit.analyzers.bands import (clean, figure_mask, finite_or_none, half_resolution, perceptual_on_mask,
-                                    shading_spread)
+from readkit.analyzers.bands import (FLAT_SPREAD, clean, figure_mask, finite_or_none, half_resolution,
+                                    perceptual_on_mask, shading_spread)
 from readkit.analyzers.evidence import Overlay, Picture, PlotSeries
 from readkit.colour import SPACE_LABEL, rgba8
 
@@ -47,7 +47,6 @@ DELTA = 1.8            # J' units: brighter/darker than this counts as rim/outli
 FROM_ABOVE = 0.1
 MIN_BAND = 4
 N_ANGLE_BINS = 12
-FLAT_SPREAD = 1.8      # J': paints whose lightness varies less than this carry no shading (as shadow_hue)
 OUTLINE_VERDICT = 0.6  # an edge this much darker is a dark outline, shading or not
 NO_SHADING = (f"no shading to judge: lightness varies by less than {FLAT_SPREAD:g} J' inside every paint of the "
               "figure (flat colour art or an unlit render), so there is no lighting whose rim could be missing; "

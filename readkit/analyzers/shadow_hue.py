@@ -52,7 +52,7 @@ import numpy as np
 from reference_shading.plan import Needs
 from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, defaults_of, each_frame, incomplete,
                                    measure)
-from readkit.analyzers.bands import (albedo_regions, clean, figure_mask, finite_or_none, finite_rows, half_resolution,
+from readkit.analyzers.bands import (FLAT_SPREAD, albedo_regions, clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
 from readkit.analyzers.evidence import PlotSeries
 from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
@@ -66,7 +66,6 @@ NOT_BLACK_FLOOR = 0.15
 TERMINATOR = 0.25
 QUANTILE = 0.2
 MARGIN = 0.55         # a'b' units: smaller residual shifts do not count as cool / warm / red (0.6 ×0.907)
-FLAT_SPREAD = 1.8     # J': lit and shadow sides closer than this carry no shading to judge (2 ×0.907)
 NO_SHADING = (f"no shading to judge: the lit and shadow sides differ by less than {FLAT_SPREAD:g} J' (flat colour "
               "art or an unlit render), so there is no shadow colour to measure")
 

@@ -124,26 +124,20 @@ def _render_poses(roster, cls: str, staged: dict, out: Rendered, tick) -> None:
     staged[(cls, pose, view, size)] (Roster.pose_scene: coverage needs no materials)."""
     from reference_shading.render import render
 
-    from reference_shading.visibility import Visibility
-
     threads = roster.quality.threads or None
     for pose in roster.classes[cls].poses:
-        # its own Visibility (two poses of one mesh share a face_material layout, not their vertices)
-        vis = None
-        try:
-            for view in roster.views:
-                for size in sorted(roster.silhouette_sizes, reverse=True):
-                    t1 = time.perf_counter()
-                    scene = roster.pose_scene(cls, pose, view, size)
-                    if vis is None:
-                        vis = Visibility(scene.geometry, threads=threads)
-                    rnd = render(scene, COVERAGE_ONLY, visibility=vis, threads=threads)
-                    staged[(cls, pose, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
-                    _count(out, "silhouette", rnd, time.perf_counter() - t1)
-                    tick(f"{cls} {pose} {view} silhouette {size}px")
-        finally:
-            if vis is not None:
-                vis.close()
+        # the pose's own loaded geometry has its own setup (a Visibility built once, shared with the
+        # coarse accuracy run), as the class's team geometries do
+        setup = geometry_setup(roster.geometry(cls, None, pose))
+        for view in roster.views:
+            for size in sorted(roster.silhouette_sizes, reverse=True):
+                t1 = time.perf_counter()
+                scene = roster.pose_scene(cls, pose, view, size)
+                rnd = render(scene, COVERAGE_ONLY, visibility=setup.visibility(scene.geometry, threads),
+                             threads=threads)
+                staged[(cls, pose, view, int(size))] = np.asarray(rnd.coverage) >= 0.5
+                _count(out, "silhouette", rnd, time.perf_counter() - t1)
+                tick(f"{cls} {pose} {view} silhouette {size}px")
 
 
 def _render_class(roster, cls: str, plan: RenderPlan, out: Rendered, tick) -> dict:
