@@ -75,6 +75,56 @@ def test_parts_closed_and_figure_placed(cls):
     assert inside or gap < 0.12, f"weapon {gap:.3f} from the hands"
 
 
+
+def coplanar_overlaps(vertices, faces) -> int:
+    """How many ordered face pairs (a, b) lie in one plane, face the same way and overlap: a point
+    inside a (its centroid, or halfway from it to a corner) is strictly inside b. Such faces tie
+    for every ray that meets them, so which one a ray hits (its part label, its normal) is up to
+    the BVH's traversal order, not the model."""
+    tri = np.asarray(vertices, float)[np.asarray(faces)]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    plane = np.round(np.c_[n, np.einsum("ij,ij->i", n, tri[:, 0])] * 1e4).astype(np.int64)
+    _, group = np.unique(plane, axis=0, return_inverse=True)
+    c = tri.mean(axis=1)
+    points = np.stack([c] + [(c + tri[:, k]) / 2 for k in range(3)], axis=1)      # (F, 4, 3)
+    count = 0
+    for g in np.unique(group.ravel()):
+        members = np.flatnonzero(group.ravel() == g)
+        for b in members if len(members) > 1 else ():
+            a0, e0, e1 = tri[b, 0], tri[b, 1] - tri[b, 0], tri[b, 2] - tri[b, 0]
+            p = points[members[members != b]] - a0                                    # (M, 4, 3)
+            d00, d01, d11 = e0 @ e0, e0 @ e1, e1 @ e1
+            d20, d21 = p @ e0, p @ e1
+            den = d00 * d11 - d01 * d01
+            v = (d11 * d20 - d01 * d21) / den
+            w = (d00 * d21 - d01 * d20) / den
+            inside = (v > 1e-4) & (w > 1e-4) & (1 - v - w > 1e-4)
+            count += int(inside.any(axis=1).sum())
+    return count
+
+
+def test_the_coplanar_face_check_finds_two_caps_in_one_plane():
+    tube = trimesh.creation.cylinder(radius=0.05, segment=[(0, 0, 0), (0, 0, 1)], sections=12)
+    ring = trimesh.creation.cylinder(radius=0.08, segment=[(0, 0, 0.8), (0, 0, 1)], sections=12)
+    both = trimesh.util.concatenate([tube, ring])
+    assert coplanar_overlaps(both.vertices, both.faces) > 0
+    ring = trimesh.creation.cylinder(radius=0.08, segment=[(0, 0, 0.8), (0, 0, 1.01)], sections=12)
+    apart = trimesh.util.concatenate([tube, ring])
+    assert coplanar_overlaps(apart.vertices, apart.faces) == 0
+
+
+@pytest.mark.parametrize("cls", tc.CLASSES)
+def test_no_two_faces_of_a_class_tie_for_a_ray(cls):
+    """No coincident faces in any example class, pose or loadout (they made the soldier's and the
+    engineer's weapon hits depend on Embree's tie-breaking)."""
+    variants = [tc.character_parts(cls)] + [tc.character_parts(cls, pose) for pose in tc.CLASS_POSES.get(cls, ())]
+    for loadout in tc.CLASS_LOADOUTS.get(cls, {}):
+        variants.append({**tc.character_parts(cls), "weapon": tc.loadout_parts(cls, loadout)["weapon"]})
+    for parts in variants:
+        whole = trimesh.util.concatenate(list(parts.values()))
+        assert coplanar_overlaps(whole.vertices, whole.faces) == 0
+
 def test_class_features():
     width = lambda c, part: np.ptp(tc.character_parts(c)[part].vertices[:, 0])
     # heavy is the broadest figure, spy and scout the slimmest

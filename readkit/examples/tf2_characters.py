@@ -171,7 +171,7 @@ def _soldier(f):
     x = tw / 2 + 0.07
     front, back = np.array([x, y, 0.62]), np.array([x, y, -0.55])
     grip_z = h[2] + 0.04
-    p["weapon"] = [_cyl(0.085, back, front), _cyl(0.11, front - [0, 0, 0.12], front),
+    p["weapon"] = [_cyl(0.085, back, front), _cyl(0.11, front - [0, 0, 0.12], front + [0, 0, 0.01]),   # muzzle lip past the tube
                    # grip and shoulder rest: one solid block from the chest to the hands, under the tube
                    _box((0.10, y - h[1] + 0.04, grip_z), (x - 0.07, (y + h[1]) / 2, grip_z / 2)),
                    _box((0.26, 0.08, 0.12), ((x - 0.07) / 2, h[1], h[2]))]
@@ -184,7 +184,7 @@ def _pyro(f):
     p["hat"] = [_ball(r * 1.12, (0, hy, 0), (1.0, 1.05, 1.05)),                      # gas-mask hood
                 _cyl(r * 0.42, (0, hy - r * 0.35, r * 0.8), (0, hy - r * 0.35, r * 1.45)),  # filter
                 _ball(r * 0.28, (r * 0.45, hy + r * 0.15, r * 0.92)), _ball(r * 0.28, (-r * 0.45, hy + r * 0.15, r * 0.92)),
-                _cyl(r * 0.95, (0, f["chest_top"] - 0.02, 0), (0, hy - r * 0.2, 0))]            # collar
+                _cyl(r * 0.95, (0, f["chest_top"] - 0.03, 0), (0, hy - r * 0.2, 0))]            # collar
     tw, th, td = f["torso"]
     p["tank"] = [_cyl(0.12, (0, f["waist_top"] - 0.04, -td / 2 - 0.10), (0, f["chest_top"] - 0.12, -td / 2 - 0.10)),
                  _ball(0.12, (0, f["chest_top"] - 0.12, -td / 2 - 0.10)),
@@ -240,12 +240,12 @@ def _engineer(f):
     # wrench: short handle with an open jaw, held up and out to the right
     top = h + np.array([0.30, 0.50, 0.15])
     p["weapon"] = [_cyl(0.025, h - [0.02, 0.02, 0], top, 12),
-                   _box((0.20, 0.07, 0.05), top + [0.0, 0.06, 0]), _box((0.07, 0.16, 0.05), top + [-0.07, 0.0, 0]),
-                   _box((0.07, 0.16, 0.05), top + [0.07, 0.13, 0])]
+                   _box((0.20, 0.07, 0.05), top + [0.0, 0.06, 0]), _box((0.07, 0.16, 0.06), top + [-0.07, 0.0, 0]),
+                   _box((0.07, 0.16, 0.06), top + [0.07, 0.13, 0])]
     p["goggles"] = [_box((r * 1.9, r * 0.3, r * 0.3), (0, hy + r * 0.1, r * 0.8))]
     p["toolbelt"] = [_box((0.5, 0.09, 0.34), (0, f["hip_y"] + 0.05, 0))]
-    # toolbox standing on the ground against the left leg
-    p["toolbox"] = [_box((0.34, 0.22, 0.18), (-0.30, 0.11, 0.02)), _box((0.12, 0.05, 0.04), (-0.30, 0.245, 0.02))]
+    # toolbox standing against the left leg, 2 mm above the ground (its base and the sole would be one plane)
+    p["toolbox"] = [_box((0.34, 0.22, 0.18), (-0.30, 0.112, 0.02)), _box((0.12, 0.05, 0.04), (-0.30, 0.247, 0.02))]
 
 
 def _medic(f):
@@ -255,14 +255,14 @@ def _medic(f):
     # long coat: a flared skirt from the waist to just below the knee, open in neither view
     knee_y = f["hip_y"] - 0.52
     p["coat"] = [_cone(tw * 0.78, (0, knee_y, 0), (0, f["waist_top"] + 0.25, 0)),
-                 _cyl(tw * 0.78, (0, knee_y, 0), (0, knee_y + 0.04, 0)),
-                 _cyl(tw * 0.5, (0, f["hip_y"] - 0.02, 0), (0, f["waist_top"] + 0.02, 0))]
-    p["chest"].append(_box((tw * 1.04, th * 0.9, td * 1.08), (0, f["waist_top"] + th * 0.45, 0)))   # jacket
+                 _cyl(tw * 0.78, (0, knee_y - 0.005, 0), (0, knee_y + 0.04, 0)),
+                 _cyl(tw * 0.5, (0, f["hip_y"] - 0.03, 0), (0, f["waist_top"] + 0.03, 0))]
+    p["chest"].append(_box((tw * 1.04, th * 0.9, td * 1.08), (0, f["waist_top"] + th * 0.45 + 0.01, 0)))   # jacket
     p["hat"] = [_ball(r * 1.02, (0, hy + r * 0.35, -0.01), (1.0, 0.5, 1.0))]                  # hair
     # medigun: a box body with a canister and a long nozzle pointing forward-right
     d = np.array([0.8, 0.05, 0.60]); d /= np.linalg.norm(d)
     p["weapon"] = [_box((0.24, 0.16, 0.14), h + [0.06, 0.0, 0.05]),
-                   _cyl(0.06, h + [0.0, 0.11, 0.05], h + [0.18, 0.11, 0.05]),
+                   _cyl(0.06, h + [0.0, 0.11, 0.05], h + [0.17, 0.11, 0.05]),
                    _cyl(0.035, h + [0.14, 0.0, 0.05], h + [0.14, 0.0, 0.05] + d * 0.55),
                    _ball(0.07, h + [0.14, 0.0, 0.05] + d * 0.55)]
     p["backpack"] = [_box((tw * 0.7, th * 0.65, 0.14), (0, f["waist_top"] + th * 0.6, -td / 2 - 0.06)),
