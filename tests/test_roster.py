@@ -47,6 +47,25 @@ def test_minimal_roster_structure(mini):
     assert r.part_roles("box")["feet"] == ["feet"]
 
 
+def test_material_defaults_are_where_every_material_starts(tmp_path):
+    """[material_defaults] keys reach every library material and a team-only one; a material's own
+    key (and a team's override) replaces the default's value."""
+    text = MINIMAL.replace("[materials.cloth]", '[material_defaults]\nexponent = 17.0\nalbedo = "#FF0000"\n'
+                                                 'rim_boost = 3.5\n[materials.cloth]')
+    text = text.replace('[teams.blu.materials]\n', '[teams.blu.materials]\nbadge = { specular_mask = 0.25 }\n')
+    r = load_roster(write_roster(tmp_path, text))
+    red, blu = r.teams["red"].materials, r.teams["blu"].materials
+    assert red["boots"].exponent == 17.0 and red["cloth"].exponent == 17.0
+    assert red["boots"].rim_boost == 3.5
+    assert red["boots"].albedo == pytest.approx(srgb_hex("#202020"), abs=1e-12)      # its own albedo wins
+    assert red["cloth"].albedo == pytest.approx(srgb_hex("#B8383B"), abs=1e-12)      # the team's override wins
+    assert blu["badge"].albedo == pytest.approx(srgb_hex("#FF0000"), abs=1e-12)      # team-only: from the defaults
+    assert (blu["badge"].exponent, blu["badge"].specular_mask) == (17.0, 0.25)
+    (tmp_path / "plain").mkdir()
+    plain = load_roster(write_roster(tmp_path / "plain", MINIMAL)).teams["red"].materials["boots"]
+    assert plain.exponent != 17.0 and plain.rim_boost != 3.5                         # without it: Material's own
+
+
 def test_thresholds_merge_defaults_roster_class(tmp_path):
     text = MINIMAL + """
 [classes.box.thresholds.team_separation.delta_e]
@@ -131,6 +150,10 @@ def test_flawed_roster_loads_with_its_flaws(tmp_path):
      r"classes.box.parts.feet: no material 'gold'"),
     (lambda t: t.replace('albedo = "#202020"', 'albedo = "#2020"'),
      r"materials.boots.albedo: expected a colour"),
+    (lambda t: t.replace("[materials.cloth]", "[material_defaults]\nexponant = 3\n[materials.cloth]"),
+     r"roster.toml: material_defaults.exponant: unknown key"),
+    (lambda t: t.replace("[materials.cloth]", "[material_defaults]\nexponent = -1\n[materials.cloth]"),
+     r"roster.toml: material_defaults.exponent: "),
     (lambda t: t.replace('name = "mini"', 'name = "mini"\ngenerate = "os.path"'),
      r"generate: expected a module under readkit.examples."),
     (lambda t: t.replace("[classes.box]", "[classes.box.teams.green]\nparts = {}\n[classes.box]"),

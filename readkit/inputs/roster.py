@@ -17,6 +17,7 @@ Layout (top level):
     [thresholds.<id>]    good, poor   (and/or [thresholds.<id>.<metric>] good, poor)
     [rig]                ambient = {...}; [[rig.lights]] ...
     [roles]              default role -> part labels for every class
+    [material_defaults]  Material keys every material starts from (its own keys replace them)
     [materials.<name>]   shared material library (Material field names)
     [teams.<team>]       colour; [teams.<team>.materials.<name>] overrides over the library
     [classes.<class>]    mesh, labels, sidecar, up, scale, material; roles, parts, teams.<team>.parts,
@@ -60,7 +61,7 @@ DEFAULT_POSE = "default"           # the class mesh's pose, beside the [classes.
 _MATERIAL_KEYS = {f.name for f in dataclasses.fields(Material)} - {"name"}
 
 _TOP_KEYS = {"name", "generate", "views", "silhouette_sizes", "checks", "quality", "viewing", "thresholds",
-             "rig", "roles", "materials", "teams", "classes", "environments", "notes"}
+             "rig", "roles", "material_defaults", "materials", "teams", "classes", "environments", "notes"}
 _VIEWING_KEYS = {"white_cd_m2", "background", "surround"}
 _QUALITY_KEYS = {"height_px", "spp", "thumbnail_px", "colour_space", "threads"}
 _RIG_KEYS = {"lights", "ambient", "turntable"}
@@ -399,10 +400,14 @@ def load_roster(path, check_meshes: bool = True) -> Roster:
     default_roles = _roles(doc.get("roles", DEFAULT_ROLES), f"{f}: roles")
 
     parse_material = _material_parser(base, defer=not check_meshes)
-    library_doc = _table(doc.get("materials", {}), f"{f}: materials")
+    defaults = _table(doc.get("material_defaults", {}), f"{f}: material_defaults")
+    if defaults:                                     # its own mistakes name its own keys
+        parse_material(defaults, f"{f}: material_defaults", "material_defaults")
+    library_doc = {mname: {**defaults, **_table(mdoc, f"{f}: materials.{mname}")}   # whole values replaced
+                   for mname, mdoc in _table(doc.get("materials", {}), f"{f}: materials").items()}
     for mname, mdoc in library_doc.items():          # first: texture errors name the library's key
-        parse_material(_table(mdoc, f"{f}: materials.{mname}"), f"{f}: materials.{mname}", mname)
-    teams = _teams(doc.get("teams"), library_doc, f, parse_material)
+        parse_material(mdoc, f"{f}: materials.{mname}", mname)
+    teams = _teams(doc.get("teams"), library_doc, defaults, f, parse_material)
 
     classes_doc = doc.get("classes")
     if classes_doc is None:
@@ -575,7 +580,7 @@ def _material_parser(base: Path, defer: bool):
     return parse
 
 
-def _teams(d, library_doc: dict, f: str, parse_material) -> dict[str, Team]:
+def _teams(d, library_doc: dict, defaults: dict, f: str, parse_material) -> dict[str, Team]:
     if d is None:
         raise ValueError(f"{f}: teams: missing; expected [teams.<name>] tables (e.g. red and blu)")
     d = _table(d, f"{f}: teams")
@@ -590,7 +595,7 @@ def _teams(d, library_doc: dict, f: str, parse_material) -> dict[str, Team]:
         overrides = _table(tdoc.get("materials", {}), f"{at}.materials")
         materials, tables = {}, {}
         for mname in list(library_doc) + [m for m in overrides if m not in library_doc]:
-            merged = dict(library_doc.get(mname, {}))
+            merged = dict(library_doc.get(mname, defaults))
             where = f"{f}: materials.{mname}"
             if mname in overrides:
                 merged.update(_table(overrides[mname], f"{at}.materials.{mname}"))

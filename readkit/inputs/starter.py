@@ -24,12 +24,12 @@ from readkit.inputs.diagnostics import lying_axis
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".webp"}
 WARP = [[0.0, "#2C3C58"], [0.36, "#4A5C7A"], [0.5, "#A85444"], [0.62, "#C88A74"], [1.0, "#F6EEE2"]]
-_TF2 = {"model": "tf2", "specular_mask": 0.1, "exponent": 6.0, "phong_boost": 0.2, "rim_boost": 6.0,
-        "rim_exponent": 2.0, "warp": WARP}
-MATERIALS = {"skin": {**_TF2, "albedo": "#E0AC8A", "specular_mask": 0.3, "exponent": 8.0},
-             "shoes": {**_TF2, "albedo": "#2C2420", "specular_mask": 0.4, "exponent": 16.0},
-             "trousers": {**_TF2, "albedo": "#4A4040"},
-             "shirt": {**_TF2, "albedo": "#C0B0A0"}}
+MATERIAL_DEFAULTS = {"model": "tf2", "specular_mask": 0.1, "exponent": 6.0, "phong_boost": 0.2, "rim_boost": 6.0,
+                     "rim_exponent": 2.0, "warp": WARP}
+MATERIALS = {"skin": {"albedo": "#E0AC8A", "specular_mask": 0.3, "exponent": 8.0},
+             "shoes": {"albedo": "#2C2420", "specular_mask": 0.4, "exponent": 16.0},
+             "trousers": {"albedo": "#4A4040"},
+             "shirt": {"albedo": "#C0B0A0"}}
 TEAMS = {"red": {"colour": "#B8383B", "materials": {"trousers": {"albedo": "#5A2426"}, "shirt": {"albedo": "#D8706A"}}},
          "blu": {"colour": "#5885A2", "materials": {"trousers": {"albedo": "#2A3A4C"}, "shirt": {"albedo": "#88B0CC"}}}}
 BAND_MATERIAL = {"feet": "shoes", "legs": "trousers", "waist": "trousers", "chest": "shirt", "head": "skin"}
@@ -84,7 +84,7 @@ def starter_roster(meshes: list[Path], folder: Path) -> dict:
         classes[name] = entry
     return {"name": folder.name or "roster", "views": ["front", "three_quarter", "side", "back"],
             "silhouette_sizes": [256, 64, 32], "quality": {"height_px": 128, "spp": 16},
-            "rig": RIG, "materials": MATERIALS, "teams": TEAMS, "classes": classes}
+            "rig": RIG, "material_defaults": MATERIAL_DEFAULTS, "materials": MATERIALS, "teams": TEAMS, "classes": classes}
 
 
 def starter_manifest(images: list[Path], folder: Path) -> dict:
