@@ -13,7 +13,8 @@ needs_kernel = pytest.mark.skipif(dp_kernel.LIB is None, reason="the compiled DP
 
 
 def reference(cost, na, nb, starts, tau):
-    """C[na, nb] per orientation, min over starts: cost[o, i, j] (o = 1: b's mirror, same point order)."""
+    """C[na, nb] per orientation, min over starts: cost[o, i, j] (o = 1: b's mirror, same point order)
+    (the kernel is given the similarities 1 − cost and forms max(1 − sim, 0) itself)."""
     out = []
     for o in range(2):
         best = np.inf
@@ -39,7 +40,8 @@ def test_the_kernel_is_built_where_ci_requires_it():
 
 def _cases(seed=0):
     rng = np.random.default_rng(seed)
-    for na, nb, starts, tau in ((5, 5, 1, 0.3), (7, 4, 3, 0.2), (4, 9, 8, 0.5), (12, 12, 8, 0.3), (1, 6, 2, 0.3)):
+    for na, nb, starts, tau in ((5, 5, 1, 0.3), (7, 4, 3, 0.2), (4, 9, 8, 0.5), (12, 12, 8, 0.3), (1, 6, 2, 0.3),
+                                   (10, 11, 12, 0.3)):   # 24 lanes: two passes of the kernel's 16
         cost = rng.random((2, na, nb)).astype(np.float32)
         yield cost, na, nb, starts, tau
 
@@ -48,11 +50,12 @@ def _cases(seed=0):
 def test_match_equals_the_double_loop(use_kernel):
     for cost, na, nb, starts, tau in _cases():
         # layout (i, o, j): rows 2·nb apart, mirror at +nb; and the transposed layout (j, o, i) read with swapped strides
-        lay = np.ascontiguousarray(cost.transpose(1, 0, 2))
+        lay = np.ascontiguousarray(1.0 - cost.transpose(1, 0, 2))             # similarities
+
         got = dp_kernel.match(lay, np.zeros(1, np.int64), 2 * nb, 1, nb, np.array([na]), np.array([nb]), starts, tau,
                               use_kernel=use_kernel)[0]
         np.testing.assert_allclose(got, reference(cost, na, nb, starts, tau), rtol=1e-5, atol=1e-5)
-        tr = np.ascontiguousarray(cost.transpose(2, 0, 1))                     # (j, o, i)
+        tr = np.ascontiguousarray(1.0 - cost.transpose(2, 0, 1))               # (j, o, i)
         got_t = dp_kernel.match(tr, np.zeros(1, np.int64), 1, 2 * na, na, np.array([na]), np.array([nb]), starts, tau,
                                 use_kernel=use_kernel)[0]
         np.testing.assert_allclose(got_t, got, rtol=1e-6, atol=1e-6)
@@ -61,10 +64,10 @@ def test_match_equals_the_double_loop(use_kernel):
 @needs_kernel
 def test_kernel_and_numpy_agree_on_a_batch():
     rng = np.random.default_rng(3)
-    cost = rng.random((3, 20, 4, 2, 20)).astype(np.float32)       # [a, i, b, o, j] as distance_matrix lays it
+    sim = rng.uniform(-0.2, 1.2, (3, 20, 4, 2, 20)).astype(np.float32)   # [a, i, b, o, j] as distance_matrix lays it
     off = (np.arange(3)[:, None] * (20 * 4 * 40) + np.arange(4)[None, :] * 40).ravel()
     na, nb = rng.integers(1, 21, 12), rng.integers(1, 21, 12)
-    args = (cost, off, 4 * 40, 1, 20, na, nb, 8, 0.3)
+    args = (sim, off, 4 * 40, 1, 20, na, nb, 8, 0.3)
     np.testing.assert_allclose(dp_kernel.match(*args, use_kernel=True), dp_kernel.match(*args, use_kernel=False),
                                rtol=1e-5, atol=1e-5)
 
@@ -73,11 +76,22 @@ def test_known_answers():
     # identical order, zero diagonal: 0; all costs 1 with τ = 0.3: skipping everything, (na + nb)·τ
     eye = np.ones((2, 4, 4), np.float32)
     eye[0][np.arange(4), np.arange(4)] = 0.0
-    lay = np.ascontiguousarray(eye.transpose(1, 0, 2))
+    lay = np.ascontiguousarray(1.0 - eye.transpose(1, 0, 2))
     got = dp_kernel.match(lay, np.zeros(1, np.int64), 8, 1, 4, np.array([4]), np.array([4]), 1, 0.3, use_kernel=False)[0]
     assert got[0] == pytest.approx(0.0) and got[1] == pytest.approx(2.4)
     # a circular shift of b by 2 is found from start 2 of 4 starts, not from start 0 alone
-    shifted = np.ascontiguousarray(np.roll(eye, 2, axis=2).transpose(1, 0, 2))
+    shifted = np.ascontiguousarray(1.0 - np.roll(eye, 2, axis=2).transpose(1, 0, 2))
     one = dp_kernel.match(shifted, np.zeros(1, np.int64), 8, 1, 4, np.array([4]), np.array([4]), 1, 0.3, use_kernel=False)[0, 0]
     four = dp_kernel.match(shifted, np.zeros(1, np.int64), 8, 1, 4, np.array([4]), np.array([4]), 4, 0.3, use_kernel=False)[0, 0]
     assert four == pytest.approx(0.0) and one == pytest.approx(4 * 0.3)   # from 0: match 2 of 4, skip 2 + 2
+
+
+@pytest.mark.parametrize("use_kernel", [False, pytest.param(True, marks=needs_kernel)])
+def test_similarity_above_one_costs_nothing_and_below_zero_costs_its_distance_from_one(use_kernel):
+    # the point cost is max(1 − sim, 0): sims of 1.5 on the diagonal cost 0 (not −0.5 each), sims of
+    # −0.5 off it cost 1.5 (more than the two skips of 2τ = 0.6 they are replaced by)
+    sim = np.full((3, 2, 3), -0.5, np.float32)
+    sim[np.arange(3), 0, np.arange(3)] = 1.5
+    got = dp_kernel.match(sim, np.zeros(1, np.int64), 6, 1, 3, np.array([3]), np.array([3]), 1, 0.3,
+                          use_kernel=use_kernel)[0]
+    assert got[0] == pytest.approx(0.0) and got[1] == pytest.approx(6 * 0.3)

@@ -15,7 +15,7 @@ import numpy as np
 
 from reference_shading.native import open_extension
 
-ABI_VERSION = 2          # RK_DP_ABI in _dp_kernel.c
+ABI_VERSION = 3          # RK_DP_ABI in _dp_kernel.c
 MAX_POINTS = 512         # RK_DP_MAXN
 
 
@@ -44,23 +44,22 @@ def _addr(a: np.ndarray) -> int:
 _ZERO_OFF = np.zeros(1, np.int64)
 
 
-def match_one(cost: np.ndarray, na: int, nb: int, starts: int, tau: float) -> np.ndarray:
-    """match() for one pair laid out (i of a, orientation, j of b): (2,) float32."""
-    n = cost.shape[-1]
-    if LIB is not None and cost.dtype == np.float32 and cost.flags.c_contiguous and max(na, nb) <= MAX_POINTS:
+def match_one(sim: np.ndarray, na: int, nb: int, starts: int, tau: float) -> np.ndarray:
+    """match() for one pair laid out (i of a, orientation · nb + j of b), i.e. (na, 2·nb): (2,) float32."""
+    if LIB is not None and sim.dtype == np.float32 and sim.flags.c_contiguous and max(na, nb) <= MAX_POINTS:
         lens, out = np.array([na, nb], np.int64), np.empty(2, np.float32)     # the call below, without match()'s checks
         a = _addr(lens)
-        if LIB.rk_dp_match(_addr(cost), 1, _addr(_ZERO_OFF), 2 * n, 1, n, a, a + 8, starts, float(tau), _addr(out)) == 0:
+        if LIB.rk_dp_match(_addr(sim), 1, _addr(_ZERO_OFF), 2 * nb, 1, nb, a, a + 8, starts, float(tau), _addr(out)) == 0:
             return out
-    return match(cost, _ZERO_OFF, 2 * n, 1, n, np.array([na], np.int64), np.array([nb], np.int64), starts, tau)[0]
+    return match(sim, _ZERO_OFF, 2 * nb, 1, nb, np.array([na], np.int64), np.array([nb], np.int64), starts, tau)[0]
 
 
-def match(cost: np.ndarray, off: np.ndarray, rs: int, cs: int, moff: int, na: np.ndarray, nb: np.ndarray,
+def match(sim: np.ndarray, off: np.ndarray, rs: int, cs: int, moff: int, na: np.ndarray, nb: np.ndarray,
           starts: int, tau: float, use_kernel: bool = True) -> np.ndarray:
     """(pairs, 2) float32: the DP's C[na, nb] minimised over starts, per orientation (_dp_kernel.c's
     comment gives the indexing and recursion: point i of a, j of b at off + i·rs + j·cs, b's mirror
-    image + moff). cost: a float32 array read flat (C order)."""
-    flat = np.ascontiguousarray(cost, np.float32).ravel()
+    image + moff). sim: similarities (point cost max(1 − sim, 0)), a float32 array read flat (C order)."""
+    flat = np.ascontiguousarray(sim, np.float32).ravel()
     off = np.ascontiguousarray(off, np.int64)
     na = np.ascontiguousarray(na, np.int64)
     nb = np.ascontiguousarray(nb, np.int64)
@@ -85,7 +84,7 @@ def _match_numpy(flat, off, rs, cs, moff, na, nb, starts, tau) -> np.ndarray:
     prev = np.broadcast_to(ks, (2, starts, nb + 1)).copy()
     x = np.empty_like(prev)
     for i in range(na):
-        c = flat[off + i * rs + cols]
+        c = np.maximum(np.float32(1.0) - flat[off + i * rs + cols], np.float32(0.0))
         x[..., 0] = np.float32(i + 1) * tau
         np.minimum(prev[..., :-1] + c, prev[..., 1:] + tau, out=x[..., 1:])
         x -= ks

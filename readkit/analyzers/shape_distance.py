@@ -108,8 +108,7 @@ REGION_SIGMA = 1.0         # Gaussian blur of the region canvas (px at REGION_PX
 MIN_COMPONENT_POINTS = 3   # a separate part gets samples in proportion to its perimeter, at least this
 LENGTH_GROUPS = 4          # the visibility test samples segments in groups of similar length (speed only)
 DP_TAU = 0.3               # the DP's skip cost per point (Ling & Jacobs' dummy cost; point costs 1 − BC)
-DP_STARTS = 4              # circular starting points of b searched by the DP (idsc.py: 8; 4 for the time budget)
-DP_LEVELS = (False, True)  # the DP runs at the fine level only (coarse, fine; module docstring)
+DP_STARTS = 8              # circular starting points of b searched by the DP (as benchmarks/idsc.py; module docstring)
 
 _PAIRS = np.triu_indices(N_POINTS, 1)
 # a mirror x -> -x sends an angle θ to π − θ: bin k (centred on (k + ½)·2π/N) -> bin N/2 − 1 − k
@@ -122,7 +121,7 @@ class ContourLevel:
 
     context_both: float32 (K, 2·N_POINTS), K = N_DIST_BINS · N_ANGLE_BINS: columns 0..N−1 the √ of
     each contour point's normalised histogram (unit L2), columns N..2N−1 those of the mirror image
-    (the layout a pair's one matrix product wants); `context` is a view of the first half, (N, K).
+    (the layout a pair's one matrix product wants); `context` is the first half as (N, K).
     orientation: float32 (K,), √ of the pooled upright histogram; orientation_both: (2, K), it and
     its mirror.
     """
@@ -130,11 +129,7 @@ class ContourLevel:
     context_both: np.ndarray
     orientation: np.ndarray
     orientation_both: np.ndarray
-    n_main: int = N_POINTS   # samples on the largest loop (the first n_main columns, in contour order)
-
-    @property
-    def context(self) -> np.ndarray:
-        return self.context_both[:, :N_POINTS].T
+    context: np.ndarray      # (N, K) contiguous copy of the first half, transposed: the left factor of a pair
 
 
 @dataclass(frozen=True)
@@ -229,16 +224,18 @@ def _grown(m: np.ndarray) -> np.ndarray:
     return cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
 
 
-def contour_samples(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def contour_samples(m: np.ndarray, contours=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """N_POINTS (x, y) samples equally spaced in arc length along the outer contours of `m`.
 
     Each separate part gets samples in proportion to its perimeter (parts that would get fewer than
     MIN_COMPONENT_POINTS are dropped; the largest part always stays). Returns (points, prev, next):
     the indices of each sample's neighbours along its own contour (for the tangent and the ring).
+    `contours`: cv2.findContours(m, RETR_EXTERNAL, CHAIN_APPROX_NONE)'s, when already traced.
     """
     import cv2
 
-    contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if contours is None:
+        contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     loops = []
     for c in contours:
         c = c.reshape(-1, 2).astype(np.float64)
@@ -386,14 +383,49 @@ def _mirror_bins(h: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(h.reshape(-1, N_DIST_BINS, N_ANGLE_BINS)[:, :, _MIRROR_BINS].reshape(shape))
 
 
+def joined_parts(m: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """The mask with its separate parts joined into one by the shortest bridges: a minimum
+    spanning tree over the parts (Prim), each edge a 1 px line between the two nearest contour
+    pixels of two parts. Parts too small to get MIN_COMPONENT_POINTS samples are left out.
+    Returns the mask and its outer contours (cv2.findContours, RETR_EXTERNAL)."""
+    import cv2
+
+    contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if len(contours) < 2:
+        return m, contours
+    pts = [c.reshape(-1, 2) for c in contours]
+    lengths = np.array([cv2.arcLength(c, True) for c in contours])
+    keep = [k for k in np.argsort(-lengths, kind="stable")
+            if k == np.argmax(lengths) or N_POINTS * lengths[k] / max(lengths.sum(), 1e-12) >= MIN_COMPONENT_POINTS]
+    if len(keep) < 2:
+        return m, contours
+    out = m.astype(np.uint8)
+    tree, rest = [keep[0]], list(keep[1:])
+    while rest:                               # Prim: the shortest bridge from the tree to a part outside it
+        best = None
+        for t in tree:
+            for r in rest:
+                d2 = ((pts[t][:, None, :] - pts[r][None, :, :]) ** 2).sum(axis=2)
+                i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
+                if best is None or d2[i, j] < best[0]:
+                    best = (d2[i, j], r, pts[t][i], pts[r][j])
+        _, r, pa, pb = best
+        cv2.line(out, (int(pa[0]), int(pa[1])), (int(pb[0]), int(pb[1])), 1, 1, cv2.LINE_8)
+        tree.append(r)
+        rest.remove(r)
+    contours, _ = cv2.findContours(out, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return out.astype(bool), contours
+
+
 def _level(cropped: np.ndarray, contour_px: int, detail: int) -> ContourLevel:
     """The contour part of the descriptor of a cropped mask traced at `contour_px` (from `detail`)."""
     m = traced_mask(cropped, contour_px, detail)
-    p, prev, nxt = contour_samples(m)
+    m, contours = joined_parts(m)
+    p, prev, nxt = contour_samples(m, contours)
     dist, hop = inner_geometry(p, nxt, _grown(m))
     ctx, orient = _histograms(p, prev, nxt, dist, hop)
     return ContourLevel(np.ascontiguousarray(np.concatenate([ctx, _mirror_bins(ctx)]).T), orient,
-                        np.stack([orient, _mirror_bins(orient)]), int(prev[0]) + 1)   # prev[0]: last of loop 0
+                        np.stack([orient, _mirror_bins(orient)]), np.ascontiguousarray(ctx))
 
 
 def shape_descriptor(mask, contour_px: int = CONTOUR_PX) -> ShapeDescriptor:
@@ -416,32 +448,18 @@ def shape_descriptor(mask, contour_px: int = CONTOUR_PX) -> ShapeDescriptor:
     return ShapeDescriptor(tuple(levels), reg_both, float(reg.ravel() @ reg.ravel()), key)
 
 
-def _common_level(a: ShapeDescriptor, b: ShapeDescriptor) -> int:
-    """Index of the finest level both descriptors have: a pair is compared at the detail both masks
-    actually show (a 32 px render against a 256 px one at 32 px of detail)."""
-    return min(len(a.levels), len(b.levels)) - 1
-
-
 def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
     """Distance in [0, 1] between two described masks (module docstring); exactly symmetric."""
     if a.key == b.key:
         return 0.0
     if a.key > b.key:
         a, b = b, a
-    lv = _common_level(a, b)
+    lv = min(len(a.levels), len(b.levels)) - 1          # the finest level both have
     la, lb = a.levels[lv], b.levels[lv]
-    # Hellinger distance √(1 − BC) between √-histograms h, g (BC = h·g): the nearest counterpart is
-    # the largest product, so the square root is taken after the max
-    sim = (la.context @ lb.context_both).reshape(N_POINTS, 2, N_POINTS)        # [i of a, mirror, j of b]
-    rows = np.sqrt(np.maximum(1.0 - sim.max(axis=2), 0.0)).sum(axis=0)       # [b, mirror b]
-    cols = np.sqrt(np.maximum(1.0 - sim.max(axis=0), 0.0)).sum(axis=1)
-    d_nearest = (rows + cols) * (0.5 / N_POINTS)
-    if DP_LEVELS[lv]:
-        cost = np.maximum(1.0 - sim, 0.0)                                      # squared Hellinger, 1 − BC
-        c = dp_kernel.match_one(cost, la.n_main, lb.n_main, DP_STARTS, DP_TAU)
-        d_context = _context_blend(c, la.n_main, lb.n_main, d_nearest)
-    else:
-        d_context = d_nearest
+    # BC = h·g of √-histograms, a's points against b's and b's mirror image's; the DP's point cost
+    # is 1 − BC (the kernel takes BC and forms the cost)
+    c = dp_kernel.match_one(la.context @ lb.context_both, N_POINTS, N_POINTS, DP_STARTS, DP_TAU)
+    d_context = c * _DP_SCALE
     d_orient = np.sqrt(np.maximum(1.0 - lb.orientation_both @ la.orientation, 0.0))
     inter = b.region_both @ a.region_both[0]                                   # soft |A∩B| for b, mirror b
     d_region = 1.0 - inter / np.maximum(a.region_sq + b.region_sq - inter, 1e-12)   # 1 − Tanimoto
@@ -450,18 +468,7 @@ def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
     return float(min(1.0, max(0.0, float(d.min()))))
 
 
-def _context_blend(c: np.ndarray, na, nb, d_nearest: np.ndarray) -> np.ndarray:
-    """The context term from the DP's cost c (per mirror b) on the largest loops (na, nb samples) and
-    the order-free match d_nearest over all samples. The DP's term is its cost beyond the |na − nb|
-    skips it cannot avoid, as a fraction of skipping every other point too:
-    (c − τ|na − nb|) / (2τ·min(na, nb)) ∈ [0, 1] (a detached part takes samples from the largest
-    loop; that alone is not a difference of outline). It is weighted by the share of samples on the
-    largest loops, the order-free match by the rest (separate parts: a hat brim, a detached rifle),
-    since the order of separate parts along one sequence means nothing."""
-    f = (na + nb) / (2.0 * N_POINTS)
-    forced = DP_TAU * np.abs(na - nb)
-    d_dp = np.minimum(np.maximum((c.astype(np.float64) - forced) / (2.0 * DP_TAU * np.minimum(na, nb)), 0.0), 1.0)
-    return f * d_dp + (1.0 - f) * d_nearest
+_DP_SCALE = 1.0 / (2.0 * DP_TAU * N_POINTS)    # the DP's cost over that of skipping every point: [0, 1]
 
 
 def _weights(lv: int) -> tuple[float, float, float]:
@@ -502,20 +509,13 @@ def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: i
     orient = np.stack([d.levels[lv].orientation_both for d in cols])            # (m, 2, K)
     region = np.stack([d.region_both for d in cols])                            # (m, 2, P)
     region_sq = np.array([d.region_sq for d in cols])[:, None]
-    n_main_cols = np.array([d.levels[lv].n_main for d in cols])
     col_keys = [d.key for d in cols]
     w_c, w_o, w_r = _weights(lv)
     out = np.empty((len(rows), m))
     for i0 in range(0, len(rows), ROW_BLOCK):
         block = rows[i0:i0 + ROW_BLOCK]
-        a_ctx = np.concatenate([d.levels[lv].context for d in block])          # (r·N, K)
-        sim = (a_ctx @ ctx).reshape(len(block), N_POINTS, m, 2, N_POINTS)    # [a, i of a, b, mirror, j of b]
-        d_near = (np.sqrt(np.maximum(1.0 - sim.max(axis=4), 0.0)).sum(axis=1)
-                  + np.sqrt(np.maximum(1.0 - sim.max(axis=1), 0.0)).sum(axis=3)) * (0.5 / N_POINTS)
-        if not DP_LEVELS[lv]:
-            d_context = d_near
-        else:
-            d_context = _dp_block(sim, block, col_keys, n_main_cols, lv, d_near)
+        sim = np.concatenate([d.levels[lv].context for d in block]) @ ctx      # (r·N, m·2N): [a, i, b, mirror, j]
+        d_context = _dp_block(sim, [d.key for d in block], col_keys) * _DP_SCALE
         for r, a in enumerate(block):
             d_orient = np.sqrt(np.maximum(1.0 - orient @ a.levels[lv].orientation, 0.0))
             inter = region @ a.region_both[0]
@@ -525,20 +525,15 @@ def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: i
     return out
 
 
-def _dp_block(sim, block, col_keys, n_main_cols, lv, d_near):
-    """The context term of _level_block's pairs with the DP: sim (r, N, m, 2, N) of `block` against m columns."""
-    m = len(col_keys)
-    cost = np.maximum(1.0 - sim, 0.0)                                      # (r, N, m, 2, N)
-    na = np.repeat([d.levels[lv].n_main for d in block], m)
-    nb = np.tile(n_main_cols, len(block))
-    off = (np.arange(len(block))[:, None] * (N_POINTS * m * 2 * N_POINTS)
-           + np.arange(m)[None, :] * (2 * N_POINTS)).ravel()
+def _dp_block(sim: np.ndarray, row_keys: list, col_keys: list) -> np.ndarray:
+    """The DP's cost (r, m, 2) of _level_block's pairs from sim (r·N, m·2N) of r rows against m columns."""
+    r, m, n = len(row_keys), len(col_keys), N_POINTS
+    off = (np.arange(r)[:, None] * (n * m * 2 * n) + np.arange(m)[None, :] * (2 * n)).ravel()
     # the DP searches starts on its second shape: run it in the pair's canonical (key) order, as
     # descriptor_distance does, so the matrix is symmetric; swapped, a's points are the columns
-    swap = np.array([ka > kb for ka in (d.key for d in block) for kb in col_keys])
+    swap = np.array([ka > kb for ka in row_keys for kb in col_keys])
+    lens = np.full(len(off), n, np.int64)
     c = np.empty((len(off), 2), np.float32)
-    c[~swap] = dp_kernel.match(cost, off[~swap], m * 2 * N_POINTS, 1, N_POINTS, na[~swap], nb[~swap], DP_STARTS, DP_TAU)
-    c[swap] = dp_kernel.match(cost, off[swap], 1, m * 2 * N_POINTS, N_POINTS, nb[swap], na[swap], DP_STARTS, DP_TAU)
-    c = c.reshape(len(block), m, 2)
-    d_context = _context_blend(c, na.reshape(len(block), m, 1), nb.reshape(len(block), m, 1), d_near)
-    return d_context
+    c[~swap] = dp_kernel.match(sim, off[~swap], m * 2 * n, 1, n, lens[~swap], lens[~swap], DP_STARTS, DP_TAU)
+    c[swap] = dp_kernel.match(sim, off[swap], 1, m * 2 * n, n, lens[swap], lens[swap], DP_STARTS, DP_TAU)
+    return c.reshape(r, m, 2)
