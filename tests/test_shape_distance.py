@@ -213,3 +213,39 @@ def test_a_small_render_matches_its_large_render():
     for query, own, other in ((figure(height=32), BASE, OTHER),
                               (figure(height=32, broad=True, hat=True, weapon=True, arm_deg=10), OTHER, BASE)):
         assert silhouette_distance(query, own) < 0.7 * silhouette_distance(query, other)
+
+
+def test_separate_parts_are_joined_by_their_shortest_bridges():
+    import cv2
+
+    m = np.zeros((40, 60), bool)
+    m[10:20, 5:15] = True              # A
+    m[10:20, 19:29] = True             # B: 4 px right of A (columns 15..18 empty)
+    m[27:35, 22:30] = True             # C: 7 px below B (rows 20..26 empty), farther from A
+    m[2, 55] = True                    # a single-pixel speck: too small for a sample, left alone
+    joined, contours = sd.joined_parts(m)
+    added = joined & ~m
+    # Prim's tree: A–B across the 4 px gap (one row of 4 pixels), B–C down the 7 px gap (7 pixels)
+    assert added.sum() == 4 + 7
+    assert added[10:20, 15:19].sum() == 4 and added[10:20, 15:19].any(axis=1).sum() == 1
+    assert added[20:27, 22:29].sum() == 7 and added[20:27, 22:29].any(axis=0).sum() == 1
+    assert not added[:, 40:].any()     # nothing drawn to the speck
+    main = max(contours, key=lambda c: cv2.arcLength(c, True))
+    assert len(contours) == 2 and cv2.contourArea(main) > 180     # one loop round A, B, C; the speck apart
+    one, same = sd.joined_parts(m[10:20, 5:15])
+    assert np.array_equal(one, m[10:20, 5:15]) and len(same) == 1
+
+
+def test_the_coarse_level_closes_gaps_of_one_pixel_and_the_fine_level_keeps_them():
+    # two 20 x 4 px legs 1 px apart: at gameplay size whether such a gap shows depends on where the
+    # pixel centres fall, so the coarse level closes it; traced from the mask's own pixels it stays
+    m = np.zeros((20, 9), bool)
+    m[:, :4] = True
+    m[:, 5:] = True
+    import cv2
+
+    parts = lambda t: len(cv2.findContours(t.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0])
+    assert parts(sd.traced_mask(m, sd.CONTOUR_PX, sd.DETAIL_PX)) == 1
+    assert parts(sd.traced_mask(m, sd.CONTOUR_PX, 0)) == 2
+    closed = sd.traced_mask(m, 20, sd.DETAIL_PX)[1:-1, 1:-1]           # traced at its own size: the gap filled,
+    assert closed.sum() == m.sum() + 20 and closed[:, 4].all()          # nothing else grown

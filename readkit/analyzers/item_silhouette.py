@@ -22,14 +22,13 @@ from readkit.analyzers.silhouette import describe, silhouette_distance
 
 ID = "item_silhouette"
 UNIT = "shape-distance margin (silhouette_distance)"
-# On the inner-distance shape distance (shape_distance.py: at 256 px the order-preserving DP match)
-# the example classes are 0.25-0.31 from their nearest other class at 256 px; a fitted cap or badge
-# spends up to 0.18 of that (distance to the bare class) and keeps the class >= 0.093 nearer its own
-# outline than any other (the example's good items), while a hat the size of the head leaves -0.060
-# (front) and 0.036 (three-quarter) (before the DP match: 0.064, -0.055 and 0.028 with good 0.06 /
-# poor 0.03). good 0.07: a cap may cost most of the margin; poor 0.045: the worn class is then
-# nearly a tie.
-METRICS = {"margin": Metric(UNIT, Threshold(good=0.07, poor=0.045),
+# On the inner-distance shape distance with the DP match at every level and separate parts joined
+# (shape_distance.py, 2026-12-24 session 10) the example's good items keep the class >= 0.093 nearer
+# its own outline than any other (team cap, front), while a hat the size of the head leaves -0.059
+# (front) and 0.067 (three-quarter). good 0.085 / poor 0.075 sit between the two (a fitted cap may
+# cost most of the margin; below 0.075 the worn class is nearly a tie). Before: the DP at 256 px
+# only, good 0.07 / poor 0.045 (hat -0.060 / 0.036, nearest good item 0.093).
+METRICS = {"margin": Metric(UNIT, Threshold(good=0.085, poor=0.075),
                             "distance to the nearest other bare class minus distance to its own")}
 THRESHOLDS = defaults_of(METRICS)
 

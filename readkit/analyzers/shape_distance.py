@@ -6,7 +6,8 @@ What it computes, per mask and once (:func:`shape_descriptor`):
 1. **Inner-distance shape contexts** (Ling & Jacobs, "Shape classification using the
    inner-distance", IEEE TPAMI 29(2), 2007, after Belongie, Malik & Puzicha, "Shape matching and
    object recognition using shape contexts", TPAMI 24(4), 2002). The mask is cropped, scaled so its
-   longer side is CONTOUR_PX, and its outer contours are resampled to N_POINTS points equally spaced
+   longer side is CONTOUR_PX, and its outer contour (separate parts joined, below) is resampled to
+   N_POINTS points equally spaced
    in arc length (starting at the middle of the top row, so that a mirror image or a rescaled copy
    is sampled at the same points). The *inner distance* between two contour points is the length
    of the shortest path between them inside the shape, computed as in the paper: a visibility
@@ -39,38 +40,41 @@ at the finest level both have (a scale-space rule: never compare detail one of t
 show): a 32 px render against a 256 px one at 32 px of detail, so the two renders of one figure
 match; two large masks with all their detail (which articulation ranking needs: describing every
 mask from 32 px cost 5 points of Tari-1000 bullseye). Region overlap is always at REGION_PX = 32.
+At the coarse level the mask is closed (3 × 3) before tracing: at 32 px a gap one pixel wide (between
+two legs, between an arm and the body) is at the sampling limit — whether it shows depends on where
+the pixel centres fall, and a figure rendered at 32 px and the same figure rendered at 256 px and
+reduced differ exactly there (the example soldier's legs: a 32 px render was nearer the spy than
+itself before the closing) — so both masks lose the detail neither can resolve reliably. It costs
+Tari-1000 reduced to 32 px ~3.5 bullseye points (there the query and the gallery are reduced alike,
+so the gap was reliable; benchmarks/README.md).
 
-Pair distance (:func:`descriptor_distance`, a few small matrix products on cached descriptors):
+**One contour per shape.** The inner distance is defined within one connected shape (Ling & Jacobs
+§3) and the DP orders the samples along one closed contour. A silhouette's separate parts (a hat
+brim or a rifle that detaches at 32 px, a floating item) are therefore joined before tracing by the
+shortest bridges between them — a minimum spanning tree over the parts (Prim), each edge a 1 px line
+between their two nearest contour pixels (:func:`joined_parts`) — so every shape is one loop at every
+level: a part that is 1 px away at one size and touching at another gives nearly the same contour
+(the bridge adds twice its length to the perimeter, the inner distances cross it as they would the
+touching joint). Parts too small for MIN_COMPONENT_POINTS of the N_POINTS samples are left out.
+
+Pair distance (:func:`descriptor_distance`, a matrix product and the DP on cached descriptors):
 
     d = w_c · d_context + ORIENTATION_WEIGHT · d_orientation + w_r · d_region,
         w_r = REGION_WEIGHT[level], w_c = 1 − ORIENTATION_WEIGHT − w_r, minimised over mirroring b,
 
-with the Hellinger distance √(1 − Σ_k √(h(k) g(k))) ∈ [0, 1] between histograms (a metric on
-distributions; 1 when they share no bin). d_context is Ling & Jacobs' order-preserving match on the
-largest loop of each contour, blended with an order-free match for the rest (:func:`_context_blend`):
-
-- **DP on the largest loop** (the first n_main samples, in contour order from the top centre): the
-  dynamic programme of Ling & Jacobs (after Thayananthan et al.): point costs 1 − BC (the squared
-  Hellinger distance, on the scale of their χ²), a skip cost DP_TAU = 0.3 per unmatched point
-  (their dummy cost), C[i, j] = min(C[i−1, j−1] + cost, C[i−1, j] + τ, C[i, j−1] + τ), searched
-  over DP_STARTS circular starting points of b and both orientations (b's mirror image: the
-  reversed contour order with the angle bins mirrored θ -> π − θ). Its term is the cost beyond the
-  |na − nb| skips it cannot avoid, over that of skipping every other point too, in [0, 1]. The DP
-  runs in C (_dp_kernel.c, dp_kernel.py; a numpy fallback gives the same to float rounding).
-- **Order-free match for separate parts**: each contour point of one shape matched to its nearest
-  context on the other (Hellinger), averaged both ways, over all samples. Separate parts (a hat
-  brim or a rifle detached at 32 px) have no order relative to the main loop, so the DP does not
-  see them; the two are weighted by the share of samples on the largest loops ((na + nb) / 2N for
-  the DP, the rest for the order-free match): a one-piece silhouette is compared by the DP alone.
-
-The DP runs at the fine level only (DP_LEVELS): at the coarse level (32 px of detail) hats,
-weapons and thin limbs detach, the largest loop holds fewer samples on one shape than on the other
-and its order stops being comparable (measured: with the DP there too, a 32 px figure with a hat and
-a rifle is no nearer its own 256 px render than another class's — tests/test_shape_distance.py
-test_a_small_render_matches_its_large_render fails — although Tari-1000 reduced to 32 px, one piece
-per shape, ranks 89.4 % against 83.6 %); the coarse level keeps the order-free match.
-The order-free match alone (the previous form) ranks Tari-1000 ~4.5 points lower than IDSC's DP
-(benchmarks/idsc.py --nearest); see benchmarks/README.md for this distance's run.
+with the Hellinger distance √(1 − Σ_k √(h(k) g(k))) ∈ [0, 1] between the pooled orientation
+histograms (a metric on distributions; 1 when they share no bin). d_context is Ling & Jacobs'
+order-preserving match of the two contours (after Thayananthan et al.): point costs 1 − BC (BC the
+Bhattacharyya coefficient of the two points' histograms; the squared Hellinger distance, on the scale
+of their χ²), a skip cost DP_TAU = 0.3 per unmatched point (their dummy cost),
+C[i, j] = min(C[i−1, j−1] + cost, C[i−1, j] + τ, C[i, j−1] + τ), searched over DP_STARTS = 8
+circular starting points of b (as in benchmarks/idsc.py's IDSC+DP anchor) and both orientations (b's
+mirror image: the reversed contour order with the angle bins mirrored θ -> π − θ); d_context =
+C[N, N] / (2τN), the cost over that of skipping every point, in [0, 1]. The DP runs in C
+(_dp_kernel.c, dp_kernel.py: the 16 (start, orientation) recursions of a pair as SIMD lanes; a numpy
+fallback gives the same to float rounding). An earlier form matched each point to its nearest
+context on the other shape, order-free: ~4.5 points lower on Tari-1000 (benchmarks/idsc.py
+--nearest), and at 32 px it was kept because detached parts had no order (now joined).
 The result is in [0, 1], 0 for identical masks, exactly symmetric (the pair is put in a canonical
 order first: the DP searches starts on its second shape only), invariant to position and scale up
 to resampling, mirror-tolerant.
@@ -83,7 +87,7 @@ tall is ~26 × 8 px, its contour a staircase of a few dozen pixels, while the 32
 still holds the whole mask. The coarse share is a measured compromise, not an optimum of one set:
 on the example roster at 32 px, 0.1 misidentifies one side view and 0.3 gives the widest margins;
 on Tari-1000 reduced to 32 px, 0.1 ranks best and 0.3 costs 7 points; 0.2 is better than the
-previous distance on both (benchmarks/README.md).
+previous distance on both (benchmarks/README.md; measured with the order-free match, kept since).
 """
 from __future__ import annotations
 
@@ -203,10 +207,20 @@ def traced_mask(cropped: np.ndarray, longer: int = CONTOUR_PX, detail: int = 0) 
     coverage when a thin shape would vanish), padded by 1 px. With `detail`, a mask larger than
     `detail` px is first reduced to that longer side (area average, coverage >= 0.5): the coarse
     level, so that a 256 px and a 32 px render of the same figure are traced from the same detail
-    (what survives at gameplay size)."""
+    (what survives at gameplay size), and closed (3 x 3) there."""
     if detail and max(cropped.shape) > detail:
         cropped = _covered(_coverage(cropped, detail))
+    if detail:                                   # the coarse level: one-pixel gaps closed (module docstring)
+        cropped = _closed(cropped)
     return np.pad(_covered(_coverage(cropped, longer)), 1)
+
+
+def _closed(m: np.ndarray) -> np.ndarray:
+    """3 x 3 closing of a mask padded by 1 px (so the border neither grows nor shrinks it)."""
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+    return cv2.morphologyEx(np.pad(m, 1).astype(np.uint8), cv2.MORPH_CLOSE, k)[1:-1, 1:-1].astype(bool)
 
 
 def _covered(cover: np.ndarray) -> np.ndarray:
