@@ -3,7 +3,7 @@ circular starts and the mirrored orientation), through ctypes, and its numpy equ
 
 `pip install` builds it where a C compiler is present (setup.py marks it optional); without it,
 :func:`match` runs the same recursion in numpy (equal to float rounding, tests/test_dp_kernel.py),
-a pair then costs ~430 µs instead of ~52 (measured, 4 starts). LIB is None when the library is not built or READKIT_NO_KERNEL=1, and, with a
+a pair's DP then costs ~580 µs instead of ~12-15 (measured, 8 starts). LIB is None when the library is not built or READKIT_NO_KERNEL=1, and, with a
 warning, when it cannot be loaded or was built from another version of the source.
 """
 from __future__ import annotations
