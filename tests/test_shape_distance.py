@@ -249,3 +249,14 @@ def test_the_coarse_level_closes_gaps_of_one_pixel_and_the_fine_level_keeps_them
     assert parts(sd.traced_mask(m, sd.CONTOUR_PX, 0)) == 2
     closed = sd.traced_mask(m, 20, sd.DETAIL_PX)[1:-1, 1:-1]           # traced at its own size: the gap filled,
     assert closed.sum() == m.sum() + 20 and closed[:, 4].all()          # nothing else grown
+
+
+def test_the_matrix_gives_equal_descriptors_exactly_equal_values():
+    # identical silhouettes of two classes must tie exactly (the analyzer's identification is a
+    # strict nearest), wherever they sit among the columns
+    a, b, c = sd.shape_descriptor(figure(height=32)), sd.shape_descriptor(BASE), sd.shape_descriptor(OTHER)
+    cols = [b, c, sd.shape_descriptor(BASE.copy()), sd.shape_descriptor(figure(arm_deg=40)), b]
+    m = sd.distance_matrix([a, c, a], cols)
+    assert np.array_equal(m[:, 0], m[:, 2]) and np.array_equal(m[:, 0], m[:, 4])
+    assert np.array_equal(m[0], m[2]) and m[1, 1] == 0.0
+    np.testing.assert_allclose(m[0], [sd.descriptor_distance(a, d) for d in cols], atol=1e-5)

@@ -498,10 +498,15 @@ def distance_matrix(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor]) ->
     """descriptor_distance for every (row, col) pair, float64 (len(rows), len(cols)): the same
     formula, one matrix product per block of ROW_BLOCK rows against all the columns compared at the
     same level (equal to the pairwise function up to float32 rounding, ~1e-6; use
-    descriptor_distance where exact symmetry matters)."""
+    descriptor_distance where exact symmetry matters). Equal descriptors (equal keys) get exactly
+    equal values: each distinct one is computed once (a matrix product's rounding may depend on
+    the column's position, which would break ties between identical silhouettes)."""
     out = np.zeros((len(rows), len(cols)))
     if not rows or not cols:
         return out
+    (rows_u, r_inv), (cols_u, c_inv) = _distinct(rows), _distinct(cols)
+    if len(rows_u) < len(rows) or len(cols_u) < len(cols):
+        return distance_matrix(rows_u, cols_u)[np.ix_(r_inv, c_inv)]
     n_row = np.array([len(d.levels) for d in rows])
     n_col = np.array([len(d.levels) for d in cols])
     for lv in range(min(n_row.max(), n_col.max())):
@@ -514,6 +519,18 @@ def distance_matrix(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor]) ->
     for i, k in enumerate(row_keys):
         out[i, [j for j, kc in enumerate(col_keys) if kc == k]] = 0.0
     return out
+
+
+def _distinct(descs: list[ShapeDescriptor]) -> tuple[list[ShapeDescriptor], np.ndarray]:
+    """(the descriptors with distinct keys in first-seen order, the index of each input among them)."""
+    index, uniq, inv = {}, [], []
+    for d in descs:
+        j = index.get(d.key)
+        if j is None:
+            j = index[d.key] = len(uniq)
+            uniq.append(d)
+        inv.append(j)
+    return uniq, np.asarray(inv, np.intp)
 
 
 def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: int) -> np.ndarray:
