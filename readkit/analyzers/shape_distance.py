@@ -6,7 +6,8 @@ What it computes, per mask and once (:func:`shape_descriptor`):
 1. **Inner-distance shape contexts** (Ling & Jacobs, "Shape classification using the
    inner-distance", IEEE TPAMI 29(2), 2007, after Belongie, Malik & Puzicha, "Shape matching and
    object recognition using shape contexts", TPAMI 24(4), 2002). The mask is cropped, scaled so its
-   longer side is CONTOUR_PX, and its outer contours are resampled to N_POINTS points equally spaced
+   longer side is CONTOUR_PX, and its outer contour (separate parts joined, below) is resampled to
+   N_POINTS points equally spaced
    in arc length (starting at the middle of the top row, so that a mirror image or a rescaled copy
    is sampled at the same points). The *inner distance* between two contour points is the length
    of the shortest path between them inside the shape, computed as in the paper: a visibility
@@ -39,38 +40,41 @@ at the finest level both have (a scale-space rule: never compare detail one of t
 show): a 32 px render against a 256 px one at 32 px of detail, so the two renders of one figure
 match; two large masks with all their detail (which articulation ranking needs: describing every
 mask from 32 px cost 5 points of Tari-1000 bullseye). Region overlap is always at REGION_PX = 32.
+At the coarse level the mask is closed (3 × 3) before tracing: at 32 px a gap one pixel wide (between
+two legs, between an arm and the body) is at the sampling limit — whether it shows depends on where
+the pixel centres fall, and a figure rendered at 32 px and the same figure rendered at 256 px and
+reduced differ exactly there (the example soldier's legs: a 32 px render was nearer the spy than
+itself before the closing) — so both masks lose the detail neither can resolve reliably. It costs
+Tari-1000 reduced to 32 px ~3.5 bullseye points (there the query and the gallery are reduced alike,
+so the gap was reliable; benchmarks/README.md).
 
-Pair distance (:func:`descriptor_distance`, a few small matrix products on cached descriptors):
+**One contour per shape.** The inner distance is defined within one connected shape (Ling & Jacobs
+§3) and the DP orders the samples along one closed contour. A silhouette's separate parts (a hat
+brim or a rifle that detaches at 32 px, a floating item) are therefore joined before tracing by the
+shortest bridges between them — a minimum spanning tree over the parts (Prim), each edge a 1 px line
+between their two nearest contour pixels (:func:`joined_parts`) — so every shape is one loop at every
+level: a part that is 1 px away at one size and touching at another gives nearly the same contour
+(the bridge adds twice its length to the perimeter, the inner distances cross it as they would the
+touching joint). Parts too small for MIN_COMPONENT_POINTS of the N_POINTS samples are left out.
+
+Pair distance (:func:`descriptor_distance`, a matrix product and the DP on cached descriptors):
 
     d = w_c · d_context + ORIENTATION_WEIGHT · d_orientation + w_r · d_region,
         w_r = REGION_WEIGHT[level], w_c = 1 − ORIENTATION_WEIGHT − w_r, minimised over mirroring b,
 
-with the Hellinger distance √(1 − Σ_k √(h(k) g(k))) ∈ [0, 1] between histograms (a metric on
-distributions; 1 when they share no bin). d_context is Ling & Jacobs' order-preserving match on the
-largest loop of each contour, blended with an order-free match for the rest (:func:`_context_blend`):
-
-- **DP on the largest loop** (the first n_main samples, in contour order from the top centre): the
-  dynamic programme of Ling & Jacobs (after Thayananthan et al.): point costs 1 − BC (the squared
-  Hellinger distance, on the scale of their χ²), a skip cost DP_TAU = 0.3 per unmatched point
-  (their dummy cost), C[i, j] = min(C[i−1, j−1] + cost, C[i−1, j] + τ, C[i, j−1] + τ), searched
-  over DP_STARTS circular starting points of b and both orientations (b's mirror image: the
-  reversed contour order with the angle bins mirrored θ -> π − θ). Its term is the cost beyond the
-  |na − nb| skips it cannot avoid, over that of skipping every other point too, in [0, 1]. The DP
-  runs in C (_dp_kernel.c, dp_kernel.py; a numpy fallback gives the same to float rounding).
-- **Order-free match for separate parts**: each contour point of one shape matched to its nearest
-  context on the other (Hellinger), averaged both ways, over all samples. Separate parts (a hat
-  brim or a rifle detached at 32 px) have no order relative to the main loop, so the DP does not
-  see them; the two are weighted by the share of samples on the largest loops ((na + nb) / 2N for
-  the DP, the rest for the order-free match): a one-piece silhouette is compared by the DP alone.
-
-The DP runs at the fine level only (DP_LEVELS): at the coarse level (32 px of detail) hats,
-weapons and thin limbs detach, the largest loop holds fewer samples on one shape than on the other
-and its order stops being comparable (measured: with the DP there too, a 32 px figure with a hat and
-a rifle is no nearer its own 256 px render than another class's — tests/test_shape_distance.py
-test_a_small_render_matches_its_large_render fails — although Tari-1000 reduced to 32 px, one piece
-per shape, ranks 89.4 % against 83.6 %); the coarse level keeps the order-free match.
-The order-free match alone (the previous form) ranks Tari-1000 ~4.5 points lower than IDSC's DP
-(benchmarks/idsc.py --nearest); see benchmarks/README.md for this distance's run.
+with the Hellinger distance √(1 − Σ_k √(h(k) g(k))) ∈ [0, 1] between the pooled orientation
+histograms (a metric on distributions; 1 when they share no bin). d_context is Ling & Jacobs'
+order-preserving match of the two contours (after Thayananthan et al.): point costs 1 − BC (BC the
+Bhattacharyya coefficient of the two points' histograms; the squared Hellinger distance, on the scale
+of their χ²), a skip cost DP_TAU = 0.3 per unmatched point (their dummy cost),
+C[i, j] = min(C[i−1, j−1] + cost, C[i−1, j] + τ, C[i, j−1] + τ), searched over DP_STARTS = 8
+circular starting points of b (as in benchmarks/idsc.py's IDSC+DP anchor) and both orientations (b's
+mirror image: the reversed contour order with the angle bins mirrored θ -> π − θ); d_context =
+C[N, N] / (2τN), the cost over that of skipping every point, in [0, 1]. The DP runs in C
+(_dp_kernel.c, dp_kernel.py: the 16 (start, orientation) recursions of a pair as SIMD lanes; a numpy
+fallback gives the same to float rounding). An earlier form matched each point to its nearest
+context on the other shape, order-free: ~4.5 points lower on Tari-1000 (benchmarks/idsc.py
+--nearest), and at 32 px it was kept because detached parts had no order (now joined).
 The result is in [0, 1], 0 for identical masks, exactly symmetric (the pair is put in a canonical
 order first: the DP searches starts on its second shape only), invariant to position and scale up
 to resampling, mirror-tolerant.
@@ -83,7 +87,7 @@ tall is ~26 × 8 px, its contour a staircase of a few dozen pixels, while the 32
 still holds the whole mask. The coarse share is a measured compromise, not an optimum of one set:
 on the example roster at 32 px, 0.1 misidentifies one side view and 0.3 gives the widest margins;
 on Tari-1000 reduced to 32 px, 0.1 ranks best and 0.3 costs 7 points; 0.2 is better than the
-previous distance on both (benchmarks/README.md).
+previous distance on both (benchmarks/README.md; measured with the order-free match, kept since).
 """
 from __future__ import annotations
 
@@ -108,8 +112,7 @@ REGION_SIGMA = 1.0         # Gaussian blur of the region canvas (px at REGION_PX
 MIN_COMPONENT_POINTS = 3   # a separate part gets samples in proportion to its perimeter, at least this
 LENGTH_GROUPS = 4          # the visibility test samples segments in groups of similar length (speed only)
 DP_TAU = 0.3               # the DP's skip cost per point (Ling & Jacobs' dummy cost; point costs 1 − BC)
-DP_STARTS = 4              # circular starting points of b searched by the DP (idsc.py: 8; 4 for the time budget)
-DP_LEVELS = (False, True)  # the DP runs at the fine level only (coarse, fine; module docstring)
+DP_STARTS = 8              # circular starting points of b searched by the DP (as benchmarks/idsc.py; module docstring)
 
 _PAIRS = np.triu_indices(N_POINTS, 1)
 # a mirror x -> -x sends an angle θ to π − θ: bin k (centred on (k + ½)·2π/N) -> bin N/2 − 1 − k
@@ -122,7 +125,7 @@ class ContourLevel:
 
     context_both: float32 (K, 2·N_POINTS), K = N_DIST_BINS · N_ANGLE_BINS: columns 0..N−1 the √ of
     each contour point's normalised histogram (unit L2), columns N..2N−1 those of the mirror image
-    (the layout a pair's one matrix product wants); `context` is a view of the first half, (N, K).
+    (the layout a pair's one matrix product wants); `context` is the first half as (N, K).
     orientation: float32 (K,), √ of the pooled upright histogram; orientation_both: (2, K), it and
     its mirror.
     """
@@ -130,11 +133,7 @@ class ContourLevel:
     context_both: np.ndarray
     orientation: np.ndarray
     orientation_both: np.ndarray
-    n_main: int = N_POINTS   # samples on the largest loop (the first n_main columns, in contour order)
-
-    @property
-    def context(self) -> np.ndarray:
-        return self.context_both[:, :N_POINTS].T
+    context: np.ndarray      # (N, K) contiguous copy of the first half, transposed: the left factor of a pair
 
 
 @dataclass(frozen=True)
@@ -208,10 +207,20 @@ def traced_mask(cropped: np.ndarray, longer: int = CONTOUR_PX, detail: int = 0) 
     coverage when a thin shape would vanish), padded by 1 px. With `detail`, a mask larger than
     `detail` px is first reduced to that longer side (area average, coverage >= 0.5): the coarse
     level, so that a 256 px and a 32 px render of the same figure are traced from the same detail
-    (what survives at gameplay size)."""
+    (what survives at gameplay size), and closed (3 x 3) there."""
     if detail and max(cropped.shape) > detail:
         cropped = _covered(_coverage(cropped, detail))
+    if detail:                                   # the coarse level: one-pixel gaps closed (module docstring)
+        cropped = _closed(cropped)
     return np.pad(_covered(_coverage(cropped, longer)), 1)
+
+
+def _closed(m: np.ndarray) -> np.ndarray:
+    """3 x 3 closing of a mask padded by 1 px (so the border neither grows nor shrinks it)."""
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+    return cv2.morphologyEx(np.pad(m, 1).astype(np.uint8), cv2.MORPH_CLOSE, k)[1:-1, 1:-1].astype(bool)
 
 
 def _covered(cover: np.ndarray) -> np.ndarray:
@@ -229,16 +238,18 @@ def _grown(m: np.ndarray) -> np.ndarray:
     return cv2.dilate(m.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
 
 
-def contour_samples(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def contour_samples(m: np.ndarray, contours=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """N_POINTS (x, y) samples equally spaced in arc length along the outer contours of `m`.
 
     Each separate part gets samples in proportion to its perimeter (parts that would get fewer than
     MIN_COMPONENT_POINTS are dropped; the largest part always stays). Returns (points, prev, next):
     the indices of each sample's neighbours along its own contour (for the tangent and the ring).
+    `contours`: cv2.findContours(m, RETR_EXTERNAL, CHAIN_APPROX_NONE)'s, when already traced.
     """
     import cv2
 
-    contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if contours is None:
+        contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     loops = []
     for c in contours:
         c = c.reshape(-1, 2).astype(np.float64)
@@ -386,14 +397,49 @@ def _mirror_bins(h: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(h.reshape(-1, N_DIST_BINS, N_ANGLE_BINS)[:, :, _MIRROR_BINS].reshape(shape))
 
 
+def joined_parts(m: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """The mask with its separate parts joined into one by the shortest bridges: a minimum
+    spanning tree over the parts (Prim), each edge a 1 px line between the two nearest contour
+    pixels of two parts. Parts too small to get MIN_COMPONENT_POINTS samples are left out.
+    Returns the mask and its outer contours (cv2.findContours, RETR_EXTERNAL)."""
+    import cv2
+
+    contours, _ = cv2.findContours(m.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if len(contours) < 2:
+        return m, contours
+    pts = [c.reshape(-1, 2) for c in contours]
+    lengths = np.array([cv2.arcLength(c, True) for c in contours])
+    keep = [k for k in np.argsort(-lengths, kind="stable")
+            if k == np.argmax(lengths) or N_POINTS * lengths[k] / max(lengths.sum(), 1e-12) >= MIN_COMPONENT_POINTS]
+    if len(keep) < 2:
+        return m, contours
+    out = m.astype(np.uint8)
+    tree, rest = [keep[0]], list(keep[1:])
+    while rest:                               # Prim: the shortest bridge from the tree to a part outside it
+        best = None
+        for t in tree:
+            for r in rest:
+                d2 = ((pts[t][:, None, :] - pts[r][None, :, :]) ** 2).sum(axis=2)
+                i, j = np.unravel_index(int(np.argmin(d2)), d2.shape)
+                if best is None or d2[i, j] < best[0]:
+                    best = (d2[i, j], r, pts[t][i], pts[r][j])
+        _, r, pa, pb = best
+        cv2.line(out, (int(pa[0]), int(pa[1])), (int(pb[0]), int(pb[1])), 1, 1, cv2.LINE_8)
+        tree.append(r)
+        rest.remove(r)
+    contours, _ = cv2.findContours(out, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return out.astype(bool), contours
+
+
 def _level(cropped: np.ndarray, contour_px: int, detail: int) -> ContourLevel:
     """The contour part of the descriptor of a cropped mask traced at `contour_px` (from `detail`)."""
     m = traced_mask(cropped, contour_px, detail)
-    p, prev, nxt = contour_samples(m)
+    m, contours = joined_parts(m)
+    p, prev, nxt = contour_samples(m, contours)
     dist, hop = inner_geometry(p, nxt, _grown(m))
     ctx, orient = _histograms(p, prev, nxt, dist, hop)
     return ContourLevel(np.ascontiguousarray(np.concatenate([ctx, _mirror_bins(ctx)]).T), orient,
-                        np.stack([orient, _mirror_bins(orient)]), int(prev[0]) + 1)   # prev[0]: last of loop 0
+                        np.stack([orient, _mirror_bins(orient)]), np.ascontiguousarray(ctx))
 
 
 def shape_descriptor(mask, contour_px: int = CONTOUR_PX) -> ShapeDescriptor:
@@ -416,32 +462,18 @@ def shape_descriptor(mask, contour_px: int = CONTOUR_PX) -> ShapeDescriptor:
     return ShapeDescriptor(tuple(levels), reg_both, float(reg.ravel() @ reg.ravel()), key)
 
 
-def _common_level(a: ShapeDescriptor, b: ShapeDescriptor) -> int:
-    """Index of the finest level both descriptors have: a pair is compared at the detail both masks
-    actually show (a 32 px render against a 256 px one at 32 px of detail)."""
-    return min(len(a.levels), len(b.levels)) - 1
-
-
 def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
     """Distance in [0, 1] between two described masks (module docstring); exactly symmetric."""
     if a.key == b.key:
         return 0.0
     if a.key > b.key:
         a, b = b, a
-    lv = _common_level(a, b)
+    lv = min(len(a.levels), len(b.levels)) - 1          # the finest level both have
     la, lb = a.levels[lv], b.levels[lv]
-    # Hellinger distance √(1 − BC) between √-histograms h, g (BC = h·g): the nearest counterpart is
-    # the largest product, so the square root is taken after the max
-    sim = (la.context @ lb.context_both).reshape(N_POINTS, 2, N_POINTS)        # [i of a, mirror, j of b]
-    rows = np.sqrt(np.maximum(1.0 - sim.max(axis=2), 0.0)).sum(axis=0)       # [b, mirror b]
-    cols = np.sqrt(np.maximum(1.0 - sim.max(axis=0), 0.0)).sum(axis=1)
-    d_nearest = (rows + cols) * (0.5 / N_POINTS)
-    if DP_LEVELS[lv]:
-        cost = np.maximum(1.0 - sim, 0.0)                                      # squared Hellinger, 1 − BC
-        c = dp_kernel.match_one(cost, la.n_main, lb.n_main, DP_STARTS, DP_TAU)
-        d_context = _context_blend(c, la.n_main, lb.n_main, d_nearest)
-    else:
-        d_context = d_nearest
+    # BC = h·g of √-histograms, a's points against b's and b's mirror image's; the DP's point cost
+    # is 1 − BC (the kernel takes BC and forms the cost)
+    c = dp_kernel.match_one(la.context @ lb.context_both, N_POINTS, N_POINTS, DP_STARTS, DP_TAU)
+    d_context = c * _DP_SCALE
     d_orient = np.sqrt(np.maximum(1.0 - lb.orientation_both @ la.orientation, 0.0))
     inter = b.region_both @ a.region_both[0]                                   # soft |A∩B| for b, mirror b
     d_region = 1.0 - inter / np.maximum(a.region_sq + b.region_sq - inter, 1e-12)   # 1 − Tanimoto
@@ -450,18 +482,7 @@ def descriptor_distance(a: ShapeDescriptor, b: ShapeDescriptor) -> float:
     return float(min(1.0, max(0.0, float(d.min()))))
 
 
-def _context_blend(c: np.ndarray, na, nb, d_nearest: np.ndarray) -> np.ndarray:
-    """The context term from the DP's cost c (per mirror b) on the largest loops (na, nb samples) and
-    the order-free match d_nearest over all samples. The DP's term is its cost beyond the |na − nb|
-    skips it cannot avoid, as a fraction of skipping every other point too:
-    (c − τ|na − nb|) / (2τ·min(na, nb)) ∈ [0, 1] (a detached part takes samples from the largest
-    loop; that alone is not a difference of outline). It is weighted by the share of samples on the
-    largest loops, the order-free match by the rest (separate parts: a hat brim, a detached rifle),
-    since the order of separate parts along one sequence means nothing."""
-    f = (na + nb) / (2.0 * N_POINTS)
-    forced = DP_TAU * np.abs(na - nb)
-    d_dp = np.minimum(np.maximum((c.astype(np.float64) - forced) / (2.0 * DP_TAU * np.minimum(na, nb)), 0.0), 1.0)
-    return f * d_dp + (1.0 - f) * d_nearest
+_DP_SCALE = 1.0 / (2.0 * DP_TAU * N_POINTS)    # the DP's cost over that of skipping every point: [0, 1]
 
 
 def _weights(lv: int) -> tuple[float, float, float]:
@@ -477,10 +498,15 @@ def distance_matrix(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor]) ->
     """descriptor_distance for every (row, col) pair, float64 (len(rows), len(cols)): the same
     formula, one matrix product per block of ROW_BLOCK rows against all the columns compared at the
     same level (equal to the pairwise function up to float32 rounding, ~1e-6; use
-    descriptor_distance where exact symmetry matters)."""
+    descriptor_distance where exact symmetry matters). Equal descriptors (equal keys) get exactly
+    equal values: each distinct one is computed once (a matrix product's rounding may depend on
+    the column's position, which would break ties between identical silhouettes)."""
     out = np.zeros((len(rows), len(cols)))
     if not rows or not cols:
         return out
+    (rows_u, r_inv), (cols_u, c_inv) = _distinct(rows), _distinct(cols)
+    if len(rows_u) < len(rows) or len(cols_u) < len(cols):
+        return distance_matrix(rows_u, cols_u)[np.ix_(r_inv, c_inv)]
     n_row = np.array([len(d.levels) for d in rows])
     n_col = np.array([len(d.levels) for d in cols])
     for lv in range(min(n_row.max(), n_col.max())):
@@ -495,6 +521,18 @@ def distance_matrix(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor]) ->
     return out
 
 
+def _distinct(descs: list[ShapeDescriptor]) -> tuple[list[ShapeDescriptor], np.ndarray]:
+    """(the descriptors with distinct keys in first-seen order, the index of each input among them)."""
+    index, uniq, inv = {}, [], []
+    for d in descs:
+        j = index.get(d.key)
+        if j is None:
+            j = index[d.key] = len(uniq)
+            uniq.append(d)
+        inv.append(j)
+    return uniq, np.asarray(inv, np.intp)
+
+
 def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: int) -> np.ndarray:
     """distance_matrix of descriptors that all have level lv, compared at it."""
     m = len(cols)
@@ -502,20 +540,13 @@ def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: i
     orient = np.stack([d.levels[lv].orientation_both for d in cols])            # (m, 2, K)
     region = np.stack([d.region_both for d in cols])                            # (m, 2, P)
     region_sq = np.array([d.region_sq for d in cols])[:, None]
-    n_main_cols = np.array([d.levels[lv].n_main for d in cols])
     col_keys = [d.key for d in cols]
     w_c, w_o, w_r = _weights(lv)
     out = np.empty((len(rows), m))
     for i0 in range(0, len(rows), ROW_BLOCK):
         block = rows[i0:i0 + ROW_BLOCK]
-        a_ctx = np.concatenate([d.levels[lv].context for d in block])          # (r·N, K)
-        sim = (a_ctx @ ctx).reshape(len(block), N_POINTS, m, 2, N_POINTS)    # [a, i of a, b, mirror, j of b]
-        d_near = (np.sqrt(np.maximum(1.0 - sim.max(axis=4), 0.0)).sum(axis=1)
-                  + np.sqrt(np.maximum(1.0 - sim.max(axis=1), 0.0)).sum(axis=3)) * (0.5 / N_POINTS)
-        if not DP_LEVELS[lv]:
-            d_context = d_near
-        else:
-            d_context = _dp_block(sim, block, col_keys, n_main_cols, lv, d_near)
+        sim = np.concatenate([d.levels[lv].context for d in block]) @ ctx      # (r·N, m·2N): [a, i, b, mirror, j]
+        d_context = _dp_block(sim, [d.key for d in block], col_keys) * _DP_SCALE
         for r, a in enumerate(block):
             d_orient = np.sqrt(np.maximum(1.0 - orient @ a.levels[lv].orientation, 0.0))
             inter = region @ a.region_both[0]
@@ -525,20 +556,15 @@ def _level_block(rows: list[ShapeDescriptor], cols: list[ShapeDescriptor], lv: i
     return out
 
 
-def _dp_block(sim, block, col_keys, n_main_cols, lv, d_near):
-    """The context term of _level_block's pairs with the DP: sim (r, N, m, 2, N) of `block` against m columns."""
-    m = len(col_keys)
-    cost = np.maximum(1.0 - sim, 0.0)                                      # (r, N, m, 2, N)
-    na = np.repeat([d.levels[lv].n_main for d in block], m)
-    nb = np.tile(n_main_cols, len(block))
-    off = (np.arange(len(block))[:, None] * (N_POINTS * m * 2 * N_POINTS)
-           + np.arange(m)[None, :] * (2 * N_POINTS)).ravel()
+def _dp_block(sim: np.ndarray, row_keys: list, col_keys: list) -> np.ndarray:
+    """The DP's cost (r, m, 2) of _level_block's pairs from sim (r·N, m·2N) of r rows against m columns."""
+    r, m, n = len(row_keys), len(col_keys), N_POINTS
+    off = (np.arange(r)[:, None] * (n * m * 2 * n) + np.arange(m)[None, :] * (2 * n)).ravel()
     # the DP searches starts on its second shape: run it in the pair's canonical (key) order, as
     # descriptor_distance does, so the matrix is symmetric; swapped, a's points are the columns
-    swap = np.array([ka > kb for ka in (d.key for d in block) for kb in col_keys])
+    swap = np.array([ka > kb for ka in row_keys for kb in col_keys])
+    lens = np.full(len(off), n, np.int64)
     c = np.empty((len(off), 2), np.float32)
-    c[~swap] = dp_kernel.match(cost, off[~swap], m * 2 * N_POINTS, 1, N_POINTS, na[~swap], nb[~swap], DP_STARTS, DP_TAU)
-    c[swap] = dp_kernel.match(cost, off[swap], 1, m * 2 * N_POINTS, N_POINTS, nb[swap], na[swap], DP_STARTS, DP_TAU)
-    c = c.reshape(len(block), m, 2)
-    d_context = _context_blend(c, na.reshape(len(block), m, 1), nb.reshape(len(block), m, 1), d_near)
-    return d_context
+    c[~swap] = dp_kernel.match(sim, off[~swap], m * 2 * n, 1, n, lens[~swap], lens[~swap], DP_STARTS, DP_TAU)
+    c[swap] = dp_kernel.match(sim, off[swap], 1, m * 2 * n, n, lens[swap], lens[swap], DP_STARTS, DP_TAU)
+    return c.reshape(r, m, 2)
