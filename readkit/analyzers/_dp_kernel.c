@@ -31,7 +31,7 @@ static _Thread_local float prev[RK_DP_MAXN + 1][RK_DP_LANES], cur[RK_DP_MAXN + 1
 static _Thread_local float row[RK_DP_MAXN][RK_DP_LANES];
 static _Thread_local float dbl[2][2 * RK_DP_MAXN];
 
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__) && defined(__GLIBC__)   /* target_clones needs glibc's ifunc */
 __attribute__((target_clones("avx2", "default")))   /* 16 lanes: two AVX vectors where the CPU has them */
 #endif
 static void match(const float *sim, int64_t rs, int64_t cs, int64_t moff, int64_t na, int64_t nb, int64_t starts,
