@@ -162,6 +162,40 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
     return out.reshape(shape)
 
 
+def to_perceptual_few(rgb, space: str = "cam16ucs") -> np.ndarray:
+    """to_perceptual(rgb, space), bit for bit, for colours with many exact repeats (paint from the
+    albedo AOV, flat areas of a screenshot): each distinct (...,3) row is converted once and the
+    results scattered back. Rows are the same when their float64 bytes are (a 64-bit hash of the
+    bytes groups them; the grouping is then checked row by row, and any hash collision falls back to
+    converting every row). The conversion is per pixel, so the values are those of to_perceptual;
+    with few repeats it costs a sort more (use to_perceptual there)."""
+    arr = np.ascontiguousarray(rgb, dtype=np.float64)
+    shape = arr.shape
+    flat = arr.reshape(-1, 3) if arr.ndim >= 1 and shape[-1:] == (3,) else None
+    if flat is None or len(flat) < 2:
+        return to_perceptual(arr, space)
+    rows = distinct_rows(flat)
+    if rows is None:
+        return to_perceptual(arr, space)
+    first, inverse = rows
+    return np.take(to_perceptual(np.take(flat, first, axis=0), space), inverse, axis=0).reshape(shape)
+
+
+def distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(first, inverse) of a C-contiguous (N,3) float64 array: flat[first][inverse] equals flat byte
+    for byte (first: the index of one row of each group). None when a 64-bit hash of the rows'
+    bytes put two different rows in one group (then nothing is grouped)."""
+    bits = flat.view(np.uint64)
+    key = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+    key ^= bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
+    key ^= bits[:, 2]
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if not np.array_equal(np.take(bits, first, axis=0)[inverse], bits):
+        return None                                         # a collision: two colours, one hash
+    return first, inverse
+
+
 def _cam16ucs_reference(xyz, v: ViewingConditions) -> np.ndarray:
     """colour.XYZ_to_CAM16UCS as readkit calls it (XYZ and XYZ_w on the 0–1 scale, which that
     function scales by 100 itself: the adapting white has Y_w = 100 against Y_b = 20; passing them

@@ -22,7 +22,7 @@ import numpy as np
 
 from readkit.analyzers.base import Frame
 from readkit.analyzers.evidence import Table
-from readkit.colour import SPACES, chroma, space_key, to_perceptual
+from readkit.colour import SPACES, chroma, space_key, to_perceptual, to_perceptual_few
 
 BAND_ORDER = ("feet", "legs", "waist", "chest", "head")
 HEIGHT_FRACTIONS = {"feet": (0.0, 0.12), "legs": (0.12, 0.45), "waist": (0.45, 0.55),
@@ -203,7 +203,7 @@ def _converted_for(rgb, shape) -> _Converted | None:
     return entry
 
 
-def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
+def perceptual_pixels(rgb, mask: np.ndarray, space: str, few_colours: bool = False) -> np.ndarray:
     """(N,3) to_perceptual(rgb[mask], space) for an (H,W,3) linear RGB array and an (H,W) bool mask.
 
     The same values as converting rgb[mask] directly (the conversion is per pixel), but each pixel of
@@ -211,6 +211,8 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
     analyzers all read the figure pixels of the same frames (so only the pixels read are converted,
     and once). The cache lives as long as the array object (weak reference) and is checked against the
     array's current values on the pixels returned, so an array edited in place is converted again.
+    few_colours: the array holds few distinct colours (the albedo AOV's paint, a flat screenshot):
+    each distinct colour is converted once (readkit.colour.to_perceptual_few; the same values).
     """
     if space not in SPACES:
         raise ValueError(f"colour space {space!r}: expected one of {', '.join(SPACES)}")
@@ -242,7 +244,7 @@ def perceptual_pixels(rgb, mask: np.ndarray, space: str) -> np.ndarray:
     todo = idx[~have]
     if todo.size:
         px = take_rows(flat, todo)
-        put_rows(jab, todo, to_perceptual(px, space))
+        put_rows(jab, todo, (to_perceptual_few if few_colours else to_perceptual)(px, space))
         put_rows(snap, todo, px)
         done[todo] = True
     return take_rows(jab, idx)
@@ -255,7 +257,8 @@ def perceptual_image(rgb, space: str) -> np.ndarray:
     arr = np.asarray(rgb)
     if arr.ndim != 3 or arr.shape[-1] != 3:
         return to_perceptual(rgb, space)
-    return perceptual_pixels(rgb, np.ones(arr.shape[:2], bool), space).reshape(arr.shape[:2] + (3,))
+    # a screenshot's flat areas repeat colours exactly: each distinct one converted once
+    return perceptual_pixels(rgb, np.ones(arr.shape[:2], bool), space, few_colours=True).reshape(arr.shape[:2] + (3,))
 
 
 def half_resolution(frame: Frame) -> Frame | None:

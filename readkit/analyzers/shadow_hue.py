@@ -199,7 +199,7 @@ def analyse_render(frame, space):
     rgb = take_rows(np.asarray(frame.rgb, float).reshape(-1, 3), sel)
     alb_m = take_rows(alb.reshape(-1, 3), sel)
     jab_s = perceptual_pixels(frame.rgb, mask, space)          # shared with the other analyzers
-    jab_a = perceptual_pixels(frame.aovs["albedo"], mask, space)   # the team check reads the albedo too
+    jab_a = perceptual_pixels(frame.aovs["albedo"], mask, space, True)   # read by the team check too; few colours
     jab_d = to_perceptual(darkened(alb_m, rgb), space)
     res = residual(jab_s, jab_d)
     shadow = _pick(n, lambda x: x < -0.25, lambda x: x < 0.0)

@@ -182,7 +182,8 @@ def paint_pixels(fa: Frame, fb: Frame, reg: dict, space) -> dict:
     if aligned is not None and alb_a is not None and alb_b is not None \
             and np.shape(alb_a) == np.shape(fa.rgb) and np.shape(alb_b) == np.shape(fb.rgb):
         ok = aligned & finite_rows(np.asarray(alb_a, float)) & finite_rows(np.asarray(alb_b, float))
-        ja, jb = perceptual_pixels(alb_a, ok, space), perceptual_pixels(alb_b, ok, space)
+        # paint: a few flat colours per part, each converted once
+        ja, jb = perceptual_pixels(alb_a, ok, space, True), perceptual_pixels(alb_b, ok, space, True)
         return {"fig_a": ja, "fig_b": jb, "region": delta_e(ja, jb) > REGION_FLOOR, "source": "albedo AOV",
                 "figure_a": ok, "figure_b": ok}
     shaded = {"fig_a": reg["fig_a"], "fig_b": reg["fig_b"], "source": "shaded colours",

@@ -101,9 +101,18 @@ def _quantized(img: Image.Image) -> Image.Image:
     return q.convert("RGB")
 
 
+# lossless WebP effort: libwebp's `quality` is the compression effort when lossless (the pixels are
+# exact at any setting). Measured on the example rosters' plots and masks (2026-12-24): method 4 at
+# effort 75 writes the same bytes within 0.01 % (38 bytes fewer on the flawed page) in 3/4 of the
+# time of effort 100; method 3 or effort 50 save a little more time for 0.4-3 % more bytes.
+LOSSLESS_WEBP_METHOD = 4
+LOSSLESS_WEBP_EFFORT = 75
+
+
 def _lossless_webp_uri(img: Image.Image) -> str:
     buf = io.BytesIO()
-    img.save(buf, format="WEBP", lossless=True, quality=100, method=4, exact=True)
+    img.save(buf, format="WEBP", lossless=True, quality=LOSSLESS_WEBP_EFFORT, method=LOSSLESS_WEBP_METHOD,
+             exact=True)
     return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
