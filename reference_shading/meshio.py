@@ -19,6 +19,7 @@ import re
 
 import numpy as np
 
+from . import geometry_cache
 from .colour import srgb_to_linear
 from .scene import Geometry
 
@@ -392,9 +393,11 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     Errors: ValueError("<path>: <what>"), the what in words ("truncated GLB (...)", "face 3 (line 9)
     refers to vertex 12 of 8", "not a PLY file (...)", "no triangles (...)"); a SidecarError
     (a ValueError) "<sidecar path>: <what>" for the part-label sidecar.
-    """
-    import trimesh
 
+    A GLB or PLY file loaded before with the same options and unchanged bytes (and sidecar) is read
+    back from reference_shading.geometry_cache, bit for bit, without parsing it (READKIT_NO_CACHE=1:
+    always parsed).
+    """
     path = os.fspath(path)
     if labels not in LABEL_MODES:
         raise ValueError(f"{path}: labels must be one of {LABEL_MODES}, got {labels!r}")
@@ -408,6 +411,23 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
         raise ValueError(f"{path}: scale must be finite and > 0, got {scale}")
     if not os.path.isfile(path):
         raise ValueError(f"{path}: {'not a file' if os.path.exists(path) else 'file not found'}")
+    side = os.fspath(sidecar) if sidecar is not None else default_sidecar(path)
+    reads_sidecar = labels == "sidecar" or (labels == "auto" and os.path.isfile(side))
+    key = geometry_cache.key_for(path, labels=labels, sidecar=sidecar, up=up, scale=scale,
+                                 sidecar_used=side if reads_sidecar else None)
+    cached = geometry_cache.lookup(key)
+    if cached is not None:
+        return cached
+    geom = _parse_geometry(path, labels, side, up, scale)
+    geometry_cache.store(key, geom)
+    return geom
+
+
+def _parse_geometry(path: str, labels: str, side: str, up: str, scale: float) -> Geometry:
+    """load_geometry's work on a validated call: parse the file (trimesh), place and merge its
+    nodes, label the faces."""
+    import trimesh
+
     ext = os.path.splitext(path)[1].lower()
     scene, gltf = _read_scene(path)
     gltf_factors = {}
@@ -455,7 +475,6 @@ def load_geometry(path, *, labels: str = "auto", sidecar=None, up: str = "+Y", s
     geom.file_materials = files
     n_faces = len(geom.faces)
 
-    side = os.fspath(sidecar) if sidecar is not None else default_sidecar(path)
     if labels == "sidecar" or (labels == "auto" and os.path.isfile(side)):
         if not os.path.isfile(side):
             raise SidecarError(f"{side}: file not found (labels = 'sidecar' for {path})")

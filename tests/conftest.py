@@ -2,12 +2,18 @@
 readkit/analyzers/__init__.py would (each becomes a module whose ANALYZER it is)."""
 from __future__ import annotations
 
+import os
 import sys
+import tempfile
 import types
 
 import pytest
 
 import readkit.analyzers
+
+# loaded meshes are cached by content (reference_shading.geometry_cache): the tests' entries go to a
+# folder of their own, not to the user's ~/.cache/readkit
+os.environ.setdefault("READKIT_CACHE_DIR", tempfile.mkdtemp(prefix="readkit-test-cache-"))
 
 
 @pytest.fixture

@@ -27,7 +27,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import trimesh
+
+from readkit.examples import installed_version, lazy_module
+
+trimesh = lazy_module("trimesh")   # loaded when a mesh is built, not for the stamp check
 
 BUILD = "_build"
 STAMP_NAME = ".environment.stamp"
@@ -255,7 +258,7 @@ def mesh_scene(name: str) -> trimesh.Scene:
 
 def _stamp(folder: Path) -> str:
     h = hashlib.sha256(Path(__file__).read_bytes())
-    h.update(trimesh.__version__.encode())
+    h.update(installed_version("trimesh").encode())
     for s in SCENES:
         h.update((folder / f"{s}.toml").read_bytes())
     return h.hexdigest()

@@ -28,7 +28,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-import trimesh
+
+from readkit.examples import installed_version, lazy_module
+
+trimesh = lazy_module("trimesh")   # loaded when a mesh is built, not for the stamp check
 
 CLASSES = ("scout", "soldier", "pyro", "demoman", "heavy", "engineer", "medic", "sniper", "spy")
 BUILDER_VERSION = "1"
@@ -435,7 +438,7 @@ def _stamp() -> str:
     h = hashlib.sha256()
     h.update(json.dumps({"version": BUILDER_VERSION, "body": BODY, "sections": SECTIONS, "poses": POSES,
                          "class_poses": CLASS_POSES, "class_loadouts": CLASS_LOADOUTS,
-                         "subdiv": SPHERE_SUBDIV, "trimesh": trimesh.__version__}, sort_keys=True).encode())
+                         "subdiv": SPHERE_SUBDIV, "trimesh": installed_version("trimesh")}, sort_keys=True).encode())
     h.update(Path(__file__).read_bytes())
     return h.hexdigest()
 
