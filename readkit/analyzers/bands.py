@@ -385,13 +385,12 @@ def albedo_regions(jab, mask, labels=None) -> np.ndarray:
     else k-means (k ≤ 3, fixed seed) on the a'b' of the brighter chromatic pixels, centres closer
     than 8 a'b' units merged (one paint split by its shading), every pixel given its nearest seed's
     region (readkit.analyzers.shadow_hue's module doc)."""
-    from scipy.cluster.vq import kmeans2
-    from scipy.ndimage import distance_transform_edt
-
     region = np.full(mask.shape, -1, int)
     if labels is not None:
         region[mask] = np.asarray(labels)[mask]
         return region
+    from scipy.cluster.vq import kmeans2            # (scipy.cluster: only for unlabelled frames)
+    from scipy.ndimage import distance_transform_edt
     J, C = jab[..., 0], chroma(jab)
     ref = mask & (C >= 2.0)
     if ref.sum() >= 2:
