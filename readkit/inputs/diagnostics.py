@@ -144,7 +144,10 @@ def diagnose_geometry(name: str, geom, up: str, roles: dict[str, list[str]], kin
                    "framed to the mesh, so only lights with positions are affected)", {"height": height})
     if len(faces):
         edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-        _, counts = np.unique(edges, axis=0, return_counts=True)
+        # each undirected edge (a <= b) as one integer a * V + b: the same groups as np.unique(edges,
+        # axis=0), sorted as plain integers (~10x faster than rows)
+        n_v = np.int64(max(int(edges.max()) + 1, 1))
+        _, counts = np.unique(edges[:, 0].astype(np.int64) * n_v + edges[:, 1], return_counts=True)
         open_edges = int((counts == 1).sum())
         if open_edges:
             diagnostic("open_mesh", "info", f"{who} has {open_edges} edges used by one face only (holes or "
