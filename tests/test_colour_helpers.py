@@ -46,3 +46,77 @@ def test_simulate_cvd_severity_zero_is_identity_and_full_deutan_merges_red_and_g
     # full deuteranopia: red and green move towards each other (their distance shrinks by > 2x)
     assert np.linalg.norm(red - green) < 0.5 * np.linalg.norm(rgb[0] - rgb[1])
     np.testing.assert_array_equal(simulate_cvd(rgb, "deutan", 1.0), np.stack([red, green]))   # cached matrix, same answer
+
+
+# ------------------------------------------------------------------------------ fast paths, same bits
+
+def _awkward_colours(rng, n=4000, palette=12):
+    """Linear RGB rows: a few paints repeated many times, plus edge values (NaN, ±0, inf, negatives)."""
+    paints = rng.random((palette, 3)).astype(np.float32).astype(np.float64)
+    rows = paints[rng.integers(0, palette, n)]
+    rows[:8] = [[np.nan, 0.2, 0.3], [-0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [np.inf, 0.5, -1.0],
+                [-0.2, 0.1, 0.9], [1e-12, 0.0, 0.0], [3.0, 2.0, 1.5], [np.nan, np.nan, np.nan]]
+    return rows
+
+
+@pytest.mark.parametrize("space", ["cam16ucs", "oklab", "cielab"])
+def test_to_perceptual_few_gives_to_perceptual_bit_for_bit(space):
+    from readkit.colour import to_perceptual, to_perceptual_few
+
+    rows = _awkward_colours(np.random.default_rng(3))
+    want = to_perceptual(rows, space)
+    got = to_perceptual_few(rows, space)
+    assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    image = rows[:3000].reshape(50, 60, 3)                     # (H,W,3) keeps its shape
+    assert to_perceptual_few(image, space).tobytes() == to_perceptual(image, space).tobytes()
+    for one in (rows[:1], rows[0]):                             # one colour, (1,3) or (3,)
+        assert to_perceptual_few(one, space).tobytes() == to_perceptual(one, space).tobytes()
+
+
+def test_distinct_rows_groups_by_exact_bytes():
+    from readkit.colour import distinct_rows
+
+    rows = np.array([[0.0, 0.0, 0.0], [-0.0, 0.0, 0.0], [0.5, 0.25, 1.0], [0.0, 0.0, 0.0], [0.5, 0.25, 1.0]])
+    first, inverse = distinct_rows(rows)
+    assert len(first) == 3                                      # -0.0 is its own colour: its bytes differ
+    assert rows[first][inverse].tobytes() == rows.tobytes()
+    assert inverse[0] == inverse[3] and inverse[2] == inverse[4] and inverse[0] != inverse[1]
+
+
+def test_distinct_rows_refuses_a_hash_collision(monkeypatch):
+    import readkit.colour as C
+
+    rows = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    real_unique = np.unique
+
+    def colliding(key, **kw):              # every row the same hash: the check must catch it
+        return real_unique(np.zeros_like(key), **kw)
+
+    monkeypatch.setattr(C.np, "unique", colliding)
+    assert C.distinct_rows(rows) is None
+    monkeypatch.setattr(C.np, "unique", real_unique)
+    assert C.to_perceptual_few(rows).tobytes() == C.to_perceptual(rows).tobytes()
+
+
+def test_rgba8_skips_black_pixels_with_the_same_bytes():
+    from readkit.colour import rgba8
+    from reference_shading.colour import linear_to_srgb8
+
+    rng = np.random.default_rng(5)
+    rgb = rng.random((40, 30, 3)) * 1.3 - 0.1                   # some above 1, some below 0
+    figure = rng.random((40, 30)) > 0.6
+    rgb[~figure] = 0.0
+    rgb[0, 0] = [np.nan, 0.0, 0.0]
+    rgb[0, 1] = [-0.0, -0.0, 0.0]
+    rgb[0, 2] = [np.inf, -np.inf, 0.5]
+    rgb[0, 3] = [1e-9, 0.0, 0.0]
+    alpha = np.where(figure, rng.random((40, 30)), 0.0)
+    alpha[1, 1] = np.nan
+    want = np.dstack([linear_to_srgb8(np.nan_to_num(rgb)),
+                      np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)])
+    got = rgba8(rgb.astype(np.float32), alpha)
+    assert got.dtype == np.uint8 and got.shape == (40, 30, 4)
+    assert np.array_equal(got, np.dstack([linear_to_srgb8(np.nan_to_num(rgb.astype(np.float32).astype(np.float64))),
+                                          want[..., 3]]))
+    assert np.array_equal(rgba8(rgb, alpha), want)
+    assert got[0, 3, :3].tolist() == [0, 0, 0] and got[0, 2, :3].tolist() == [255, 0, 188]
