@@ -383,15 +383,4 @@ def rgba8(rgb_linear, alpha) -> np.ndarray:
     from reference_shading.colour import linear_to_srgb8
 
     a = np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)
-    rgb = np.asarray(rgb_linear, np.float64)
-    if rgb.ndim != 3 or rgb.shape[-1] != 3 or rgb.shape[:2] != a.shape:
-        return np.dstack([linear_to_srgb8(np.nan_to_num(rgb)), a])
-    # the transfer function (a power per channel) only where the picture is not black: a render's
-    # background is exact zeros, which encode as linear_to_srgb8(0) (the function is per value)
-    lit = np.flatnonzero(rgb.reshape(-1, 3).any(axis=1))          # NaN counts as not black
-    out = np.empty(a.shape + (4,), np.uint8)
-    flat = out.reshape(-1, 4)
-    flat[:, :3] = linear_to_srgb8(np.zeros(3))
-    flat[lit, :3] = linear_to_srgb8(np.nan_to_num(np.take(rgb.reshape(-1, 3), lit, axis=0)))
-    out[..., 3] = a
-    return out
+    return np.dstack([linear_to_srgb8(np.nan_to_num(np.asarray(rgb_linear, np.float64))), a])

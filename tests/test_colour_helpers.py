@@ -97,26 +97,3 @@ def test_distinct_rows_refuses_a_hash_collision(monkeypatch):
     monkeypatch.setattr(C.np, "unique", real_unique)
     assert C.to_perceptual_few(rows).tobytes() == C.to_perceptual(rows).tobytes()
 
-
-def test_rgba8_skips_black_pixels_with_the_same_bytes():
-    from readkit.colour import rgba8
-    from reference_shading.colour import linear_to_srgb8
-
-    rng = np.random.default_rng(5)
-    rgb = rng.random((40, 30, 3)) * 1.3 - 0.1                   # some above 1, some below 0
-    figure = rng.random((40, 30)) > 0.6
-    rgb[~figure] = 0.0
-    rgb[0, 0] = [np.nan, 0.0, 0.0]
-    rgb[0, 1] = [-0.0, -0.0, 0.0]
-    rgb[0, 2] = [np.inf, -np.inf, 0.5]
-    rgb[0, 3] = [1e-9, 0.0, 0.0]
-    alpha = np.where(figure, rng.random((40, 30)), 0.0)
-    alpha[1, 1] = np.nan
-    want = np.dstack([linear_to_srgb8(np.nan_to_num(rgb)),
-                      np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)])
-    got = rgba8(rgb.astype(np.float32), alpha)
-    assert got.dtype == np.uint8 and got.shape == (40, 30, 4)
-    assert np.array_equal(got, np.dstack([linear_to_srgb8(np.nan_to_num(rgb.astype(np.float32).astype(np.float64))),
-                                          want[..., 3]]))
-    assert np.array_equal(rgba8(rgb, alpha), want)
-    assert got[0, 3, :3].tolist() == [0, 0, 0] and got[0, 2, :3].tolist() == [255, 0, 188]
