@@ -43,13 +43,19 @@ def enabled() -> bool:
     return os.environ.get("READKIT_NO_CACHE", "") in ("", "0")
 
 
-def cache_dir() -> Path:
-    """The folder of geometry entries (module docstring)."""
+def cache_root() -> Path:
+    """Where readkit keeps its caches: $READKIT_CACHE_DIR, else $XDG_CACHE_HOME/readkit, else
+    ~/.cache/readkit (the geometry here, the HTML report's compiled template beside it)."""
     root = os.environ.get("READKIT_CACHE_DIR")
     if not root:
         xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
         root = os.path.join(xdg, "readkit")
-    return Path(root) / "geometry"
+    return Path(root)
+
+
+def cache_dir() -> Path:
+    """The folder of geometry entries (module docstring)."""
+    return cache_root() / "geometry"
 
 
 def _self_contained(path: str, data: bytes) -> bool:
@@ -166,4 +172,4 @@ def store(key: str | None, geom: Geometry) -> None:
         pass
 
 
-__all__ = ["CACHE_FORMAT", "cache_dir", "enabled", "key_for", "lookup", "store"]
+__all__ = ["CACHE_FORMAT", "cache_dir", "cache_root", "enabled", "key_for", "lookup", "store"]

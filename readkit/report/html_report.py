@@ -665,10 +665,42 @@ def build_context(result: AuditResult, history: list[dict] | None = None) -> dic
     }
 
 
+class _TemplateCache(jinja2.FileSystemBytecodeCache):
+    """jinja2's bytecode cache of the compiled templates (~0.04 s of compiling a page) in readkit's
+    cache folder; jinja2 checks each entry against the template's source checksum. An entry that
+    cannot be read or written only costs the compile: the page never fails for it."""
+
+    def load_bytecode(self, bucket):
+        try:
+            super().load_bytecode(bucket)
+        except Exception:                       # a damaged entry (any unpickling / unmarshalling error)
+            bucket.reset()
+
+    def dump_bytecode(self, bucket):
+        try:
+            super().dump_bytecode(bucket)
+        except OSError:
+            pass
+
+
+def _template_cache() -> jinja2.BytecodeCache | None:
+    """The bytecode cache (READKIT_NO_CACHE=1, or a folder that cannot be made: none)."""
+    from reference_shading import geometry_cache
+
+    if not geometry_cache.enabled():
+        return None
+    folder = geometry_cache.cache_root() / "templates"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return _TemplateCache(str(folder))
+
+
 def _environment() -> jinja2.Environment:
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)), autoescape=True,
                               undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-                              keep_trailing_newline=True)
+                              keep_trailing_newline=True, bytecode_cache=_template_cache())
 
 
 def render_html(result: AuditResult, history: list[dict] | None = None) -> str:
