@@ -103,8 +103,10 @@ def test_perceptual_image_is_to_perceptual_of_the_image_converted_once(monkeypat
     rgb = _img(8, 9, 7)
     rgb[0, 0] = 0.0                                # black (NaN inside CAM16, 0 out of to_perceptual)
     calls = []
-    real = bands.to_perceptual
+    real, real_few = bands.to_perceptual, bands.to_perceptual_few
     monkeypatch.setattr(bands, "to_perceptual", lambda x, s: calls.append(len(x)) or real(x, s))
+    # a screenshot goes through the distinct-colour conversion (the same values)
+    monkeypatch.setattr(bands, "to_perceptual_few", lambda x, s: calls.append(len(x)) or real_few(x, s))
     for _ in range(3):
         np.testing.assert_array_equal(perceptual_image(rgb, "cam16ucs"), to_perceptual(rgb))
     assert calls == [63]
@@ -113,3 +115,17 @@ def test_perceptual_image_is_to_perceptual_of_the_image_converted_once(monkeypat
     assert calls == [63, 1]
     flat = rgb.reshape(-1, 3)                      # not an image: converted directly
     np.testing.assert_array_equal(perceptual_image(flat, "oklab"), to_perceptual(flat, "oklab"))
+
+
+def test_few_colours_gives_the_same_bits_for_paint():
+    # the albedo AOV's paint: a few flat colours, each converted once (few_colours=True), the same
+    # bits as converting every pixel
+    rng = np.random.default_rng(11)
+    paints = rng.random((5, 3))
+    albedo = paints[rng.integers(0, 5, (20, 16))]
+    mask = rng.random((20, 16)) > 0.3
+    want = to_perceptual(albedo[mask])
+    got = bands.perceptual_pixels(albedo, mask, "cam16ucs", few_colours=True)
+    assert got.tobytes() == want.tobytes()
+    again = bands.perceptual_pixels(albedo, mask, "cam16ucs")       # cached from the first call
+    assert again.tobytes() == want.tobytes()
