@@ -6,7 +6,10 @@ Each repetition runs, in a fresh interpreter with `python -X importtime`, one
 `readkit audit ROSTER --no-accuracy` (report.json only: `--no-html`; and once more with the page,
 for comparison) and sums the cumulative import time of the top-level imports it made, whenever
 they happened (start-up, or lazily during the audit). `seconds import_audit` is the median over
-the repetitions of the --no-html run; the largest top-level packages of the last run are listed.
+the repetitions of the --no-html run; the largest top-level packages of the last run are listed,
+with the own (self) import time per package and which module first imported each scipy subpackage.
+The warm-up run builds the examples if needed and fills the geometry cache
+(reference_shading.geometry_cache): the measured runs load cached meshes, as a second audit does.
 Python's own start-up imports (site, encodings) count too; -X importtime itself adds a little.
 The 1-minute load average is printed: on the shared VM the same imports move by 2x with the load.
 """
@@ -22,8 +25,10 @@ ROSTER = Path(__file__).resolve().parents[1] / "examples" / "tf2_roster" / "rost
 _LINE = re.compile(r"^import time:\s+(\d+) \|\s+(\d+) \|( +)(\S+)$")
 
 
-def import_seconds(roster: Path, *flags: str) -> tuple[float, list[tuple[float, str]]]:
-    """(seconds of top-level imports, [(seconds, module)] largest first) of one audit."""
+def import_seconds(roster: Path, *flags: str, breakdown: dict | None = None) -> tuple[float, list[tuple[float, str]]]:
+    """(seconds of top-level imports, [(seconds, module)] largest first) of one audit. `breakdown`
+    (a dict, filled in): own import time (self, not cumulative) summed per package ("scipy.x" per
+    scipy subpackage), and for each scipy subpackage the first non-scipy module that imported it."""
     with tempfile.TemporaryDirectory() as out:
         code = ("import sys; from readkit.cli import main; "
                 f"sys.exit(main(['audit', {str(roster)!r}, '--out', {out!r}, '--no-accuracy', *{list(flags)!r}]))")
@@ -32,12 +37,40 @@ def import_seconds(roster: Path, *flags: str) -> tuple[float, list[tuple[float, 
                               env=env)
     if done.returncode not in (0, 1):
         raise SystemExit(f"audit failed ({done.returncode}): {done.stderr[-2000:]}")
-    top = []
+    top, rows = [], []
     for line in done.stderr.splitlines():
         m = _LINE.match(line)
+        if m:
+            rows.append((int(m.group(1)) / 1e6, len(m.group(3)), m.group(4)))
         if m and len(m.group(3)) == 1:                 # one space: imported from the top, not by another import
             top.append((int(m.group(2)) / 1e6, m.group(4)))
+    if breakdown is not None:
+        _breakdown(rows, breakdown)
     return sum(s for s, _ in top), sorted(top, reverse=True)
+
+
+def _package(name: str) -> str:
+    parts = name.split(".")
+    return ".".join(parts[:2]) if parts[0] == "scipy" and len(parts) > 1 else parts[0]
+
+
+def _breakdown(rows, out: dict) -> None:
+    """Self time per package, and who first pulled in each scipy subpackage (rows: (self seconds,
+    indent, module) in -X importtime order: a module's line comes after its imports' lines)."""
+    own = out.setdefault("self", {})
+    for sec, _, name in rows:
+        own[_package(name)] = own.get(_package(name), 0.0) + sec
+    first = out.setdefault("first_importer", {})
+    for i, (_, indent, name) in enumerate(rows):
+        pkg = _package(name)
+        if pkg.startswith("scipy.") and pkg not in first:
+            depth = indent
+            for _, ind, parent in rows[i + 1:]:        # the enclosing imports follow, less indented
+                if ind < depth:
+                    depth = ind
+                    if not parent.startswith("scipy"):
+                        first[pkg] = parent
+                        break
 
 
 def main() -> None:
@@ -51,11 +84,17 @@ def main() -> None:
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at start")
     import_seconds(args.roster, "--no-html")            # warm the file cache and generated meshes
     lean, full = [], []
-    for _ in range(args.repeats):
-        s, top = import_seconds(args.roster, "--no-html")
+    for i in range(args.repeats):
+        breakdown = {} if i == args.repeats - 1 else None
+        s, top = import_seconds(args.roster, "--no-html", breakdown=breakdown)
         lean.append(s)
         full.append(import_seconds(args.roster)[0])
     print("largest top-level imports (--no-html): " + ", ".join(f"{m} {s:.3f}" for s, m in top[:10]))
+    own = sorted(breakdown["self"].items(), key=lambda kv: -kv[1])
+    print("own import time by package (--no-html, self, not cumulative): "
+          + ", ".join(f"{p} {s:.3f}" for p, s in own[:14]))
+    print("scipy subpackages, first imported by: "
+          + ", ".join(f"{p} <- {m}" for p, m in sorted(breakdown["first_importer"].items())))
     print(f"with the HTML page: {statistics.median(full):.3f} s (runs {', '.join(f'{x:.3f}' for x in full)})")
     print(f"--no-html runs: {', '.join(f'{x:.3f}' for x in lean)}")
     print(f"seconds import_audit {statistics.median(lean):.3f}")
