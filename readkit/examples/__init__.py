@@ -13,7 +13,9 @@ def lazy_module(name: str):
     library's importlib.util.LazyLoader recipe; registered in sys.modules, so every later
     `import name` gets the same module). The generators import trimesh so: checking their build
     stamp reads no trimesh attribute, and an audit of built examples whose meshes are in
-    reference_shading.geometry_cache never loads trimesh (~0.1 s of imports)."""
+    reference_shading.geometry_cache never loads trimesh (~0.1 s of imports). Python 3.11's
+    LazyLoader takes no lock: the first use must not race between threads (a build, or
+    meshio's parse, both run on the calling thread)."""
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.find_spec(name)
