@@ -127,6 +127,15 @@ def _matrix_rows(rgb: np.ndarray, m: np.ndarray) -> np.ndarray:
     return np.stack([m[i, 0] * r + m[i, 1] * g + m[i, 2] * b for i in range(3)], axis=-1)
 
 
+def finite(a) -> np.ndarray:
+    """np.nan_to_num(a) (NaN -> 0, +-inf -> +-the largest float), the same values and dtype, without
+    its five passes when every value is finite already (nearly always here: ~4x faster on a frame)."""
+    a = np.asarray(a)
+    if a.dtype.kind == "f" and np.isfinite(a).all():
+        return a.copy() if a.ndim else a[()]            # (a 0-d input gives a scalar, as nan_to_num's)
+    return np.nan_to_num(a)
+
+
 def linear_rgb_to_xyz(rgb) -> np.ndarray:
     """Linear sRGB (...,3) -> CIE XYZ with Y(white) = 1; negatives and NaN clipped to 0 first."""
     rgb = np.fmax(np.asarray(rgb, dtype=np.float64), 0.0)        # NaN and negatives -> 0
@@ -158,7 +167,7 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
                 out = colour.XYZ_to_Oklab(flat) * 100.0
             else:
                 out = colour.XYZ_to_Lab(flat, illuminant=_xy_of(_XYZ_W))
-    out = np.nan_to_num(np.asarray(out, dtype=np.float64), nan=0.0)   # black: J'=0, hue arbitrary
+    out = finite(np.asarray(out, dtype=np.float64))   # NaN (black: J'=0, hue arbitrary) -> 0
     return out.reshape(shape)
 
 
@@ -359,7 +368,7 @@ def simulate_cvd(rgb, kind: str, severity: float = 1.0) -> np.ndarray:
     if kind not in _MACHADO:
         raise ValueError(f"cvd kind {kind!r}: expected one of {', '.join(CVD_KINDS)}")
     m = _cvd_matrix(kind, float(severity))
-    rgb = np.clip(np.nan_to_num(np.asarray(rgb, float)), 0.0, None)
+    rgb = np.clip(finite(np.asarray(rgb, float)), 0.0, None)
     return np.clip(_matrix_rows(rgb, m), 0.0, 1.0)
 
 
@@ -382,5 +391,5 @@ def rgba8(rgb_linear, alpha) -> np.ndarray:
     """(H,W,4) uint8 sRGB of linear RGB, alpha from coverage: a frame as a picture for people."""
     from reference_shading.colour import linear_to_srgb8
 
-    a = np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)
-    return np.dstack([linear_to_srgb8(np.nan_to_num(np.asarray(rgb_linear, np.float64))), a])
+    a = np.round(np.clip(finite(alpha), 0, 1) * 255).astype(np.uint8)
+    return np.dstack([linear_to_srgb8(finite(np.asarray(rgb_linear, np.float64))), a])

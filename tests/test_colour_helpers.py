@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from readkit.colour import _M_RGB_TO_XYZ, circular_mean_hue, linear_rgb_to_xyz, simulate_cvd
 
@@ -97,3 +98,21 @@ def test_distinct_rows_refuses_a_hash_collision(monkeypatch):
     monkeypatch.setattr(C.np, "unique", real_unique)
     assert C.to_perceptual_few(rows).tobytes() == C.to_perceptual(rows).tobytes()
 
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from([0.0, -0.0, 1.5, -2.0, 1e308, -1e-310, np.nan, np.inf, -np.inf]), min_size=0, max_size=12),
+       st.sampled_from([np.float64, np.float32]))
+def test_finite_is_nan_to_num(values, dtype):
+    from readkit.colour import finite
+
+    with np.errstate(over="ignore"):                         # 1e308 overflows to inf in float32: that too
+        a = np.array(values, dtype=dtype)
+    want, got = np.nan_to_num(a), finite(a)
+    assert got.dtype == want.dtype and got.shape == want.shape and got.tobytes() == want.tobytes()
+    assert got is not a                                        # a copy, as nan_to_num's
+    if a.size:
+        one = finite(a[0])                                      # a scalar in, a scalar out
+        assert type(one) is type(np.nan_to_num(a[0])) and np.asarray(one).tobytes() == np.asarray(np.nan_to_num(a[0])).tobytes()
+    ints = np.array([1, 2, 3])
+    assert finite(ints).tobytes() == np.nan_to_num(ints).tobytes()

@@ -40,7 +40,7 @@ from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, de
 from readkit.analyzers.bands import (FLAT_SPREAD, clean, figure_mask, finite_or_none, half_resolution,
                                     perceptual_on_mask, shading_spread)
 from readkit.analyzers.evidence import Overlay, Picture, PlotSeries
-from readkit.colour import SPACE_LABEL, rgba8
+from readkit.colour import SPACE_LABEL, finite, rgba8
 
 ID = "rim_highlight"
 DELTA = 1.8            # J' units: brighter/darker than this counts as rim/outline (2 ×0.907, viewing conditions)
@@ -92,7 +92,7 @@ def outward_up(frame, mask) -> tuple[np.ndarray, np.ndarray, str]:
     angle = np.degrees(np.arctan2(oy_up, ox)) % 360.0
     n = frame.aovs.get("normal")
     if n is not None and np.asarray(n).shape == mask.shape + (3,):
-        n = np.nan_to_num(np.asarray(n, float))
+        n = finite(np.asarray(n, float))
         up = np.clip(n[..., 1], -1.0, 1.0)
         return up, angle, "aov normal (+Y up)"
     return oy_up, angle, "mask gradient"
@@ -111,7 +111,7 @@ def outward_up_at(frame, mask, at) -> tuple[np.ndarray, np.ndarray, str]:
     angle = np.degrees(np.arctan2(oy_up, ox)) % 360.0
     n = frame.aovs.get("normal")
     if n is not None and np.asarray(n).shape == mask.shape + (3,):
-        up = np.clip(np.nan_to_num(np.asarray(np.asarray(n)[..., 1][at], float)), -1.0, 1.0)
+        up = np.clip(finite(np.asarray(np.asarray(n)[..., 1][at], float)), -1.0, 1.0)
         return up, angle, "aov normal (+Y up)"
     return oy_up, angle, "mask gradient"
 

@@ -55,7 +55,7 @@ from readkit.analyzers.base import (Analyzer, Measurement, Metric, Threshold, de
 from readkit.analyzers.bands import (FLAT_SPREAD, albedo_regions, clean, figure_mask, finite_or_none, finite_rows, half_resolution,
                                      perceptual_pixels, take_rows)
 from readkit.analyzers.evidence import PlotSeries
-from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, hue_angle, hue_difference,
+from readkit.colour import (SPACE_LABEL, chroma, circular_mean_hue, finite, hue_angle, hue_difference,
                             luminance, to_perceptual, warmth)
 
 ID = "shadow_hue_shift"
@@ -99,7 +99,7 @@ def darkened(albedo: np.ndarray, shaded: np.ndarray) -> np.ndarray:
     """Plain darkening: albedo (N,3) scaled to each shaded pixel's luminance (0 where Y(albedo) = 0)."""
     ya, ys = luminance(albedo), luminance(shaded)
     s = np.where(ya > 1e-12, ys / np.maximum(ya, 1e-12), 0.0)
-    a = np.clip(np.nan_to_num(albedo), 0.0, None)
+    a = np.clip(finite(albedo), 0.0, None)
     out = np.empty(a.shape, np.result_type(a, s))
     for c in range(3):                      # per channel: (N,3) * (N,1) runs a length-3 inner loop
         np.multiply(a[:, c], s, out=out[:, c])

@@ -52,7 +52,7 @@ from readkit.analyzers.base import (Analyzer, Frame, Grading, Inputs, Measuremen
 from readkit.analyzers.bands import finite_rows, perceptual_pixels, take_rows
 from readkit.analyzers.evidence import ImageGrid, Matrix, Picture, PlotSeries
 from readkit.analyzers.team_previews import preview_evidence
-from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, grayscale, hue_difference,
+from readkit.colour import (CVD_KINDS, SPACE_LABEL, circular_mean_hue, delta_e, finite, grayscale, hue_difference,
                             simulate_cvd, to_perceptual, warmth)
 
 CHECK = "team_separation"
@@ -111,9 +111,9 @@ def downsample_frame(frame: Frame, factor: int) -> Frame:
         return frame
     rgb, alpha = rgb[:h, :w], alpha[:h, :w]
     ok = finite_rows(rgb) & np.isfinite(alpha)
-    a = np.where(ok, np.clip(np.nan_to_num(alpha), 0.0, 1.0), 0.0)
+    a = np.where(ok, np.clip(finite(alpha), 0.0, 1.0), 0.0)
     # per channel (a length-3 broadcast is ~10x slower), into the same (h, w, 3) layout for the sums
-    rgb0 = np.nan_to_num(rgb)
+    rgb0 = finite(rgb)
     pm = np.empty((h, w, 3))
     for c in range(3):
         pm[..., c] = np.where(ok, rgb0[..., c] * a, 0.0)
@@ -343,7 +343,7 @@ def _crossed_picture(frame: Frame, figure: np.ndarray, crossed: np.ndarray, othe
     that team's mean colour, the background white."""
     h, w = figure.shape
     out = np.full((h, w, 3), 255, np.uint8)
-    grey = linear_to_srgb8(grayscale(np.nan_to_num(np.asarray(frame.rgb, float))[figure]) * 0.6 + 0.2)
+    grey = linear_to_srgb8(grayscale(finite(np.asarray(frame.rgb, float))[figure]) * 0.6 + 0.2)
     out[figure] = grey
     hit = np.zeros((h, w), bool)
     hit[figure] = crossed

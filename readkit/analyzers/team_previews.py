@@ -15,7 +15,7 @@ import numpy as np
 
 from readkit.analyzers.base import Frame
 from readkit.analyzers.evidence import ImageGrid, Picture
-from readkit.colour import grayscale, rgba8, simulate_cvd
+from readkit.colour import finite, grayscale, rgba8, simulate_cvd
 
 PREVIEW_CVD = ("protan", "deutan", "tritan")     # full severity: the strongest form of each
 COMPARE_PX = 80        # longest side of each team picture in the side-by-side comparison
@@ -37,7 +37,7 @@ def previews(frames: dict[tuple[str, str, str], Frame]) -> dict[str, dict]:
     out: dict[str, dict] = {f"cvd:{k}": {} for k in PREVIEW_CVD}
     out["grayscale"] = {}
     for key, fr in frames.items():
-        rgb = np.clip(np.nan_to_num(np.asarray(fr.rgb, np.float64)), 0.0, 1.0)
+        rgb = np.clip(finite(np.asarray(fr.rgb, np.float64)), 0.0, 1.0)
         for k in PREVIEW_CVD:
             with warnings.catch_warnings():     # colour-science notes that tritan is an approximation
                 warnings.simplefilter("ignore")

@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from readkit.analyzers.base import Inputs, Measurement, incomplete
-from readkit.colour import chroma, circular_mean_hue, hue_angle, hue_difference, to_perceptual, warmth
+from readkit.colour import chroma, circular_mean_hue, finite, hue_angle, hue_difference, to_perceptual, warmth
 
 RING_PX = 3              # ring width at the analysed size (ANALYZERS.md: 2–4 px)
 JND = 3.0                # ΔE (CAM16-UCS units) a viewer just notices (ANALYZERS.md: ≈ 2–3)
@@ -59,12 +59,12 @@ def composite(background: np.ndarray, rgb: np.ndarray, alpha: np.ndarray, foot: 
     (clipped to the background), the figure's alpha in that window, and the window's (top, left).
     Out-of-frame parts of the figure are cut off."""
     bg = np.asarray(background, np.float64)
-    a = np.clip(np.nan_to_num(np.asarray(alpha, np.float64)), 0.0, 1.0)
+    a = np.clip(finite(np.asarray(alpha, np.float64)), 0.0, 1.0)
     rows, cols = np.flatnonzero(a.any(axis=1)), np.flatnonzero(a.any(axis=0))
     if rows.size == 0:
         raise ValueError("the figure covers no pixel")
     a = a[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
-    fg = np.nan_to_num(np.asarray(rgb, np.float64))[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+    fg = finite(np.asarray(rgb, np.float64))[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
     h, w = a.shape
     H, W = bg.shape[:2]
     top = int(round(foot[1] * H)) - h
