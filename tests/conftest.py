@@ -2,7 +2,9 @@
 readkit/analyzers/__init__.py would (each becomes a module whose ANALYZER it is)."""
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import sys
 import tempfile
 import types
@@ -12,8 +14,10 @@ import pytest
 import readkit.analyzers
 
 # loaded meshes are cached by content (reference_shading.geometry_cache): the tests' entries go to a
-# folder of their own, not to the user's ~/.cache/readkit
-os.environ.setdefault("READKIT_CACHE_DIR", tempfile.mkdtemp(prefix="readkit-test-cache-"))
+# folder of their own, not to the user's ~/.cache/readkit, removed when the session ends
+if "READKIT_CACHE_DIR" not in os.environ:
+    os.environ["READKIT_CACHE_DIR"] = tempfile.mkdtemp(prefix="readkit-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["READKIT_CACHE_DIR"], ignore_errors=True)
 
 
 @pytest.fixture
