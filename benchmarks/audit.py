@@ -209,7 +209,9 @@ def main(roster=ROSTER) -> None:
           f"{'16 at a time (Embree packets)' if packets.AVAILABLE else 'one at a time (embreex)'}, the floor one "
           f"at a time (embreex); load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at start")
 
-    run_audit(roster, only="value_gradient")        # warm-up: meshes generated/loaded, imports, caches
+    # warm-up: meshes generated/loaded (and kept in reference_shading.geometry_cache, so the timed run
+    # reads them back as any audit after the first does), imports, caches
+    run_audit(roster, only="value_gradient")
     for f in floor.values():
         for k in f:
             f[k] = 0.0
