@@ -127,6 +127,15 @@ def _matrix_rows(rgb: np.ndarray, m: np.ndarray) -> np.ndarray:
     return np.stack([m[i, 0] * r + m[i, 1] * g + m[i, 2] * b for i in range(3)], axis=-1)
 
 
+def finite(a) -> np.ndarray:
+    """np.nan_to_num(a) (NaN -> 0, +-inf -> +-the largest float), the same values and dtype, without
+    its five passes when every value is finite already (nearly always here: ~4x faster on a frame)."""
+    a = np.asarray(a)
+    if a.dtype.kind == "f" and np.isfinite(a).all():
+        return a.copy() if a.ndim else a[()]            # (a 0-d input gives a scalar, as nan_to_num's)
+    return np.nan_to_num(a)
+
+
 def linear_rgb_to_xyz(rgb) -> np.ndarray:
     """Linear sRGB (...,3) -> CIE XYZ with Y(white) = 1; negatives and NaN clipped to 0 first."""
     rgb = np.fmax(np.asarray(rgb, dtype=np.float64), 0.0)        # NaN and negatives -> 0
@@ -158,8 +167,42 @@ def to_perceptual(rgb, space: str = "cam16ucs") -> np.ndarray:
                 out = colour.XYZ_to_Oklab(flat) * 100.0
             else:
                 out = colour.XYZ_to_Lab(flat, illuminant=_xy_of(_XYZ_W))
-    out = np.nan_to_num(np.asarray(out, dtype=np.float64), nan=0.0)   # black: J'=0, hue arbitrary
+    out = finite(np.asarray(out, dtype=np.float64))   # NaN (black: J'=0, hue arbitrary) -> 0
     return out.reshape(shape)
+
+
+def to_perceptual_few(rgb, space: str = "cam16ucs") -> np.ndarray:
+    """to_perceptual(rgb, space), bit for bit, for colours with many exact repeats (paint from the
+    albedo AOV, flat areas of a screenshot): each distinct (...,3) row is converted once and the
+    results scattered back. Rows are the same when their float64 bytes are (a 64-bit hash of the
+    bytes groups them; the grouping is then checked row by row, and any hash collision falls back to
+    converting every row). The conversion is per pixel, so the values are those of to_perceptual;
+    with few repeats it costs a sort more (use to_perceptual there)."""
+    arr = np.ascontiguousarray(rgb, dtype=np.float64)
+    shape = arr.shape
+    flat = arr.reshape(-1, 3) if arr.ndim >= 1 and shape[-1:] == (3,) else None
+    if flat is None or len(flat) < 2:
+        return to_perceptual(arr, space)
+    rows = distinct_rows(flat)
+    if rows is None:
+        return to_perceptual(arr, space)
+    first, inverse = rows
+    return np.take(to_perceptual(np.take(flat, first, axis=0), space), inverse, axis=0).reshape(shape)
+
+
+def distinct_rows(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(first, inverse) of a C-contiguous (N,3) float64 array: flat[first][inverse] equals flat byte
+    for byte (first: the index of one row of each group). None when a 64-bit hash of the rows'
+    bytes put two different rows in one group (then nothing is grouped)."""
+    bits = flat.view(np.uint64)
+    key = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+    key ^= bits[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
+    key ^= bits[:, 2]
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    if not np.array_equal(np.take(bits, first, axis=0)[inverse], bits):
+        return None                                         # a collision: two colours, one hash
+    return first, inverse
 
 
 def _cam16ucs_reference(xyz, v: ViewingConditions) -> np.ndarray:
@@ -325,7 +368,7 @@ def simulate_cvd(rgb, kind: str, severity: float = 1.0) -> np.ndarray:
     if kind not in _MACHADO:
         raise ValueError(f"cvd kind {kind!r}: expected one of {', '.join(CVD_KINDS)}")
     m = _cvd_matrix(kind, float(severity))
-    rgb = np.clip(np.nan_to_num(np.asarray(rgb, float)), 0.0, None)
+    rgb = np.clip(finite(np.asarray(rgb, float)), 0.0, None)
     return np.clip(_matrix_rows(rgb, m), 0.0, 1.0)
 
 
@@ -348,5 +391,5 @@ def rgba8(rgb_linear, alpha) -> np.ndarray:
     """(H,W,4) uint8 sRGB of linear RGB, alpha from coverage: a frame as a picture for people."""
     from reference_shading.colour import linear_to_srgb8
 
-    a = np.round(np.clip(np.nan_to_num(alpha), 0, 1) * 255).astype(np.uint8)
-    return np.dstack([linear_to_srgb8(np.nan_to_num(np.asarray(rgb_linear, np.float64))), a])
+    a = np.round(np.clip(finite(alpha), 0, 1) * 255).astype(np.uint8)
+    return np.dstack([linear_to_srgb8(finite(np.asarray(rgb_linear, np.float64))), a])

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from readkit.colour import _M_RGB_TO_XYZ, circular_mean_hue, linear_rgb_to_xyz, simulate_cvd
 
@@ -46,3 +47,72 @@ def test_simulate_cvd_severity_zero_is_identity_and_full_deutan_merges_red_and_g
     # full deuteranopia: red and green move towards each other (their distance shrinks by > 2x)
     assert np.linalg.norm(red - green) < 0.5 * np.linalg.norm(rgb[0] - rgb[1])
     np.testing.assert_array_equal(simulate_cvd(rgb, "deutan", 1.0), np.stack([red, green]))   # cached matrix, same answer
+
+
+# ------------------------------------------------------------------------------ fast paths, same bits
+
+def _awkward_colours(rng, n=4000, palette=12):
+    """Linear RGB rows: a few paints repeated many times, plus edge values (NaN, ±0, inf, negatives)."""
+    paints = rng.random((palette, 3)).astype(np.float32).astype(np.float64)
+    rows = paints[rng.integers(0, palette, n)]
+    rows[:8] = [[np.nan, 0.2, 0.3], [-0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [np.inf, 0.5, -1.0],
+                [-0.2, 0.1, 0.9], [1e-12, 0.0, 0.0], [3.0, 2.0, 1.5], [np.nan, np.nan, np.nan]]
+    return rows
+
+
+@pytest.mark.parametrize("space", ["cam16ucs", "oklab", "cielab"])
+def test_to_perceptual_few_gives_to_perceptual_bit_for_bit(space):
+    from readkit.colour import to_perceptual, to_perceptual_few
+
+    rows = _awkward_colours(np.random.default_rng(3))
+    want = to_perceptual(rows, space)
+    got = to_perceptual_few(rows, space)
+    assert got.shape == want.shape and got.tobytes() == want.tobytes()
+    image = rows[:3000].reshape(50, 60, 3)                     # (H,W,3) keeps its shape
+    assert to_perceptual_few(image, space).tobytes() == to_perceptual(image, space).tobytes()
+    for one in (rows[:1], rows[0]):                             # one colour, (1,3) or (3,)
+        assert to_perceptual_few(one, space).tobytes() == to_perceptual(one, space).tobytes()
+
+
+def test_distinct_rows_groups_by_exact_bytes():
+    from readkit.colour import distinct_rows
+
+    rows = np.array([[0.0, 0.0, 0.0], [-0.0, 0.0, 0.0], [0.5, 0.25, 1.0], [0.0, 0.0, 0.0], [0.5, 0.25, 1.0]])
+    first, inverse = distinct_rows(rows)
+    assert len(first) == 3                                      # -0.0 is its own colour: its bytes differ
+    assert rows[first][inverse].tobytes() == rows.tobytes()
+    assert inverse[0] == inverse[3] and inverse[2] == inverse[4] and inverse[0] != inverse[1]
+
+
+def test_distinct_rows_refuses_a_hash_collision(monkeypatch):
+    import readkit.colour as C
+
+    rows = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    real_unique = np.unique
+
+    def colliding(key, **kw):              # every row the same hash: the check must catch it
+        return real_unique(np.zeros_like(key), **kw)
+
+    monkeypatch.setattr(C.np, "unique", colliding)
+    assert C.distinct_rows(rows) is None
+    monkeypatch.setattr(C.np, "unique", real_unique)
+    assert C.to_perceptual_few(rows).tobytes() == C.to_perceptual(rows).tobytes()
+
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.sampled_from([0.0, -0.0, 1.5, -2.0, 1e308, -1e-310, np.nan, np.inf, -np.inf]), min_size=0, max_size=12),
+       st.sampled_from([np.float64, np.float32]))
+def test_finite_is_nan_to_num(values, dtype):
+    from readkit.colour import finite
+
+    with np.errstate(over="ignore"):                         # 1e308 overflows to inf in float32: that too
+        a = np.array(values, dtype=dtype)
+    want, got = np.nan_to_num(a), finite(a)
+    assert got.dtype == want.dtype and got.shape == want.shape and got.tobytes() == want.tobytes()
+    assert got is not a                                        # a copy, as nan_to_num's
+    if a.size:
+        one = finite(a[0])                                      # a scalar in, a scalar out
+        assert type(one) is type(np.nan_to_num(a[0])) and np.asarray(one).tobytes() == np.asarray(np.nan_to_num(a[0])).tobytes()
+    ints = np.array([1, 2, 3])
+    assert finite(ints).tobytes() == np.nan_to_num(ints).tobytes()
