@@ -144,7 +144,7 @@ def test_a_class_that_cannot_be_rendered_is_the_error_entry_of_its_items(folder)
     # subject_task with its class's bare result in error returns that error (collect makes it the
     # (item, class) error entry) instead of analysing the item without its bare class
     from readkit.audit.items import collect, plan_jobs
-    from readkit.audit.item_tasks import analysis_context, bare_needed, split_jobs, subject_task
+    from readkit.audit.item_tasks import analysis_context, bare_needed, bases_of, split_jobs, subject_task
     from readkit.inputs.items import load_items
     from readkit.inputs.roster import load_roster
 
@@ -154,7 +154,7 @@ def test_a_class_that_cannot_be_rendered_is_the_error_entry_of_its_items(folder)
     bare_jobs, subjects = split_jobs(jobs)
     broken = [{"error": "ValueError: mesh gone", "cls": j.cls} for j in bare_jobs]
     cap = subjects["cap::box"]
-    assert subject_task(cap, [broken[k] for k in bare_needed(bare_jobs, "box")],
+    assert subject_task(cap, [bare_jobs[k] for k in bases_of(bare_jobs, cap)], [broken[k] for k in bare_needed(bare_jobs, "box")],
                         analysis_context(roster, item_file)) == {"error": "ValueError: mesh gone"}
     stream = [("bare", i, b, None) for i, b in enumerate(broken)] + [("subject", "cap::box", {"error": "ValueError: mesh gone"}, None)]
     measurements, renders = collect(stream, bare_jobs, {"cap::box": cap}, errors)

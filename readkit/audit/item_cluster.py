@@ -17,9 +17,16 @@ What keeps the cluster's own cost down (benchmarks/items.py measures it):
   the first task pays for no import and every task runs as fast as in-process;
 - the item checks run on the workers, inside each item × class task (readkit.audit.item_tasks):
   the client only collects findings, so it is not the bottleneck of a many-worker run;
+- each class × team's bare Job (its mesh, materials and textures) is one task's result (item_tasks.
+  same), named by its bare task and by every item task on that class: it travels to each worker
+  once, not with every item (an item task carries only what the item adds, item_jobs.Worn, and
+  the worker merges the two), and dask can make it again from the graph if its worker dies; the
+  analysis context is sent once the same way;
 - the bare classes are submitted first (every item needs them), then the subjects in small
   batches, so the workers start while the rest of the graph is still being sent; each worker
   fetches a bare result once;
+- the workers' statistical profiler (a thread sampling the task's stack every 10 ms, for the
+  dashboard, which is off) is switched off;
 - a LocalCluster's client fetches results from the workers directly, and a subject's result is
   released on its worker as soon as the client has it.
 """
@@ -40,6 +47,8 @@ BATCH = 8                                  # subject tasks per submission (the f
 # arena: the same jobs took 12-33 % longer in a thread than in the main thread (4.65 and 5.28 s vs
 # 4.17 and 3.96 s, the example), and as long with one arena (why the arena costs was not traced).
 WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "1"}
+# the workers' profiler samples the running task every 10 ms for the dashboard (off here)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 _M_ARENA_MAX = -8                          # glibc malloc.h
 
 
@@ -90,7 +99,7 @@ def local_cluster(workers: int | None = None):
     # set before the worker process is spawned (glibc and OpenBLAS read them at start; the nanny's
     # `env` is applied inside the started worker, too late for them)
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ, **WORKER_CONFIG}):
         return LocalCluster(n_workers=int(workers or os.cpu_count() or 1), threads_per_worker=1, processes=True,
                             dashboard_address=None, silence_logs=logging.ERROR, preload=[PRELOAD])
 
@@ -143,22 +152,26 @@ def iter_tasks_on_dask(bare_jobs, subjects: dict, context, client, progress=None
     at a time. A failure is the task's one-line reason (result None)."""
     from dask.distributed import as_completed
 
-    from readkit.audit.item_tasks import bare_needed, bare_task, subject_task
+    from readkit.audit.item_tasks import bare_needed, bare_task, bases_of, same, subject_task
 
     total, t0 = len(bare_jobs) + len(subjects), time.perf_counter()
     futures = as_completed()
     name = {}
     with warnings.catch_warnings():   # jobs travel inside the graph on purpose: a dead worker's jobs re-run
         warnings.filterwarnings("ignore", message=".*large graph.*")
-        bare = client.map(on_worker, [bare_task] * len(bare_jobs), bare_jobs, key=[task_key("bare", i, j.subject + "-" + j.team)
+        classes = client.map(same, bare_jobs, key=[task_key("class", i, j.subject + "-" + j.team)
+                                                    for i, j in enumerate(bare_jobs)], pure=False)
+        ctx = client.submit(same, context, key=task_key("context", 0, "items"), pure=False)
+        bare = client.map(on_worker, [bare_task] * len(bare_jobs), classes, key=[task_key("bare", i, j.subject + "-" + j.team)
                                                       for i, j in enumerate(bare_jobs)], pure=False)
         for i, f in enumerate(bare):
             name[f.key] = ("bare", i)
             futures.add(f)
         items = list(subjects.items())
         for start in range(0, len(items), BATCH):
-            for k, (subj, jobs) in enumerate(items[start:start + BATCH], start):
-                f = client.submit(on_worker, subject_task, jobs, [bare[b] for b in bare_needed(bare_jobs, jobs[0].cls)], context,
+            for k, (subj, worn) in enumerate(items[start:start + BATCH], start):
+                f = client.submit(on_worker, subject_task, worn, [classes[b] for b in bases_of(bare_jobs, worn)],
+                                  [bare[b] for b in bare_needed(bare_jobs, worn[0].cls)], ctx,
                                   key=task_key("subject", k, subj), pure=False)
                 name[f.key] = ("subject", subj)
                 futures.add(f)

@@ -2,6 +2,11 @@
 in every view, plus its silhouettes for the first team. A Job carries everything it needs (geometry,
 materials, rig, quality) so that it can run on a worker that does not share the client's files;
 run_job is a pure function of it.
+
+A worn job travels in two parts: its class's bare Job (sent to each worker once, shared by every item
+on that class) and a Worn (what the item adds: its placed mesh, material and facts); wear(bare, worn)
+merges them where the job runs, so the client neither builds the merged mesh nor sends the class's
+mesh and textures with every item.
 """
 from __future__ import annotations
 
@@ -160,31 +165,66 @@ def class_job(roster, cls: str, team: str, views, sizes, silhouette_views=None) 
                silhouette_views=list(views if silhouette_views is None else silhouette_views), height_px=q.height_px, spp=q.spp)
 
 
-def item_job(roster, item, cls: str, team: str, views, sizes) -> Job:
-    """The job of `item` worn by `cls` for `team` (readkit.inputs.items.placed puts it in the
-    class's model space)."""
+@dataclass
+class Worn:
+    """What `item` adds to its class's bare job for one team (wear() merges the two)."""
+    cls: str
+    team: str
+    item: str
+    geometry: object                 # the item's Geometry, placed in the class's model space
+    material: Material               # its material for this team (a texture goes in later: item_texture)
+    drop_parts: list                 # class parts the item replaces (a weapon: the stock weapon)
+    facts: ItemFacts                 # texel densities filled in by wear()
+    item_texture: tuple | None       # (TextureSource, tint), made into the texture by prepared()
+    texture_shape: tuple | None      # the albedo texture's shape (texel density), None: untextured
+    colour_space: object = None
+
+    @property
+    def subject(self) -> str:
+        return f"{self.item}::{self.cls}"
+
+
+def item_job(roster, item, cls: str, team: str, views=None, sizes=None) -> Worn:
+    """What `item` worn by `cls` for `team` adds to the class's bare job (readkit.inputs.items.placed
+    puts it in the class's model space); the views and silhouette sizes are the bare job's."""
     from readkit.inputs.items import placed
 
-    job = class_job(roster, cls, team, views, sizes)
     spec = roster.classes[cls]
     library = spec.materials.get(team) or roster.teams[team].materials
     variant = item.variants[team]
     mat = item_material(item, variant, library)
-    ig = placed(item, spec)
-    drop = roster.part_roles(cls).get("weapon", []) if item.kind == "weapon" else []
-    geom = worn_geometry(job.geometry, len(job.materials), ig, drop)
-    roles = {**job.roles, ITEM_PART: [ITEM_PART]}
-    item_faces = np.asarray(geom.face_part) == len(geom.part_names) - 1
     texture = variant.texture if variant.texture is not None else mat.albedo_texture     # (only its shape here)
     facts = ItemFacts(kind=item.kind, limits=dict(item.limits), triangles=int(len(item.geometry.faces)),
                       textures={team: mat.albedo_texture} if mat.albedo_texture is not None else {},
                       texture_refs={team: variant.texture_ref} if variant.texture_ref else {},
-                      texel_density=texel_density(geom, item_faces, texture),
-                      class_texel_density=class_density(job.geometry, job.materials),
-                      class_texture_energy=None)                    # prepared() measures it
-    return dataclasses.replace(job, item=item.name, geometry=geom, materials=job.materials + [mat], roles=roles,
-                               facts=facts, colour_space=roster.quality.colour_space,
-                               item_texture=None if variant.texture is None else (variant.texture, item_tint(variant)))
+                      texel_density=None, class_texel_density=None,          # wear() measures them
+                      class_texture_energy=None)                            # prepared() measures it
+    return Worn(cls=cls, team=team, item=item.name, geometry=placed(item, spec), material=mat,
+                drop_parts=list(roster.part_roles(cls).get("weapon", []) if item.kind == "weapon" else []),
+                facts=facts, item_texture=None if variant.texture is None else (variant.texture, item_tint(variant)),
+                texture_shape=None if texture is None else tuple(texture.shape), colour_space=roster.quality.colour_space)
+
+
+class _Shape:
+    """Stands for a texture in texel_density, which reads only its shape."""
+    def __init__(self, shape):
+        self.shape = shape
+
+
+def wear(bare: Job, worn: Worn) -> Job:
+    """The Job of `worn` on its class: the bare job's geometry with the item's faces (readkit.inputs.
+    worn.worn_geometry), its materials plus the item's, the item part's role, and the facts' texel
+    densities (the item's faces against its texture, the class's own)."""
+    if (bare.cls, bare.team) != (worn.cls, worn.team):
+        raise ValueError(f"{worn.subject}: worn on the bare job of {bare.cls}/{bare.team}, not {worn.cls}/{worn.team}")
+    geom = worn_geometry(bare.geometry, len(bare.materials), worn.geometry, worn.drop_parts)
+    item_faces = np.asarray(geom.face_part) == len(geom.part_names) - 1
+    texture = None if worn.texture_shape is None else _Shape(worn.texture_shape)
+    facts = dataclasses.replace(worn.facts, texel_density=texel_density(geom, item_faces, texture),
+                                class_texel_density=class_density(bare.geometry, bare.materials))
+    return dataclasses.replace(bare, item=worn.item, geometry=geom, materials=bare.materials + [worn.material],
+                               roles={**bare.roles, ITEM_PART: [ITEM_PART]}, facts=facts,
+                               colour_space=worn.colour_space, item_texture=worn.item_texture)
 
 
 def eta_label(done: int, total: int, started: float, label: str, now: float) -> str:

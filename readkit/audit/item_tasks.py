@@ -5,7 +5,8 @@ so both give the same findings):
   silhouettes of every class in its first-team job, with their shape descriptors), shared by every
   item on that class. It never
   raises: a failure is returned as {"error": reason}, so one broken class does not fail every item.
-- subject_task(jobs, bare, context): one item on one class: its jobs (one per team) rendered, then
+- subject_task(worn, classes, bare, context): one item on one class: its jobs (one per team: each
+  Worn merged with its class's bare Job, item_jobs.wear, where the task runs) rendered, then
   the item checks run on it beside the bare classes, graded with the item file's [thresholds];
   returns its findings and its renders. On a cluster this runs on the worker, so the client only
   collects findings (the checks cost about as much as the renders: left on the client they would
@@ -66,15 +67,16 @@ def bare_task(job) -> dict:
         return {"error": f"{type(exc).__name__}: {one_line(exc)}", "cls": job.cls}
 
 
-def subject_task(jobs: list, bare: list, context: AnalysisContext) -> dict:
+def subject_task(worn: list, classes: list, bare: list, context: AnalysisContext) -> dict:
     """{"measurements": [...], "renders": {...}} of one item on one class (module docstring), or
-    {"error": reason} when its class's bare render failed. A job that raises raises (the caller
+    {"error": reason} when its class's bare render failed. `worn`: the item's Worn per team,
+    `classes`: the class's bare Job for each (the same order). A job that raises raises (the caller
     makes it the subject's error entry); a check that raises is that check's error finding."""
     from readkit.analyzers import item_analyzers
     from readkit.audit.analyze import error_finding, run_analyzer
-    from readkit.audit.item_jobs import prepared, run_job
+    from readkit.audit.item_jobs import prepared, run_job, wear
 
-    cls, subj = jobs[0].cls, jobs[0].subject
+    cls, subj = worn[0].cls, worn[0].subject
     inputs = dataclasses.replace(context.base, frames={}, silhouettes={}, items={},
                                  bare_frames={}, bare_silhouettes={}, bare_descriptors={})
     for res in bare:
@@ -86,8 +88,8 @@ def subject_task(jobs: list, bare: list, context: AnalysisContext) -> dict:
         inputs.bare_silhouettes.update(res["silhouettes"])
         inputs.bare_descriptors.update(res.get("descriptors", {}))
     renders = {}
-    for job in jobs:
-        job = prepared(job)
+    for w, base in zip(worn, classes, strict=True):
+        job = prepared(wear(base, w))
         res = run_job(job)
         renders.update(res["renders"])
         inputs.frames.update(res["frames"])
@@ -121,10 +123,23 @@ def split_jobs(jobs) -> tuple[list, dict]:
     return bare, subjects
 
 
+def bases_of(bare_jobs, worn: list) -> list[int]:
+    """Index of each Worn's class bare job (the same class and team) in bare_jobs."""
+    at = {(j.cls, j.team): i for i, j in enumerate(bare_jobs)}
+    return [at[(w.cls, w.team)] for w in worn]
+
+
+def same(x):
+    """x itself: a task whose result is its input, so a class's bare Job is one piece of data on the
+    cluster that every task on that class names (dask moves it to each worker once, and can make
+    it again from the graph if a worker dies)."""
+    return x
+
+
 def bare_needed(bare_jobs, cls: str) -> list[int]:
     """Indices of the bare jobs a subject on `cls` needs: every job with silhouettes (the nearest
     class is searched among all) and its own class's frames."""
     return [i for i, j in enumerate(bare_jobs) if j.sizes or j.cls == cls]
 
 
-__all__ = ["AnalysisContext", "analysis_context", "bare_needed", "bare_task", "split_jobs", "subject_task"]
+__all__ = ["AnalysisContext", "analysis_context", "bare_needed", "bare_task", "bases_of", "same", "split_jobs", "subject_task"]

@@ -2,8 +2,8 @@
 
 1. load     the roster and the item file (readkit.inputs.items.load_items; a bad file: ValueError).
 2. jobs     one per class × team bare (rendered once, shared by every item on that class) and one
-            per item × class × team worn (readkit.audit.item_jobs); silhouettes in each subject's
-            first-team job.
+            per item × class × team worn (readkit.audit.item_jobs.Worn: what the item adds, merged
+            with its class's bare job where it runs); silhouettes in each subject's first-team job.
 3. run      tasks (readkit.audit.item_tasks): the bare jobs, then one task per item × class that
             renders its jobs and runs the item checks (readkit.analyzers.item_analyzers) on it,
             graded with the item file's [thresholds] over the checks' defaults (the roster's team
@@ -24,7 +24,7 @@ from readkit.analyzers.base import Measurement
 from readkit.analyzers.items_base import subject
 from readkit.audit.analyze import error_finding
 from readkit.audit.item_jobs import class_job, eta_label, item_job
-from readkit.audit.item_tasks import analysis_context, bare_needed, bare_task, split_jobs, subject_task
+from readkit.audit.item_tasks import analysis_context, bare_needed, bare_task, bases_of, split_jobs, subject_task
 from readkit.audit.result import AuditResult
 from readkit.inputs.items import load_items
 from readkit.inputs.roster import load_roster
@@ -76,10 +76,10 @@ def iter_tasks_in_process(bare_jobs, subjects: dict, context, progress=None):
         if progress:
             progress("render", done, total, eta_label(done, total, t0, job.subject, time.perf_counter()))
         yield "bare", i, bare[-1], None
-    for subj, jobs in subjects.items():
+    for subj, worn in subjects.items():
         try:
-            out = ("subject", subj, subject_task(jobs, [bare[k] for k in bare_needed(bare_jobs, jobs[0].cls)], context),
-                   None)
+            out = ("subject", subj, subject_task(worn, [bare_jobs[k] for k in bases_of(bare_jobs, worn)],
+                                                 [bare[k] for k in bare_needed(bare_jobs, worn[0].cls)], context), None)
         except (KeyboardInterrupt, SystemExit, MemoryError):
             raise
         except Exception as exc:
