@@ -23,8 +23,9 @@ def check_writable_dir(path) -> None:
         raise ValueError(f"{path}: cannot write the output folder: no permission to write in {existing}")
 
 
-def _stage(path: Path, text: str) -> str:
-    """`text` in a temporary file next to `path` (flushed to disk, with the mode `path` will have)."""
+def _stage(path: Path, text) -> str:
+    """`text` in a temporary file next to `path` (flushed to disk, with the mode `path` will have);
+    `text` may also be an iterable of str pieces, written one by one (a page written as it is made)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -32,7 +33,10 @@ def _stage(path: Path, text: str) -> str:
         raise OSError(exc.errno, exc.strerror, str(path)) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
+            if isinstance(text, str):
+                f.write(text)
+            else:
+                f.writelines(text)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, _file_mode(path))

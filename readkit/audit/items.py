@@ -10,7 +10,10 @@
             check, run inside the item team check, with the roster's grading); in-process, or on
             dask.distributed workers (readkit.audit.item_cluster, started in the background while
             1-2 run). A task that fails is that item's (or class's) error entry, the others go on.
-4. collect  the findings and renders; one error finding per check for each (item, class) in error.
+4. collect  the findings and renders as each result arrives, their arrays (renders, evidence
+            pictures) put in a spool file at once (readkit.report.spool): what the client keeps in
+            memory is the small records, so a run of thousands of items fits one machine; one
+            error finding per check for each (item, class) in error.
 5. report   readkit.report.json_report.build_report: keys item::class::team::view::id.
 """
 from __future__ import annotations
@@ -30,6 +33,7 @@ from readkit.inputs.items import load_items
 from readkit.inputs.roster import load_roster
 from readkit.messages import one_line, relative_text
 from readkit.report.json_report import build_report, json_clean, load_report
+from readkit.report.spool import Spool, spool_arrays
 
 
 def plan_jobs(roster, item_file) -> tuple[list, dict]:
@@ -124,7 +128,7 @@ def run_items(items_path, roster_path, *, scheduler=None, workers: int | None = 
                 client = connection.client()
                 timings["cluster_wait"] = time.perf_counter() - t
             stream = iter_tasks_on_dask(bare_jobs, subjects, context, client, progress)
-        measurements, renders = collect(stream, bare_jobs, subjects, errors)
+        measurements, renders = collect(stream, bare_jobs, subjects, errors, Spool())
         timings["render_and_analyze"] = time.perf_counter() - t
     finally:
         if connection is not None:
@@ -156,9 +160,13 @@ def run_items(items_path, roster_path, *, scheduler=None, workers: int | None = 
     return AuditResult(report=report, measurements=measurements, renders=renders, analyzers=analyzers)
 
 
-def collect(stream, bare_jobs, subjects: dict, errors: dict) -> tuple[list[Measurement], dict]:
+def collect(stream, bare_jobs, subjects: dict, errors: dict, spool: Spool | None = None) -> tuple[list[Measurement], dict]:
     """(findings, renders) from the tasks' results; a subject whose task failed, or whose class's
-    bare render failed, gets its reason in `errors` (modified) instead."""
+    bare render failed, gets its reason in `errors` (modified) instead. With a spool, the renders
+    and the findings' evidence arrays are kept in it as they arrive (spool_arrays), not in memory."""
+    def keep(x):
+        return x if spool is None else spool_arrays(x, spool)
+
     measurements, renders = [], {}
     for kind, key, res, why in stream:
         if kind == "bare":
@@ -166,14 +174,16 @@ def collect(stream, bare_jobs, subjects: dict, errors: dict) -> tuple[list[Measu
             if why is not None or "error" in res:
                 errors.setdefault((None, cls), why or res["error"])
             else:
-                renders.update(res["renders"])
+                renders.update(keep(res["renders"]))
             continue
         job = subjects[key][0]
         if why is not None or "error" in res:
             errors[(job.item, job.cls)] = why or res["error"]
             continue
-        measurements.extend(res["measurements"])
-        renders.update(res["renders"])
+        for m in res["measurements"]:
+            m.evidence = keep(m.evidence)
+            measurements.append(m)
+        renders.update(keep(res["renders"]))
     return measurements, renders
 
 

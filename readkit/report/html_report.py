@@ -674,3 +674,8 @@ def _environment() -> jinja2.Environment:
 def render_html(result: AuditResult, history: list[dict] | None = None) -> str:
     """The self-contained HTML report of an audit (module docstring); deterministic for the same input."""
     return _environment().get_template(TEMPLATE).render(**build_context(result, history))
+
+
+def html_chunks(result: AuditResult, history: list[dict] | None = None):
+    """render_html's text in the pieces the template yields them (a large page written as it is made)."""
+    return _environment().get_template(TEMPLATE).generate(**build_context(result, history))

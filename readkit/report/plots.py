@@ -17,7 +17,6 @@ margins are those of the matplotlib figures they replace (4.0 × 2.6 in at 80 dp
 """
 from __future__ import annotations
 
-import base64
 import importlib.util
 import io
 import math
@@ -29,6 +28,8 @@ from functools import lru_cache
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+
+from readkit.report.spool import data_uri  # a data: URI, or its handle while a large page is built (spool.py)
 
 FIGSIZE_IN = (4.0, 2.6)         # inches; at DPI 80 → 320 × 208 px
 SERIES_FIGSIZE_IN = (5.0, 2.6)  # overlays of more than two lines, legend on the right: 400 × 208 px
@@ -84,7 +85,7 @@ def png_bytes(img) -> bytes:
 
 
 def png_bytes_uri(data: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+    return data_uri("image/png", data)
 
 
 PLOT_COLOURS = 16                # palette of a plot PNG (antialiased lines on white need few)
@@ -104,7 +105,7 @@ def _quantized(img: Image.Image) -> Image.Image:
 def _lossless_webp_uri(img: Image.Image) -> str:
     buf = io.BytesIO()
     img.save(buf, format="WEBP", lossless=True, quality=100, method=4, exact=True)
-    return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    return data_uri("image/webp", buf.getvalue())
 
 
 WEBP_QUALITY = 60                # renders: lossy WebP (a fifth of the PNG; the figures read the same)
@@ -125,7 +126,7 @@ def webp_uri(img: np.ndarray, max_px: int | None = None, quality: int = WEBP_QUA
         pil = bg
     buf = io.BytesIO()
     pil.save(buf, format="WEBP", quality=quality, method=WEBP_METHOD)
-    return "data:image/webp;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    return data_uri("image/webp", buf.getvalue())
 
 
 def _finite_or_nan(v) -> float:
