@@ -84,6 +84,55 @@ def test_cli_writes_the_report(folder, capsys, tmp_path):
     assert doc["source"] == "items" and (tmp_path / "index.html").stat().st_size > 1000
 
 
+def test_no_html_and_json_write_report_json_alone(folder, capsys, tmp_path):
+    # as `readkit audit`: --no-html writes report.json only and removes a page of an earlier run
+    # (it would contradict report.json); --json prints the summary document and implies --no-html
+    (tmp_path / "index.html").write_text("an earlier run's page")
+    code, out, _ = run_cli(capsys, "items", folder / "items.toml", "--roster", folder / "roster.toml",
+                           "--out", tmp_path, "--in-process", "--no-html")
+    assert code == 2 and not (tmp_path / "index.html").exists()
+    doc = json.loads((tmp_path / "report.json").read_text())
+    assert doc["source"] == "items" and "report.json" in out
+    code, out, _ = run_cli(capsys, "items", folder / "items.toml", "--roster", folder / "roster.toml",
+                           "--out", tmp_path / "j", "--in-process", "--json")
+    summary = json.loads(out)
+    assert code == 2 and summary["status"] == doc["status"] == "error" and summary["roster"] == doc["roster"]
+    assert set(summary["summary"]) == set(doc["summary"]) and "checks" not in summary
+    assert sorted(p.name for p in (tmp_path / "j").iterdir()) == ["report.json"]
+
+
+def test_a_page_failing_part_way_leaves_report_json_and_the_placeholder(folder, capsys, tmp_path, monkeypatch):
+    # the page is streamed into its staged file: a failure part-way renames nothing of it; the
+    # placeholder page is written beside report.json instead, and an interrupt leaves the old files
+    from readkit.report import html_report
+
+    def broken(result, history=None):
+        yield "<!doctype html><html>half a page"
+        raise RuntimeError("template broke")
+
+    monkeypatch.setattr(html_report, "html_chunks", broken)
+    code, _, err = run_cli(capsys, "items", folder / "items.toml", "--roster", folder / "roster.toml",
+                           "--out", tmp_path, "--in-process")
+    assert code == 2 and "HTML report failed (RuntimeError: template broke)" in err
+    page = (tmp_path / "index.html").read_text()
+    assert "half a page" not in page and "report.json has every finding" in page
+    assert json.loads((tmp_path / "report.json").read_text())["source"] == "items"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["index.html", "report.json"]   # no temporary left
+
+    def interrupted(result, history=None):
+        yield "<!doctype html><html>half a page"
+        raise KeyboardInterrupt
+
+    (tmp_path / "report.json").write_text("{}")
+    monkeypatch.setattr(html_report, "html_chunks", interrupted)
+    code, _, err = run_cli(capsys, "items", folder / "items.toml", "--roster", folder / "roster.toml",
+                           "--out", tmp_path, "--in-process")
+    assert code == 130 and "nothing was overwritten" in err
+    assert (tmp_path / "report.json").read_text() == "{}" and "report.json has every finding" in \
+        (tmp_path / "index.html").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["index.html", "report.json"]
+
+
 def test_item_file_thresholds_grade_the_findings(folder, in_process):
     # the cap's largest technical ratio is its 16 px texture over 512 (0.031): it passes Valve's limit,
     # and fails a file whose [thresholds.item_technical] allows at most 0.02 of it
