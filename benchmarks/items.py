@@ -36,6 +36,8 @@ import re  # noqa: E402
 import resource  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ThreadPoolExecutor  # noqa: E402
@@ -127,6 +129,16 @@ def embreex_scaling(n_rays: int = 2_000_000) -> float:
         t2 = time.perf_counter() - t
     vis.close()
     return t1 / t2
+
+
+def client_peak_mb(items_path, out_dir, workers: int = 2) -> float:
+    """Peak RSS (MB) of a `readkit items` process on a `workers` LocalCluster, writing report.json and
+    index.html to out_dir: the client alone (the workers are processes of their own)."""
+    code = ("import resource, sys; from readkit.cli import main; main(sys.argv[1:]); "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    done = subprocess.run([sys.executable, "-c", code, "items", str(items_path), "--roster", str(ROSTER),
+                           "--out", str(out_dir), "--workers", str(workers)], capture_output=True, text=True)
+    return int(done.stdout.strip().splitlines()[-1]) / 1024.0
 
 
 def _peak_rss_mb():

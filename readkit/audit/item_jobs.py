@@ -171,7 +171,8 @@ class Worn:
     cls: str
     team: str
     item: str
-    geometry: object                 # the item's Geometry, placed in the class's model space
+    geometry: object                 # the item's Geometry as read (one object for all its classes and teams)
+    placement: object                # where it sits on the class (readkit.inputs.worn.Placement)
     material: Material               # its material for this team (a texture goes in later: item_texture)
     drop_parts: list                 # class parts the item replaces (a weapon: the stock weapon)
     facts: ItemFacts                 # texel densities filled in by wear()
@@ -186,8 +187,9 @@ class Worn:
 
 def item_job(roster, item, cls: str, team: str, views=None, sizes=None) -> Worn:
     """What `item` worn by `cls` for `team` adds to the class's bare job (readkit.inputs.items.placed
-    puts it in the class's model space); the views and silhouette sizes are the bare job's."""
-    from readkit.inputs.items import placed
+    gives where it sits in the class's model space, applied by wear()); the views and silhouette
+    sizes are the bare job's."""
+    from readkit.inputs.items import placement
 
     spec = roster.classes[cls]
     library = spec.materials.get(team) or roster.teams[team].materials
@@ -199,7 +201,7 @@ def item_job(roster, item, cls: str, team: str, views=None, sizes=None) -> Worn:
                       texture_refs={team: variant.texture_ref} if variant.texture_ref else {},
                       texel_density=None, class_texel_density=None,          # wear() measures them
                       class_texture_energy=None)                            # prepared() measures it
-    return Worn(cls=cls, team=team, item=item.name, geometry=placed(item, spec), material=mat,
+    return Worn(cls=cls, team=team, item=item.name, geometry=item.geometry, placement=placement(item, spec), material=mat,
                 drop_parts=list(roster.part_roles(cls).get("weapon", []) if item.kind == "weapon" else []),
                 facts=facts, item_texture=None if variant.texture is None else (variant.texture, item_tint(variant)),
                 texture_shape=None if texture is None else tuple(texture.shape), colour_space=roster.quality.colour_space)
@@ -212,12 +214,12 @@ class _Shape:
 
 
 def wear(bare: Job, worn: Worn) -> Job:
-    """The Job of `worn` on its class: the bare job's geometry with the item's faces (readkit.inputs.
-    worn.worn_geometry), its materials plus the item's, the item part's role, and the facts' texel
+    """The Job of `worn` on its class: the bare job's geometry with the item's faces, placed
+    (readkit.inputs.worn: Placement, worn_geometry), its materials plus the item's, the item part's role, and the facts' texel
     densities (the item's faces against its texture, the class's own)."""
     if (bare.cls, bare.team) != (worn.cls, worn.team):
         raise ValueError(f"{worn.subject}: worn on the bare job of {bare.cls}/{bare.team}, not {worn.cls}/{worn.team}")
-    geom = worn_geometry(bare.geometry, len(bare.materials), worn.geometry, worn.drop_parts)
+    geom = worn_geometry(bare.geometry, len(bare.materials), worn.placement.apply(worn.geometry), worn.drop_parts)
     item_faces = np.asarray(geom.face_part) == len(geom.part_names) - 1
     texture = None if worn.texture_shape is None else _Shape(worn.texture_shape)
     facts = dataclasses.replace(worn.facts, texel_density=texel_density(geom, item_faces, texture),

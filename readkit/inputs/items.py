@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,18 +219,15 @@ def placed(item: Item, spec) -> object:
     """The item's Geometry in the class's model space: the class's up axis and scale (the item is
     authored in the class's own coordinates), then the item's rotation (X, Y, Z degrees), scale and
     offset."""
-    from reference_shading.meshio import up_rotation
+    return placement(item, spec).apply(item.geometry)
 
-    g = item.geometry
-    R = up_rotation(spec.up)
-    rx, ry, rz = (math.radians(a) for a in item.rotation)
-    Rx = np.array([[1, 0, 0], [0, math.cos(rx), -math.sin(rx)], [0, math.sin(rx), math.cos(rx)]])
-    Ry = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0], [-math.sin(ry), 0, math.cos(ry)]])
-    Rz = np.array([[math.cos(rz), -math.sin(rz), 0], [math.sin(rz), math.cos(rz), 0], [0, 0, 1]])
-    M = Rz @ Ry @ Rx @ R
-    V = (np.asarray(g.vertices) @ M.T) * spec.scale * item.scale + np.asarray(item.offset)
-    N = np.asarray(g.vertex_normals) @ M.T
-    return dataclasses.replace(g, vertices=V, vertex_normals=N)
+
+def placement(item: Item, spec):
+    """readkit.inputs.worn.Placement of the item on the class `spec` (placed() applies it)."""
+    from readkit.inputs.worn import Placement
+
+    return Placement(up=spec.up, class_scale=spec.scale, rotation=tuple(item.rotation), scale=item.scale,
+                     offset=tuple(item.offset))
 
 
 def _strings(value, where, nonempty=True) -> list[str]:
@@ -241,4 +237,4 @@ def _strings(value, where, nonempty=True) -> list[str]:
     return out
 
 
-__all__ = ["Item", "ItemFile", "KINDS", "LIMITS", "Variant", "item_grading", "load_items", "placed"]
+__all__ = ["Item", "ItemFile", "KINDS", "LIMITS", "Variant", "item_grading", "load_items", "placed", "placement"]

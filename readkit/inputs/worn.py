@@ -6,9 +6,39 @@ as the one part ITEM_PART with a material of its own.
 """
 from __future__ import annotations
 
+import dataclasses
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from readkit.analyzers.items_base import ITEM_PART
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a worn mesh sits in its class's model space: the class's up axis and scale (the mesh is
+    authored in the class's own coordinates), then its rotation (X, Y, Z degrees), scale and offset."""
+    up: object
+    class_scale: float
+    rotation: tuple = (0.0, 0.0, 0.0)
+    scale: float = 1.0
+    offset: tuple = (0.0, 0.0, 0.0)
+
+    def apply(self, g):
+        """g (a Geometry) moved into the class's model space: vertices and normals turned by
+        Rz Ry Rx R_up, vertices then scaled by class_scale × scale and offset."""
+        from reference_shading.meshio import up_rotation
+
+        R = up_rotation(self.up)
+        rx, ry, rz = (math.radians(a) for a in self.rotation)
+        Rx = np.array([[1, 0, 0], [0, math.cos(rx), -math.sin(rx)], [0, math.sin(rx), math.cos(rx)]])
+        Ry = np.array([[math.cos(ry), 0, math.sin(ry)], [0, 1, 0], [-math.sin(ry), 0, math.cos(ry)]])
+        Rz = np.array([[math.cos(rz), -math.sin(rz), 0], [math.sin(rz), math.cos(rz), 0], [0, 0, 1]])
+        M = Rz @ Ry @ Rx @ R
+        V = (np.asarray(g.vertices) @ M.T) * self.class_scale * self.scale + np.asarray(self.offset)
+        N = np.asarray(g.vertex_normals) @ M.T
+        return dataclasses.replace(g, vertices=V, vertex_normals=N)
 
 
 def worn_geometry(class_geom, n_materials: int, item_geom, drop_parts=()):
