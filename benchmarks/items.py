@@ -16,6 +16,10 @@ Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/items.py [--repeat R] [--rounds K
    copy k turned 2k degrees about the vertical and scaled by 1 + 0.005 k so that no two renders are alike: R × 11 subjects, 16 + R × 22
    jobs), on clusters started before the clock starts (so start-up is not in it), K rounds ABBA;
    items per second there is what a long run sustains.
+4. the client's memory: `readkit items` on a 2-worker LocalCluster in a child process (its own peak
+   RSS: the client and the LocalCluster's scheduler; the workers are processes of their own), for
+   R and 3R copies of the example, report.json and index.html written; the growth per extra item ×
+   class subject, and the projection for 2,000 items × 9 classes from it (--no-memory: skipped).
 Before every run the silhouette descriptor cache is emptied: each run starts as cold as a new
 `readkit items` process (a LocalCluster's workers are new processes each time).
 
@@ -149,6 +153,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=4, help="steady state: the example items this many times")
     ap.add_argument("--rounds", type=int, default=4, help="ABBA rounds of the three modes (each workload)")
+    ap.add_argument("--no-memory", action="store_false", dest="memory",
+                    help="skip 4. (the client's peak memory for R and 3R copies of the example)")
     args = ap.parse_args()
 
     from dask.distributed import Client
@@ -223,6 +229,22 @@ def main() -> None:
                      for n in (1, 2, 8, 16, 32))
     print(f"projection 2000 items x 9 classes ({PROJECT_SUBJECTS} subjects at {rate:.3f} subjects/s a worker, "
           f"{eff:.2f} per-worker efficiency beyond one, start-up {start:.1f} s): {line}")
+    print(f"load average after the steady state: {load()}")
+
+    # 4. the client's peak memory: `readkit items` (2 workers, report.json + index.html) on R and 3R copies
+    if args.memory:
+        with tempfile.TemporaryDirectory(prefix="readkit-items-mem-") as tmp:
+            peaks = []
+            for k, r in enumerate((args.repeat, 3 * args.repeat)):
+                (Path(tmp) / str(k)).mkdir()
+                path = repeated_items(Path(tmp) / str(k), r)
+                peaks.append((subjects_of(path), client_peak_mb(path, Path(tmp) / f"out{k}"),
+                              (Path(tmp) / f"out{k}" / "index.html").stat().st_size / 1e6))
+        (n1, m1, p1), (n3, m3, p3) = peaks
+        slope = (m3 - m1) / (n3 - n1)
+        print(f"client peak memory (readkit items, 2 workers, report.json + index.html): {n1} subjects {m1:.0f} MB "
+              f"(page {p1:.1f} MB), {n3} subjects {m3:.0f} MB (page {p3:.1f} MB): {1024 * slope:.0f} kB per extra "
+              f"subject; {PROJECT_SUBJECTS} subjects ~ {(m1 + slope * (PROJECT_SUBJECTS - n1)) / 1024:.1f} GB")
     print(f"load average after: {load()}")
 
 

@@ -25,6 +25,9 @@ What keeps the cluster's own cost down (benchmarks/items.py measures it):
 - the bare classes are submitted first (every item needs them), then the subjects in small
   batches, so the workers start while the rest of the graph is still being sent; each worker
   fetches a bare result once;
+- the longest subjects go first (dask priorities, largest estimated work first: the "longest
+  processing time first" rule), so the run does not end with one worker on a 2048² texture while
+  the others idle (measured before: one of two workers idle for the last 0.8-1.1 s of a 6-10 s run);
 - the workers' statistical profiler (a thread sampling the task's stack every 10 ms, for the
   dashboard, which is off) is switched off;
 - a LocalCluster's client fetches results from the workers directly, and a subject's result is
@@ -43,6 +46,10 @@ from readkit.messages import one_line
 
 PRELOAD = "readkit.audit.item_cluster"     # this module: dask imports it in each worker and calls dask_setup
 BATCH = 8                                  # subject tasks per submission (the first start while later ones travel)
+# a subject's work in texels: its textures' texels plus TRIANGLE_TEXELS per item triangle, per team
+# (measured on the example: a 25,344-triangle weapon took ~0.25 s longer than a 92-triangle cap, two
+# 2048² textures ~0.8 s longer: a triangle costs about what 100 texels do)
+TRIANGLE_TEXELS = 100
 # MALLOC_ARENA_MAX=1: a worker runs its tasks in a thread, and glibc gives a thread its own malloc
 # arena: the same jobs took 12-33 % longer in a thread than in the main thread (4.65 and 5.28 s vs
 # 4.17 and 3.96 s, the example), and as long with one arena (why the arena costs was not traced).
@@ -140,6 +147,15 @@ class Connection:
             cluster.close()
 
 
+def work_estimate(worn: list) -> int:
+    """A subject's work in texels (TRIANGLE_TEXELS): what orders the tasks, longest first."""
+    total = 0
+    for w in worn:
+        shape = w.texture_shape or (0, 0)
+        total += int(shape[0]) * int(shape[1]) + TRIANGLE_TEXELS * int(w.facts.triangles)
+    return total
+
+
 def task_key(kind: str, i: int, name: str) -> str:
     """A task's key: kind and zero-padded index first, so dask's order is the submission order."""
     return f"readkit-items-{kind}-{i:06d}-{name}"
@@ -167,12 +183,12 @@ def iter_tasks_on_dask(bare_jobs, subjects: dict, context, client, progress=None
         for i, f in enumerate(bare):
             name[f.key] = ("bare", i)
             futures.add(f)
-        items = list(subjects.items())
+        items = sorted(enumerate(subjects.items()), key=lambda e: -work_estimate(e[1][1]))    # stable
         for start in range(0, len(items), BATCH):
-            for k, (subj, worn) in enumerate(items[start:start + BATCH], start):
+            for k, (subj, worn) in items[start:start + BATCH]:
                 f = client.submit(on_worker, subject_task, worn, [classes[b] for b in bases_of(bare_jobs, worn)],
                                   [bare[b] for b in bare_needed(bare_jobs, worn[0].cls)], ctx,
-                                  key=task_key("subject", k, subj), pure=False)
+                                  key=task_key("subject", k, subj), pure=False, priority=work_estimate(worn))
                 name[f.key] = ("subject", subj)
                 futures.add(f)
     for done, fut in enumerate(futures, 1):
