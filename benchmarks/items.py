@@ -136,10 +136,12 @@ def embreex_scaling(n_rays: int = 2_000_000) -> float:
 
 
 def client_peak_mb(items_path, out_dir, workers: int = 2) -> float:
-    """Peak RSS (MB) of a `readkit items` process on a `workers` LocalCluster, writing report.json and
+    """Peak RSS (MB, VmHWM) of a `readkit items` process on a `workers` LocalCluster, writing report.json and
     index.html to out_dir: the client alone (the workers are processes of their own)."""
-    code = ("import resource, sys; from readkit.cli import main; main(sys.argv[1:]); "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    # VmHWM, the new process image's own high-water mark (ru_maxrss would carry this process's over
+    # the exec of a vfork'ed child)
+    code = ("import sys; from readkit.cli import main; main(sys.argv[1:]); "
+            "print([ln.split()[1] for ln in open('/proc/self/status') if ln.startswith('VmHWM')][0])")
     done = subprocess.run([sys.executable, "-c", code, "items", str(items_path), "--roster", str(ROSTER),
                            "--out", str(out_dir), "--workers", str(workers)], capture_output=True, text=True)
     return int(done.stdout.strip().splitlines()[-1]) / 1024.0

@@ -22,9 +22,10 @@ What keeps the cluster's own cost down (benchmarks/items.py measures it):
   once, not with every item (an item task carries only what the item adds, item_jobs.Worn, and
   the worker merges the two), and dask can make it again from the graph if its worker dies; the
   analysis context is sent once the same way;
-- the bare classes are submitted first (every item needs them), then the subjects in small
-  batches, so the workers start while the rest of the graph is still being sent; each worker
-  fetches a bare result once;
+- the bare classes are submitted first (every item needs them), then the subjects, a window of
+  them at a time (one more each time one is collected: window()), so the workers start at once and
+  the client holds the pickled inputs of a window of tasks, not of every item; each worker fetches
+  a bare result once;
 - the longest subjects go first (dask priorities, largest estimated work first: the "longest
   processing time first" rule), so the run does not end with one worker on a 2048² texture while
   the others idle (measured before: one of two workers idle for the last 0.8-1.1 s of a 6-10 s run);
@@ -35,6 +36,7 @@ What keeps the cluster's own cost down (benchmarks/items.py measures it):
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import os
 import time
@@ -45,7 +47,11 @@ from readkit.audit.item_jobs import eta_label
 from readkit.messages import one_line
 
 PRELOAD = "readkit.audit.item_cluster"     # this module: dask imports it in each worker and calls dask_setup
-BATCH = 8                                  # subject tasks per submission (the first start while later ones travel)
+# subject tasks submitted and not yet collected: each holds its item's inputs, pickled, in the client
+# (and in a LocalCluster's scheduler, which runs in the client's process) until it has run, so the
+# client's memory is bounded by the window, not the number of items; enough to keep each worker fed
+WINDOW_PER_WORKER = 8
+MIN_WINDOW = 32
 # a subject's work in texels: its textures' texels plus TRIANGLE_TEXELS per item triangle, per team
 # (measured on the example: a 25,344-triangle weapon took ~0.25 s longer than a 92-triangle cap, two
 # 2048² textures ~0.8 s longer: a triangle costs about what 100 texels do)
@@ -164,8 +170,9 @@ def task_key(kind: str, i: int, name: str) -> str:
 def iter_tasks_on_dask(bare_jobs, subjects: dict, context, client, progress=None):
     """Yield ("bare", index, result, failure) and ("subject", subject, result, failure) as each task
     finishes on `client` (left open): the bare jobs first, then each subject's task (its jobs and
-    the bare results it needs, item_tasks.bare_needed, which dask moves to its worker once), BATCH
-    at a time. A failure is the task's one-line reason (result None)."""
+    the bare results it needs, item_tasks.bare_needed, which dask moves to its worker once), longest
+    first, at most window(client) of them submitted and not yet collected (module docstring). A
+    failure is the task's one-line reason (result None)."""
     from dask.distributed import as_completed
 
     from readkit.audit.item_tasks import bare_needed, bare_task, bases_of, same, subject_task
@@ -180,19 +187,24 @@ def iter_tasks_on_dask(bare_jobs, subjects: dict, context, client, progress=None
         ctx = client.submit(same, context, key=task_key("context", 0, "items"), pure=False)
         bare = client.map(on_worker, [bare_task] * len(bare_jobs), classes, key=[task_key("bare", i, j.subject + "-" + j.team)
                                                       for i, j in enumerate(bare_jobs)], pure=False)
-        for i, f in enumerate(bare):
-            name[f.key] = ("bare", i)
-            futures.add(f)
-        items = sorted(enumerate(subjects.items()), key=lambda e: -work_estimate(e[1][1]))    # stable
-        for start in range(0, len(items), BATCH):
-            for k, (subj, worn) in items[start:start + BATCH]:
+    for i, f in enumerate(bare):
+        name[f.key] = ("bare", i)
+        futures.add(f)
+    waiting = iter(sorted(enumerate(subjects.items()), key=lambda e: -work_estimate(e[1][1])))    # stable
+
+    def submit(n: int) -> None:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*large graph.*")
+            for k, (subj, worn) in itertools.islice(waiting, n):
                 f = client.submit(on_worker, subject_task, worn, [classes[b] for b in bases_of(bare_jobs, worn)],
                                   [bare[b] for b in bare_needed(bare_jobs, worn[0].cls)], ctx,
                                   key=task_key("subject", k, subj), pure=False, priority=work_estimate(worn))
                 name[f.key] = ("subject", subj)
                 futures.add(f)
+
+    submit(window(client))
     for done, fut in enumerate(futures, 1):
-        kind, key = name[fut.key]
+        kind, key = name.pop(fut.key)
         if fut.status == "finished":
             out = (kind, key, fut.result(), None)
         else:
@@ -200,7 +212,18 @@ def iter_tasks_on_dask(bare_jobs, subjects: dict, context, client, progress=None
             out = (kind, key, None, f"{type(exc).__name__}: {one_line(exc)}")
         if kind == "subject":
             fut.release()             # the worker may free it now (the bare results stay: others need them)
+            submit(1)                 # one collected, one more in
         if progress:
             label = bare_jobs[key].subject if kind == "bare" else key
             progress("render", done, total, eta_label(done, total, t0, label, time.perf_counter()))
         yield out
+
+
+def window(client) -> int:
+    """Subject tasks in flight at once: WINDOW_PER_WORKER for each worker there is now, at least
+    MIN_WINDOW (a cluster's workers may join later)."""
+    try:
+        workers = len(client.scheduler_info().get("workers", {}))
+    except Exception:                 # an old or unusual scheduler: the floor
+        workers = 0
+    return max(MIN_WINDOW, WINDOW_PER_WORKER * workers)
