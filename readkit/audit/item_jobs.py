@@ -4,7 +4,7 @@ materials, rig, quality) so that it can run on a worker that does not share the 
 run_job is a pure function of it.
 
 A worn job travels in two parts: its class's bare Job (sent to each worker once, shared by every item
-on that class) and a Worn (what the item adds: its placed mesh, material and facts); wear(bare, worn)
+on that class) and a Worn (what the item adds: its mesh and placement, material and facts); wear(bare, worn)
 merges them where the job runs, so the client neither builds the merged mesh nor sends the class's
 mesh and textures with every item.
 """
@@ -185,8 +185,8 @@ class Worn:
         return f"{self.item}::{self.cls}"
 
 
-def item_job(roster, item, cls: str, team: str, views=None, sizes=None) -> Worn:
-    """What `item` worn by `cls` for `team` adds to the class's bare job (readkit.inputs.items.placed
+def item_job(roster, item, cls: str, team: str) -> Worn:
+    """What `item` worn by `cls` for `team` adds to the class's bare job (readkit.inputs.items.placement
     gives where it sits in the class's model space, applied by wear()); the views and silhouette
     sizes are the bare job's."""
     from readkit.inputs.items import placement
@@ -215,8 +215,9 @@ class _Shape:
 
 def wear(bare: Job, worn: Worn) -> Job:
     """The Job of `worn` on its class: the bare job's geometry with the item's faces, placed
-    (readkit.inputs.worn: Placement, worn_geometry), its materials plus the item's, the item part's role, and the facts' texel
-    densities (the item's faces against its texture, the class's own)."""
+    (readkit.inputs.worn: Placement, worn_geometry), its materials plus the item's, the item
+    part's role, and the facts' texel densities (the item's faces against its texture, the
+    class's own)."""
     if (bare.cls, bare.team) != (worn.cls, worn.team):
         raise ValueError(f"{worn.subject}: worn on the bare job of {bare.cls}/{bare.team}, not {worn.cls}/{worn.team}")
     geom = worn_geometry(bare.geometry, len(bare.materials), worn.placement.apply(worn.geometry), worn.drop_parts)

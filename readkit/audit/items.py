@@ -61,9 +61,9 @@ def plan_jobs(roster, item_file) -> tuple[list, dict]:
             if (None, cls) in errors:
                 errors[(it.name, cls)] = errors[(None, cls)]
                 continue
-            for i, team in enumerate(teams):
+            for team in teams:
                 try:
-                    jobs.append(item_job(roster, it, cls, team, views, sizes if i == 0 else []))
+                    jobs.append(item_job(roster, it, cls, team))
                 except ValueError as exc:
                     errors[(it.name, cls)] = one_line(exc)
     return jobs, errors
