@@ -207,6 +207,19 @@ def test_item_file_errors_name_file_and_key(folder, text, key):
     assert msg.startswith(str(folder / "items.toml") + ": ") and key in msg and "\n" not in msg
 
 
+def test_items_read_two_at_a_time_keep_file_order_and_the_first_error(folder):
+    # load_items reads the items' files on READ_THREADS threads: the items come back in the file's
+    # order, and of two malformed items the error is the first one's, as when read one by one
+    names = [f"i{k:02d}" for k in range(12)]
+    text = "".join(CAP.replace("[items.cap]", f"[items.{n}]") for n in names)
+    assert list(items(folder, text).items) == names
+    bad = text.replace('[items.i03]\nmesh = "cap.smd"\nkind = "hat"', '[items.i03]\nmesh = "cap.smd"\nkind = "cape"')
+    bad = bad.replace('[items.i07]\nmesh = "cap.smd"\nkind = "hat"\nmaterial = "cloth"',
+                      '[items.i07]\nmesh = "cap.smd"\nkind = "hat"\nmaterial = "silk"')
+    with pytest.raises(ValueError, match=r"items\.i03\.kind"):
+        items(folder, bad)
+
+
 @pytest.mark.parametrize("mesh, why", [("missing.smd", "file not found"), ("../cap.smd", "outside"),
                                        ("cap.txt", "expected a mesh file")])
 def test_unreadable_item_is_its_error_entry(folder, mesh, why):

@@ -93,6 +93,9 @@ def item_grading(thresholds: dict, analyzer) -> Grading:
     return Grading({**analyzer.thresholds, **thresholds.get(analyzer.id, {})})
 
 
+READ_THREADS = 2          # item files read at once (load_items)
+
+
 def load_items(path, roster) -> ItemFile:
     """Read and validate an item file against `roster` (classes, teams, materials). A file that is
     malformed is a ValueError; an item whose mesh or texture cannot be read (missing, too large,
@@ -124,7 +127,14 @@ def load_items(path, roster) -> ItemFile:
         raise ValueError(f"{f}: items: expected at least one [items.<name>] table, found none")
     if generate:
         _generate(generate, base, f)
-    items = {n: _item(n, d, f, base, roster, limits) for n, d in items_doc.items()}
+    # the items' files read two at a time (decoding and parsing leave the GIL part of the time: the
+    # example × 4 in 0.5 s instead of 1.0 s, while a cluster's workers wait for the first tasks);
+    # results in file order, and the first item in that order that raises is the error, as one by one
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(READ_THREADS) as pool:
+        read = list(pool.map(lambda nd: _item(nd[0], nd[1], f, base, roster, limits), items_doc.items()))
+    items = dict(zip(items_doc, read))
     return ItemFile(name=name, path=path, items=items, views=views, palette=palette,
                     palette_hex=palette_hex, limits=limits, thresholds=thresholds)
 
