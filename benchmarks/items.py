@@ -148,6 +148,12 @@ def client_peak_mb(items_path, out_dir, workers: int = 2) -> float:
 
 
 def _peak_rss_mb():
+    """This process's peak RSS in MB: VmHWM, its own image's high-water mark (ru_maxrss of a worker
+    would include what its parent, the nanny in this process, held when it was spawned)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM"):
+                return int(line.split()[1]) / 1024.0
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
