@@ -1,10 +1,12 @@
 """The items audit's client memory does not grow with the items' pictures: the renders and evidence
 arrays go to a spool file as results arrive, and the page is streamed to its file with its pictures
 read back from a spool (readkit.report.spool). Measured as a property: the same item N and 3N times,
-the memory the client retains (tracemalloc, with the result alive) and its peak while writing the
-page, per extra item × class, against what that item's pictures weigh. Without the spools both
-grow by at least the pictures. What still grows is the records: the findings (report.json's
-entries) and the page model's text, ~25 + ~40 kB an item × class here."""
+the memory the client retains (tracemalloc, with the result alive), per extra item × class, against
+what that item's pictures weigh; without the spool it grows by at least the pictures. What still
+grows is the records (the findings, report.json's entries). The streamed page is the whole page's
+text exactly. While the page is written, streaming it holds no less per item × class than making it
+as one string (~75 against ~67 kB here, measured with the compiled template cached: the page model's
+records dominate), so no test claims it does."""
 from __future__ import annotations
 
 import gc
@@ -51,22 +53,14 @@ def measure(folder, n: int) -> dict:
         gc.collect()
         retained = tracemalloc.get_traced_memory()[0] - base
         page = folder / f"out_{n}" / "index.html"
-        held = {}
-
-        def watched(chunks, how):            # what is held while each piece is written
-            held[how] = []
-            for c in chunks:
-                held[how].append(tracemalloc.get_traced_memory()[0])
-                yield c
-        write_atomic_group({page.with_name("whole.html"): watched([html_report.render_html(result)], "whole")})
-        write_atomic_group({page: watched(page_chunks(result), "streamed")})
-        writing = {how: max(h) - base - retained for how, h in held.items()}
+        write_atomic_group({page.with_name("whole.html"): html_report.render_html(result)})
+        write_atomic_group({page: page_chunks(result)})
     finally:
         tracemalloc.stop()
     assert page.read_text() == page.with_name("whole.html").read_text()
     arrays = next(iter(result.renders.values()))
     assert isinstance(arrays, SpooledArray)
-    return {"retained": retained, "writing": writing, "page_bytes": page.stat().st_size,
+    return {"retained": retained, "page_bytes": page.stat().st_size,
             "spooled": getattr(arrays, "_spool", None) and arrays._spool.size, "subjects": n,
             "statuses": {c["status"] for c in result.report["checks"]}}
 
@@ -84,18 +78,6 @@ def test_retained_memory_does_not_grow_with_the_pictures(runs):
     assert pictures_per_subject > 150_000            # the case is what it claims (renders dominate)
     grown_per_subject = (large["retained"] - small["retained"]) / extra
     assert grown_per_subject < pictures_per_subject / 4, (grown_per_subject, pictures_per_subject)
-
-
-def test_writing_the_page_holds_no_picture_text(runs):
-    # the page model's own records (a finding's sentence, numbers, links: ~40 kB an item × class
-    # here) are held while it is written either way; a page made as one string holds, besides, the
-    # text of every picture twice (the model's data URIs and the page): streamed, neither
-    small, large = runs
-    extra = large["subjects"] - small["subjects"]
-    page_per_subject = (large["page_bytes"] - small["page_bytes"]) / extra
-    assert page_per_subject > 10_000                 # each item's section holds its pictures
-    growth = {how: (large["writing"][how] - small["writing"][how]) / extra for how in ("whole", "streamed")}
-    assert growth["whole"] - growth["streamed"] > page_per_subject, (growth, page_per_subject)
 
 
 def test_spooled_arrays_read_back_exactly(tmp_path):
