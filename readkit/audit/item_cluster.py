@@ -10,10 +10,12 @@ scheduler re-runs its jobs, so the results are complete and equal to an in-proce
 
 What keeps the cluster's own cost down (benchmarks/items.py measures it):
 - Connection starts the cluster (or dials the scheduler) in a thread while the client loads the
-  roster and the items, so start-up overlaps the client's own work;
+  roster and the items, so start-up overlaps the client's own work (dask.distributed is imported
+  first, in the caller's thread: the worker process is spawned as early as it can be);
 - workers run dask_setup at start (dask's preload): the renderer and the checks imported, freed
   memory kept (the nanny's MALLOC_TRIM_THRESHOLD_=65536 made every shading pass page-fault: 3×
-  slower) and one malloc arena (a task runs in a thread, whose own arena was 12-33 % slower), so
+  slower), no huge pages for numpy (as the command: a fresh worker's 2048² texture stalled on
+  them) and one malloc arena (a task runs in a thread, whose own arena was 12-33 % slower), so
   the first task pays for no import and every task runs as fast as in-process;
 - the item checks run on the workers, inside each item × class task (readkit.audit.item_tasks):
   the client only collects findings, so it is not the bottleneck of a many-worker run;
@@ -77,14 +79,23 @@ def one_malloc_arena() -> bool:
         return False
 
 
+def command_allocator() -> None:
+    """The `readkit` command's allocator settings (readkit.cli.main) in this process: freed memory
+    kept for reuse and no transparent huge pages for numpy's arrays (reference_shading.memory).
+    Without the second, a fresh worker's first 2048² texture subject took 1.58 s instead of 0.98 s
+    (page-fault stalls on a new process's heap: the example's `--workers 1` run 0.85 s longer)."""
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+
+    keep_freed_memory()
+    numpy_huge_pages(False)
+
+
 def dask_setup(worker=None) -> None:
     """Run by dask in each worker process at start (`--preload readkit.audit.item_cluster`): one
-    malloc arena, freed memory kept for reuse (reference_shading.memory), and the renderer and the
+    malloc arena, the command's allocator settings (command_allocator), and the renderer and the
     item checks imported now, before the first task."""
-    from reference_shading.memory import keep_freed_memory
-
     one_malloc_arena()
-    keep_freed_memory()
+    command_allocator()
     import reference_shading.camera  # noqa: F401
     import reference_shading.render  # noqa: F401
     import reference_shading.visibility  # noqa: F401
@@ -95,11 +106,9 @@ def dask_setup(worker=None) -> None:
 
 
 def on_worker(task, *args):
-    """task(*args) in a worker process, with freed memory kept for reuse (once per process: a
-    worker started without the preload still gets it before its first task)."""
-    from reference_shading.memory import keep_freed_memory
-
-    keep_freed_memory()
+    """task(*args) in a worker process, with the command's allocator settings (once per process: a
+    worker started without the preload still gets them before its first task)."""
+    command_allocator()
     return task(*args)
 
 
@@ -122,6 +131,11 @@ class Connection:
     while the caller goes on; client() waits for it. `seconds`: how long making it took."""
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None):
+        # dask.distributed imported here, before the thread: imported in the thread it shared the
+        # GIL with the client's loading and took 0.55-0.6 s instead of 0.2 s, so the worker
+        # process was spawned ~0.35 s later (the worker's start is the run's critical path)
+        import dask.distributed  # noqa: F401
+
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="readkit-dask-start")
         self._future = self._pool.submit(self._connect, scheduler, workers)
         self.seconds = None
