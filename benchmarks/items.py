@@ -11,7 +11,8 @@ Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/items.py [--repeat R] [--rounds K
    ratio the median over the rounds of the ratio within a round. The
    cluster's start-up (LocalCluster + workers preloaded + Client: `cluster_start`) is printed
    separately, and how much of it the client still waited for after loading its inputs
-   (`cluster_wait`; the rest overlapped the loading).
+   (`cluster_wait`; the rest overlapped the loading), and the close of the cluster (`cluster_close`,
+   part of the command's time: the worker processes joined).
 2. steady state: the same items repeated R times (item names suffixed _r1 … _rR, the same files,
    copy k turned 2k degrees about the vertical and scaled by 1 + 0.005 k so that no two renders are alike: R × 11 subjects, 16 + R × 22
    jobs), on clusters started before the clock starts (so start-up is not in it), K rounds ABBA;
@@ -169,21 +170,24 @@ def main() -> None:
 
     from readkit.audit.item_cluster import local_cluster
     from readkit.report.json_report import strip_timings
-    from reference_shading.memory import keep_freed_memory
+    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
 
     keep_freed_memory()             # as the readkit command does (the workers do it themselves)
+    numpy_huge_pages(False)         # likewise (readkit.cli.main; the workers: item_cluster.command_allocator)
     print(f"load average before: {load()}  cores: {os.cpu_count()}")
     run(ITEMS, in_process=True)     # warm: the example's files built, the client's imports done
 
     # 1. the example, as `readkit items` runs it
     subjects = subjects_of(ITEMS)
     kw = ({"in_process": True}, {"workers": 1}, {"workers": 2})
-    times, starts, waits, reports = {m: [] for m in MODES}, {m: [] for m in MODES}, {m: [] for m in MODES}, {}
+    times, starts, waits, closes, reports = ({m: [] for m in MODES}, {m: [] for m in MODES}, {m: [] for m in MODES},
+                                             {m: [] for m in MODES}, {})
     for i in abba(args.rounds):
         t, r = run(ITEMS, **kw[i])
         times[MODES[i]].append(t)
         starts[MODES[i]].append(r.report["timings"].get("cluster_start", 0.0))
         waits[MODES[i]].append(r.report["timings"].get("cluster_wait", 0.0))
+        closes[MODES[i]].append(r.report["timings"].get("cluster_close", 0.0))
         reports[MODES[i]] = strip_timings(r.report)
     same = reports[MODES[0]] == reports[MODES[1]] == reports[MODES[2]]
     print(f"example: jobs {r.report['settings']['jobs']}  item x class subjects {subjects}  "
@@ -193,7 +197,7 @@ def main() -> None:
         extra = ""
         if m != MODES[0]:
             extra = (f"   cluster_start {statistics.mean(starts[m]):.2f} s (client waited "
-                     f"{statistics.mean(waits[m]):.2f} s of it)")
+                     f"{statistics.mean(waits[m]):.2f} s of it), cluster_close {statistics.mean(closes[m]):.2f} s")
         print(f"example {m:15s} {ex[m]:7.2f} s   items_per_second {subjects / ex[m]:.3f}{extra}")
     print(f"ratio dask_1worker_vs_inprocess {paired(times, 0, 1):.3f}")
     print(f"ratio dask_2workers_vs_1worker {paired(times, 1, 2):.3f}")
