@@ -199,10 +199,9 @@ def main(roster=ROSTER) -> None:
     from readkit.commands.audit import page_html
     from readkit.files import write_atomic
     from readkit.report.json_report import dumps_report
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.memory import command_allocator
 
-    keep_freed_memory()                             # as the readkit command does at start-up
-    numpy_huge_pages(False)
+    command_allocator()             # as the readkit command does (reference_shading.memory)
     from reference_shading import packets
 
     print(f"audit benchmark: {THREADS['n']} thread(s) for the audit and the floor; the audit casts rays "

@@ -86,13 +86,12 @@ def _peak(cls) -> None:
     the process after loading the roster and building the Visibility (a fresh process: nothing freed
     by earlier frames is lying in the heap for this one to reuse)."""
     from readkit.inputs.roster import load_roster
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.memory import command_allocator
     from reference_shading.plan import Needs
     from reference_shading.render import render
     from reference_shading.visibility import Visibility
 
-    keep_freed_memory()
-    numpy_huge_pages(False)
+    command_allocator()             # as the readkit command does (reference_shading.memory)
     roster = load_roster(ROSTER)
     scene = _scene(roster, cls, 1024, 16)
     vis = Visibility(scene.geometry, threads=1)
@@ -120,13 +119,12 @@ def main() -> None:
     from numpy._core import multiarray
 
     from readkit.inputs.roster import load_roster
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.memory import command_allocator
     from reference_shading.plan import Needs
     from reference_shading.render import render
     from reference_shading.visibility import Visibility
 
-    keep_freed_memory()                                   # as the readkit command does
-    numpy_huge_pages(False)
+    command_allocator()             # as the readkit command does (reference_shading.memory)
     print(f"frame benchmark: 1 thread, OPENBLAS_NUM_THREADS=1, {args.repeats} ABBA repetitions; "
           f"load average {_load_avg()} at start")
     roster = load_roster(ROSTER)

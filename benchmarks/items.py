@@ -170,10 +170,9 @@ def main() -> None:
 
     from readkit.audit.item_cluster import local_cluster
     from readkit.report.json_report import strip_timings
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.memory import command_allocator
 
-    keep_freed_memory()             # as the readkit command does (the workers do it themselves)
-    numpy_huge_pages(False)         # likewise (readkit.cli.main; the workers: item_cluster.command_allocator)
+    command_allocator()             # as the readkit command does (reference_shading.memory)
     print(f"load average before: {load()}  cores: {os.cpu_count()}")
     run(ITEMS, in_process=True)     # warm: the example's files built, the client's imports done
 

@@ -27,10 +27,9 @@ COMMANDS = {
 
 
 def main(argv=None) -> int:
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
+    from reference_shading.memory import command_allocator
 
-    keep_freed_memory()        # reuse freed numpy temporaries instead of page-faulting fresh ones
-    numpy_huge_pages(False)    # no madvise(MADV_HUGEPAGE) stalls; NUMPY_MADVISE_HUGEPAGE overrides (benchmarks/README.md)
+    command_allocator()        # freed temporaries reused, no madvise(MADV_HUGEPAGE) stalls (benchmarks/README.md)
     parser = argparse.ArgumentParser(prog="readkit", description="Does the roster read? Team, class, weapon, style.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     parser.add_argument("--version", action="version", version=f"readkit {__version__}")

@@ -57,3 +57,12 @@ def numpy_huge_pages(enabled: bool) -> bool | None:
         except ImportError:
             return None
     return bool(_set_madvise_hugepage(bool(enabled)))
+
+
+def command_allocator() -> None:
+    """The `readkit` command's allocator settings, in this process: freed memory kept for reuse
+    (keep_freed_memory) and no huge pages for numpy's arrays (numpy_huge_pages(False)). Called by
+    readkit.cli.main, by each item worker (readkit.audit.item_cluster) and by the benchmarks, so
+    that they all run as the command does."""
+    keep_freed_memory()
+    numpy_huge_pages(False)

@@ -79,21 +79,13 @@ def one_malloc_arena() -> bool:
         return False
 
 
-def command_allocator() -> None:
-    """The `readkit` command's allocator settings (readkit.cli.main) in this process: freed memory
-    kept for reuse and no transparent huge pages for numpy's arrays (reference_shading.memory).
-    Without the second, a fresh worker's first 2048² texture subject took 1.58 s instead of 0.98 s
-    (page-fault stalls on a new process's heap: the example's `--workers 1` run 0.85 s longer)."""
-    from reference_shading.memory import keep_freed_memory, numpy_huge_pages
-
-    keep_freed_memory()
-    numpy_huge_pages(False)
-
-
 def dask_setup(worker=None) -> None:
     """Run by dask in each worker process at start (`--preload readkit.audit.item_cluster`): one
     malloc arena, the command's allocator settings (command_allocator), and the renderer and the
-    item checks imported now, before the first task."""
+    item checks imported now, before the first task. Without the command's huge-page setting a
+    fresh worker's first 2048² texture subject took 1.58 s instead of 0.98 s (page-fault stalls)."""
+    from reference_shading.memory import command_allocator
+
     one_malloc_arena()
     command_allocator()
     import reference_shading.camera  # noqa: F401
@@ -108,6 +100,8 @@ def dask_setup(worker=None) -> None:
 def on_worker(task, *args):
     """task(*args) in a worker process, with the command's allocator settings (once per process: a
     worker started without the preload still gets them before its first task)."""
+    from reference_shading.memory import command_allocator
+
     command_allocator()
     return task(*args)
 
