@@ -1,11 +1,11 @@
-/* Embree 4 single rays against 16-ray packets, for benchmarks/packets.py (not part of readkit).
+/* Embree 4 single rays from C, for benchmarks/packets.py (not part of readkit): what embreex does,
+   without its Python-side set-up and output arrays. The 16-ray packets the benchmark compares them
+   with are readkit's own (reference_shading/_embree_packets.c, through reference_shading.packets).
 
-   embreex binds only rtcIntersect1 / rtcOccluded1 and keeps its RTCScene handle in a C field that
-   Python cannot read; the Embree library it ships (libembree4, 4.4) exports the packet entry points
-   too. This file declares the few Embree 4 types and functions it needs (no headers ship with
-   embreex; these follow embree4/rtcore_*.h of 4.x, with spare room after each hit struct for the
-   optional instPrimID fields), builds its own scene from the same float32 vertices and faces (robust, as embreex builds its own), and
-   casts the same rays one at a time or 16 at a time (one pixel's samples, which are coherent). */
+   This file declares the few Embree 4 types and functions it needs (no headers ship with embreex;
+   these follow embree4/rtcore_*.h of 4.x, with spare room after the hit struct for the optional
+   instPrimID fields), builds its own scene from the same float32 vertices and faces (robust, as
+   embreex builds its own) and casts the rays one at a time. */
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -42,20 +42,8 @@ typedef struct __attribute__((aligned(16))) {
 } Hit1;
 typedef struct __attribute__((aligned(16))) { Ray1 ray; Hit1 hit; } RayHit1;
 
-typedef struct __attribute__((aligned(64))) {
-    float org_x[16], org_y[16], org_z[16], tnear[16], dir_x[16], dir_y[16], dir_z[16], time[16], tfar[16];
-    unsigned mask[16], id[16], flags[16];
-} Ray16;
-typedef struct __attribute__((aligned(64))) {
-    float ng_x[16], ng_y[16], ng_z[16], u[16], v[16];
-    unsigned prim[16], geom[16], inst[1][16], spare[4][16];
-} Hit16;
-typedef struct __attribute__((aligned(64))) { Ray16 ray; Hit16 hit; } RayHit16;
-
 void rtcIntersect1(RTCScene s, RayHit1 *rayhit, void *args);
 void rtcOccluded1(RTCScene s, Ray1 *ray, void *args);
-void rtcIntersect16(const int *valid, RTCScene s, RayHit16 *rayhit, void *args);
-void rtcOccluded16(const int *valid, RTCScene s, Ray16 *ray, void *args);
 
 static RTCDevice device;
 
@@ -93,32 +81,6 @@ void pk_intersect1(void *scene, long n, const float *o, const float *d, int *pri
     }
 }
 
-/* the same, 16 consecutive rays a packet */
-void pk_intersect16(void *scene, long n, const float *o, const float *d, int *prim, float *t, float *u, float *v) {
-    RayHit16 *rh = aligned_alloc(64, sizeof(RayHit16));
-    int valid[16];
-    for (long a = 0; a < n; a += 16) {
-        int m = (int)(n - a < 16 ? n - a : 16);
-        memset(rh, 0, sizeof *rh);
-        for (int k = 0; k < 16; k++) {
-            long i = a + (k < m ? k : 0);
-            valid[k] = k < m ? -1 : 0;
-            rh->ray.org_x[k] = o[3 * i]; rh->ray.org_y[k] = o[3 * i + 1]; rh->ray.org_z[k] = o[3 * i + 2];
-            rh->ray.dir_x[k] = d[3 * i]; rh->ray.dir_y[k] = d[3 * i + 1]; rh->ray.dir_z[k] = d[3 * i + 2];
-            rh->ray.tfar[k] = INFINITY; rh->ray.mask[k] = INVALID;
-            rh->hit.geom[k] = INVALID; rh->hit.prim[k] = INVALID;
-        }
-        rtcIntersect16(valid, (RTCScene)scene, rh, NULL);
-        for (int k = 0; k < m; k++) {
-            int h = rh->hit.geom[k] != INVALID;
-            prim[a + k] = h ? (int)rh->hit.prim[k] : -1;
-            t[a + k] = h ? rh->ray.tfar[k] : INFINITY;
-            u[a + k] = rh->hit.u[k]; v[a + k] = rh->hit.v[k];
-        }
-    }
-    free(rh);
-}
-
 /* occlusion within (0, tmax): 1 blocked, 0 clear; one ray at a time */
 void pk_occluded1(void *scene, long n, const float *o, const float *d, const float *tmax, uint8_t *out) {
     Ray1 r;
@@ -130,23 +92,4 @@ void pk_occluded1(void *scene, long n, const float *o, const float *d, const flo
         rtcOccluded1((RTCScene)scene, &r, NULL);
         out[i] = r.tfar < 0.0f;                 /* Embree sets tfar = -inf on an occluded ray */
     }
-}
-
-void pk_occluded16(void *scene, long n, const float *o, const float *d, const float *tmax, uint8_t *out) {
-    Ray16 *r = aligned_alloc(64, sizeof(Ray16));
-    int valid[16];
-    for (long a = 0; a < n; a += 16) {
-        int m = (int)(n - a < 16 ? n - a : 16);
-        memset(r, 0, sizeof *r);
-        for (int k = 0; k < 16; k++) {
-            long i = a + (k < m ? k : 0);
-            valid[k] = k < m ? -1 : 0;
-            r->org_x[k] = o[3 * i]; r->org_y[k] = o[3 * i + 1]; r->org_z[k] = o[3 * i + 2];
-            r->dir_x[k] = d[3 * i]; r->dir_y[k] = d[3 * i + 1]; r->dir_z[k] = d[3 * i + 2];
-            r->tfar[k] = tmax[i]; r->mask[k] = INVALID;
-        }
-        rtcOccluded16(valid, (RTCScene)scene, r, NULL);
-        for (int k = 0; k < m; k++) out[a + k] = r->tfar[k] < 0.0f;
-    }
-    free(r);
 }

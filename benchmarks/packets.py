@@ -3,17 +3,18 @@
 Run:  OPENBLAS_NUM_THREADS=1 python benchmarks/packets.py [--size 1024] [--spp 16] [--repeats 3]
 
 embreex (the binding readkit uses) exposes only `EmbreeScene.run`, a loop over rtcIntersect1 /
-rtcOccluded1, and keeps the RTCScene handle in a C field Python cannot read. The Embree library
-it ships exports rtcIntersect16 / rtcOccluded16 as well, so this script compiles
-benchmarks/packets.c (with the system C compiler) against that library: it builds its own Embree
-scene from the same float32 vertices and faces and casts, on one thread:
+rtcOccluded1. The Embree library it ships exports rtcIntersect16 / rtcOccluded16 as well, which
+readkit's packet caster (reference_shading.packets, the optional C helper the renderer uses) calls.
+On one thread, the same rays through:
 
 - embreex: `scene.run(o, d, output=1)` in the renderer's casts of 2^17 rays (primary), and
   `run(o, d, dists=tmax, query="OCCLUDED")` as the frame called it (shadow rays);
-- single: the same rays through rtcIntersect1 / rtcOccluded1 from C (what embreex does, without
-  its Python-side set-up and output arrays);
-- packet16: the same rays 16 at a time through rtcIntersect16 / rtcOccluded16 (a pixel's 16
-  samples are consecutive rays; shadow rays in the frame's order, consecutive covered samples).
+- single: rtcIntersect1 / rtcOccluded1 from C (benchmarks/packets.c, compiled with the system C
+  compiler against embreex's Embree; its own scene from the same float32 vertices and faces: what
+  embreex does, without its Python-side set-up and output arrays);
+- packet16: readkit's `PacketScene.run` in the same casts of 2^17 rays, 16 rays at a time through rtcIntersect16 / rtcOccluded16
+  (a pixel's 16 samples are consecutive rays; shadow rays in the frame's order, consecutive covered
+  samples), its output arrays included.
 
 Subject and scene as benchmarks/frame.py (the largest example class, three-quarter view, square
 image). Hits are compared (same hit mask, face and t within 1e-5 relative where both hit).
@@ -46,10 +47,8 @@ def _build(tmp: Path) -> ctypes.CDLL:
     so = ctypes.CDLL(str(out))
     so.pk_scene.restype = ctypes.c_void_p
     so.pk_scene.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_long]
-    for name in ("pk_intersect1", "pk_intersect16"):
-        getattr(so, name).argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 6
-    for name in ("pk_occluded1", "pk_occluded16"):
-        getattr(so, name).argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 4
+    so.pk_intersect1.argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 6
+    so.pk_occluded1.argtypes = [ctypes.c_void_p, ctypes.c_long] + [ctypes.c_void_p] * 4
     return so
 
 
@@ -62,11 +61,16 @@ def main() -> None:
 
     from benchmarks_frame import FRAME_NEEDS_AOVS, ROSTER, _Recorder, _scene
     from readkit.inputs.roster import load_roster
+    from reference_shading import packets
     from reference_shading.camera import primary_rays
+    from reference_shading.memory import command_allocator
     from reference_shading.plan import Needs
     from reference_shading.render import render
     from reference_shading.visibility import Visibility
 
+    command_allocator()             # as the readkit command does (reference_shading.memory)
+    if not packets.AVAILABLE:
+        raise SystemExit("packet benchmark: readkit's packet caster is not available (reference_shading.packets)")
     print(f"packet benchmark: 1 thread; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at start")
     roster = load_roster(ROSTER)
     cls = max(roster.class_names, key=lambda c: len(roster.geometry(c).faces))
@@ -91,9 +95,10 @@ def main() -> None:
         verts = np.ascontiguousarray(vis._vertices - vis.offset, dtype=np.float32)
         faces = np.ascontiguousarray(vis._faces, dtype=np.int32)
         sc = so.pk_scene(verts.ctypes.data, len(verts), faces.ctypes.data, len(faces))
-        out = {k: (np.empty(n, np.int32), np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32))
-               for k in ("single", "packet16")}
-        occ = {k: np.empty(len(so_), np.uint8) for k in ("single", "packet16")}
+        packet_scene = packets.PacketScene(verts, faces)
+        out = {"single": (np.empty(n, np.int32), np.empty(n, np.float32), np.empty(n, np.float32),
+                          np.empty(n, np.float32))}
+        occ = {"single": np.empty(len(so_), np.uint8)}
 
         def embreex_primary():
             for a in range(0, n, 1 << 17):
@@ -103,17 +108,22 @@ def main() -> None:
             for oo, dd, tt in shadow:
                 vis.embreex_scene().run(oo, dd, dists=tt, query="OCCLUDED")
 
-        def c_primary(kind):
-            fn = so.pk_intersect1 if kind == "single" else so.pk_intersect16
-            fn(sc, n, o.ctypes.data, d.ctypes.data, *(x.ctypes.data for x in out[kind]))
+        def single_primary():
+            so.pk_intersect1(sc, n, o.ctypes.data, d.ctypes.data, *(x.ctypes.data for x in out["single"]))
 
-        def c_shadow(kind):
-            fn = so.pk_occluded1 if kind == "single" else so.pk_occluded16
-            fn(sc, len(so_), so_.ctypes.data, sd.ctypes.data, st.ctypes.data, occ[kind].ctypes.data)
+        def single_shadow():
+            so.pk_occluded1(sc, len(so_), so_.ctypes.data, sd.ctypes.data, st.ctypes.data, occ["single"].ctypes.data)
 
-        cases = {"primary embreex": embreex_primary, "primary single": lambda: c_primary("single"),
-                 "primary packet16": lambda: c_primary("packet16"), "shadow embreex": embreex_shadow,
-                 "shadow single": lambda: c_shadow("single"), "shadow packet16": lambda: c_shadow("packet16")}
+        def packet_primary():                      # in the same casts of 2^17 rays as embreex above
+            parts = [packet_scene.run(o[a:a + (1 << 17)], d[a:a + (1 << 17)], output=1) for a in range(0, n, 1 << 17)]
+            out["packet16"] = tuple(np.concatenate([r[k] for r in parts]) for k in ("primID", "tfar", "u", "v"))
+
+        def packet_shadow():
+            occ["packet16"] = packet_scene.run(so_, sd, dists=st, query="OCCLUDED") >= 0   # embreex's: 0 blocked
+
+        cases = {"primary embreex": embreex_primary, "primary single": single_primary,
+                 "primary packet16": packet_primary, "shadow embreex": embreex_shadow,
+                 "shadow single": single_shadow, "shadow packet16": packet_shadow}
         best = dict.fromkeys(cases, float("inf"))
         for rep in range(args.repeats):
             names = list(cases) if rep % 2 == 0 else list(reversed(cases))
